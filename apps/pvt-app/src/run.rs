@@ -17,10 +17,12 @@ use crate::truth;
 /// Options shared by the positioning commands.
 #[derive(clap::Args, Debug, Clone)]
 pub struct RunArgs {
-    /// Observation file (RINEX 2/3/4, CRINEX, gzip).
-    #[arg(long)]
-    pub obs: PathBuf,
-    /// Navigation files (RINEX 2/3/4, gzip); repeat or list several.
+    /// Observation file (RINEX 2/3/4, CRINEX, gzip). `solve` takes many: files, directories
+    /// (their observation files) or quoted globs, one independent job each (see --out-dir).
+    #[arg(long, num_args = 1.., action = clap::ArgAction::Append, required = true)]
+    pub obs: Vec<PathBuf>,
+    /// Navigation files (RINEX 2/3/4, gzip), directories or quoted globs; several days merge
+    /// and each epoch takes the ephemeris valid then.
     #[arg(long, num_args = 1.., action = clap::ArgAction::Append, required = true)]
     pub nav: Vec<PathBuf>,
     /// Precise orbits and clocks (SP3-c/d) instead of the broadcast ones.
@@ -91,6 +93,20 @@ pub struct RunOutput {
     pub signals: Vec<(Constellation, String)>,
 }
 
+impl RunArgs {
+    /// The one observation file of a command that takes one.
+    pub fn obs_path(&self) -> anyhow::Result<&Path> {
+        match self.obs.as_slice() {
+            [one] => Ok(one),
+            _ => bail!(
+                "--obs: this command takes one observation file, got {} (batches of files: \
+                 solve and calibrate)",
+                self.obs.len()
+            ),
+        }
+    }
+}
+
 /// Parses `G,E` into constellations.
 pub fn parse_systems(list: &[String]) -> anyhow::Result<Vec<Constellation>> {
     let mut out = Vec::new();
@@ -117,33 +133,93 @@ fn parse_combination(text: &str) -> anyhow::Result<Combination> {
         .map_err(|e| anyhow::anyhow!("--combination: {e}"))
 }
 
-/// Reads and merges navigation files into an ephemeris store; returns the GPS Klobuchar
-/// coefficients of the first file that has them.
-pub fn load_navigation(
-    paths: &[PathBuf],
-) -> anyhow::Result<(EphemerisStore, Option<([f64; 4], [f64; 4])>)> {
-    let mut store = EphemerisStore::new();
-    let mut klobuchar = None;
-    for p in paths {
-        let reader =
-            obs::open_decompressed(p).with_context(|| format!("reading {}", p.display()))?;
-        let nav = obs::nav::read(reader).with_context(|| format!("reading {}", p.display()))?;
-        if nav.ephemerides.is_empty() {
-            bail!("reading {}: no ephemeris in the file", p.display());
+/// Merged navigation files: one ephemeris store over all of them (several days, several
+/// stations' files), and what each file said of the ionosphere.
+pub struct Navigation {
+    /// Every ephemeris of the files, by satellite (exact repeats once).
+    pub store: EphemerisStore,
+    /// Per file: its ephemerides' reference-time span and its GPS Klobuchar coefficients.
+    files: Vec<NavSpan>,
+}
+
+/// What a navigation file covers.
+struct NavSpan {
+    first: obs::Epoch,
+    last: obs::Epoch,
+    klobuchar: Option<([f64; 4], [f64; 4])>,
+}
+
+impl Navigation {
+    /// Reads and merges navigation files, decoding the ephemerides of `systems` only (the
+    /// others are never used by the run; a merged daily file is mostly SBAS and GLONASS).
+    pub fn load(paths: &[PathBuf], systems: &[Constellation]) -> anyhow::Result<Navigation> {
+        let mut store = EphemerisStore::new();
+        let mut files = Vec::new();
+        let options = obs::nav::ReadOptions::systems(systems);
+        for p in paths {
+            let reader =
+                obs::open_decompressed(p).with_context(|| format!("reading {}", p.display()))?;
+            let nav = obs::nav::read_with(reader, &options)
+                .with_context(|| format!("reading {}", p.display()))?;
+            if let Some(first) = nav.skipped.first() {
+                eprintln!(
+                    "pvt-app: {}: {} navigation record(s) skipped, the first at {first}",
+                    p.display(),
+                    nav.skipped.len()
+                );
+            }
+            let times = nav
+                .ephemerides
+                .iter()
+                .map(|e| e.reference_time().to_system(obs::TimeSystem::Gpst));
+            let (Some(first), Some(last)) = (times.clone().min(), times.max()) else {
+                let wanted: Vec<String> = systems.iter().map(|s| s.to_string()).collect();
+                bail!(
+                    "reading {}: no ephemeris of {} in the file",
+                    p.display(),
+                    wanted.join(", ")
+                );
+            };
+            store.extend(nav.ephemerides.iter());
+            files.push(NavSpan {
+                first,
+                last,
+                klobuchar: nav.header_klobuchar(Constellation::Gps),
+            });
         }
-        if let Some(first) = nav.skipped.first() {
-            eprintln!(
-                "pvt-app: {}: {} navigation record(s) skipped, the first at {first}",
-                p.display(),
-                nav.skipped.len()
-            );
-        }
-        store.extend(nav.ephemerides.iter());
-        if klobuchar.is_none() {
-            klobuchar = nav.header_klobuchar(Constellation::Gps);
-        }
+        Ok(Navigation { store, files })
     }
-    Ok((store, klobuchar))
+
+    /// The GPS Klobuchar coefficients for observations starting at `t`: those of the file whose
+    /// ephemerides cover `t` (the matching day of a merged set), else of the nearest file, else
+    /// of the first file that has them.
+    pub fn klobuchar_at(&self, t: Option<obs::Epoch>) -> Option<([f64; 4], [f64; 4])> {
+        let with: Vec<&NavSpan> = self
+            .files
+            .iter()
+            .filter(|f| f.klobuchar.is_some())
+            .collect();
+        let Some(t) = t.map(|t| t.to_system(obs::TimeSystem::Gpst)) else {
+            return with.first().and_then(|f| f.klobuchar);
+        };
+        let distance_s = |f: &NavSpan| {
+            if t < f.first {
+                f.first.seconds_since(t)
+            } else if t > f.last {
+                t.seconds_since(f.last)
+            } else {
+                0.0
+            }
+        };
+        with.iter()
+            .min_by(|a, b| distance_s(a).total_cmp(&distance_s(b)))
+            .and_then(|f| f.klobuchar)
+    }
+}
+
+/// The constellations a run positions with (their ephemerides are the ones decoded).
+pub fn run_systems(args: &RunArgs) -> anyhow::Result<Vec<Constellation>> {
+    parse_systems(&args.systems)
 }
 
 /// Says on stderr how many SP3 records the reader skipped, and the first.
@@ -262,7 +338,10 @@ pub fn resolve_truth(args: &RunArgs, header: &ObsHeader) -> anyhow::Result<Optio
         let first = header.time_of_first_obs.with_context(|| {
             format!(
                 "{}: the header has no TIME OF FIRST OBS to match the truth date",
-                args.obs.display()
+                args.obs_path().map_or_else(
+                    |_| "the observation file".into(),
+                    |p| p.display().to_string()
+                )
             )
         })?;
         let c = first.calendar();
@@ -373,6 +452,59 @@ pub struct RunMeta {
     pub skipped: usize,
 }
 
+/// What every job of a run shares: navigation, calibration table, precise orbits.
+pub struct Inputs {
+    /// The merged navigation files.
+    pub nav: Navigation,
+    /// The calibration table.
+    pub table: CalibrationTable,
+    /// Precise orbits, when `--sp3` is given.
+    pub precise: Option<PreciseOrbits>,
+}
+
+impl Inputs {
+    /// Reads the navigation files, the calibration table and the SP3 file of `args`; `nav` are
+    /// the navigation paths (directories and globs already expanded).
+    pub fn load(args: &RunArgs, nav: &[PathBuf]) -> anyhow::Result<Inputs> {
+        let nav = Navigation::load(nav, &run_systems(args)?)?;
+        let table = load_table(args.calibration.as_deref())?;
+        let precise = match &args.sp3 {
+            Some(p) => {
+                let r = obs::open_decompressed(p)
+                    .with_context(|| format!("reading {}", p.display()))?;
+                let sp3 = obs::sp3::read(r).with_context(|| format!("reading {}", p.display()))?;
+                report_skipped_sp3(p, &sp3);
+                Some(PreciseOrbits::new(&sp3, pvt::PRECISE_DEFAULT_NODES))
+            }
+            None => None,
+        };
+        Ok(Inputs {
+            nav,
+            table,
+            precise,
+        })
+    }
+
+    /// The orbit source: precise orbits when given, else the broadcast ephemerides.
+    pub fn orbits(&self) -> &dyn OrbitSource {
+        match &self.precise {
+            Some(p) => p,
+            None => &self.nav.store,
+        }
+    }
+}
+
+/// How a run shows its progress on a terminal.
+#[derive(Clone, Copy)]
+pub enum Progress<'a> {
+    /// Not at all.
+    Off,
+    /// A bar of its own, epochs of the file.
+    Own,
+    /// One epoch at a time on a bar shared by the jobs of a batch.
+    Shared(&'a indicatif::ProgressBar),
+}
+
 /// Runs one positioning pass over the observation file, handing each epoch's row to `on_row`
 /// as it is computed (memory stays flat in file length). The file is decoded on a second
 /// thread while the navigation files are read and the epochs computed.
@@ -382,26 +514,32 @@ pub fn run_streaming(
     progress: bool,
     on_row: &mut dyn FnMut(&RunMeta, Row) -> anyhow::Result<()>,
 ) -> anyhow::Result<RunMeta> {
-    let obs_path = &args.obs;
-    let mut stream = EpochStream::open(obs_path)?;
-    let (store, klobuchar) = load_navigation(&args.nav)?;
-    let table = load_table(args.calibration.as_deref())?;
-    let precise = match &args.sp3 {
-        Some(p) => {
-            let r =
-                obs::open_decompressed(p).with_context(|| format!("reading {}", p.display()))?;
-            let sp3 = obs::sp3::read(r).with_context(|| format!("reading {}", p.display()))?;
-            report_skipped_sp3(p, &sp3);
-            Some(PreciseOrbits::new(&sp3, pvt::PRECISE_DEFAULT_NODES))
-        }
-        None => None,
+    let obs_path = args.obs_path()?;
+    // Decoding starts before the navigation files are read.
+    let stream = EpochStream::open(obs_path)?;
+    let nav = expand_inputs(&args.nav, FileKind::Navigation)?;
+    let inputs = Inputs::load(args, &nav)?;
+    let progress = if progress {
+        Progress::Own
+    } else {
+        Progress::Off
     };
-    let orbits: &dyn OrbitSource = match &precise {
-        Some(p) => p,
-        None => &store,
-    };
+    run_stream(args, obs_path, stream, &inputs, weighting, progress, on_row)
+}
+
+/// [`run_streaming`] over an opened stream with inputs already loaded (one job of a batch).
+pub fn run_stream(
+    args: &RunArgs,
+    obs_path: &Path,
+    mut stream: EpochStream,
+    inputs: &Inputs,
+    weighting: Weighting,
+    progress: Progress<'_>,
+    on_row: &mut dyn FnMut(&RunMeta, Row) -> anyhow::Result<()>,
+) -> anyhow::Result<RunMeta> {
     let header = stream.header().clone();
     let truth_ecef_m = resolve_truth(args, &header)?;
+    let klobuchar = inputs.nav.klobuchar_at(header.time_of_first_obs);
     let config = engine_config(args, weighting, klobuchar)?;
     let table_name = args
         .calibration
@@ -409,7 +547,7 @@ pub fn run_streaming(
         .map_or("the built-in table".to_string(), |p| {
             p.display().to_string()
         });
-    let mut engine = Engine::new(&header, orbits, &table, config)
+    let mut engine = Engine::new(&header, inputs.orbits(), &inputs.table, config)
         .with_context(|| format!("{} with {table_name}", obs_path.display()))?;
     let signals: Vec<(Constellation, String)> = engine
         .plans()
@@ -421,7 +559,14 @@ pub fn run_streaming(
         signals,
         skipped: 0,
     };
-    let bar = progress_bar(progress, &meta.header);
+    let own_bar = match progress {
+        Progress::Own => progress_bar(true, &meta.header),
+        _ => None,
+    };
+    let bar = match progress {
+        Progress::Shared(b) => Some(b),
+        _ => own_bar.as_ref(),
+    };
     while let Some(epoch) = stream.next() {
         let epoch = epoch?;
         let result = engine.process(&epoch);
@@ -438,15 +583,94 @@ pub fn run_streaming(
                 error_enu_m,
             },
         )?;
-        if let Some(b) = &bar {
+        if let Some(b) = bar {
             b.inc(1);
         }
     }
-    if let Some(b) = bar {
+    if let Some(b) = own_bar {
         b.finish_and_clear();
     }
     meta.skipped = stream.skipped();
     Ok(meta)
+}
+
+/// What [`expand_inputs`] looks for in a directory or a glob.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FileKind {
+    /// RINEX/CRINEX observation files.
+    Observation,
+    /// RINEX navigation files.
+    Navigation,
+}
+
+/// Expands files, directories and globs (`*`, `?`, `[...]`; quoted so that the shell leaves
+/// them) into a sorted list of files. A named file is kept as it is (a bad one is that job's
+/// error); a directory or a glob contributes the files whose first line says they are of
+/// `kind`, so a folder holding observation, navigation and SP3 files can be given to both
+/// `--obs` and `--nav`.
+pub fn expand_inputs(paths: &[PathBuf], kind: FileKind) -> anyhow::Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    for p in paths {
+        let text = p.to_string_lossy();
+        let is_glob = !p.exists() && text.contains(['*', '?', '[']);
+        if p.is_dir() {
+            let mut found: Vec<PathBuf> = std::fs::read_dir(p)
+                .with_context(|| format!("reading {}", p.display()))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|f| f.is_file() && sniff(f) == Some(kind))
+                .collect();
+            found.sort();
+            if found.is_empty() {
+                bail!("{}: no {} file in the directory", p.display(), kind.noun());
+            }
+            out.extend(found);
+        } else if is_glob {
+            let mut found: Vec<PathBuf> = glob::glob(&text)
+                .with_context(|| format!("{text}: not a valid pattern"))?
+                .filter_map(Result::ok)
+                .filter(|f| f.is_file() && sniff(f) == Some(kind))
+                .collect();
+            found.sort();
+            if found.is_empty() {
+                bail!("{text}: no {} file matches", kind.noun());
+            }
+            out.extend(found);
+        } else {
+            out.push(p.clone());
+        }
+    }
+    Ok(out)
+}
+
+impl FileKind {
+    fn noun(self) -> &'static str {
+        match self {
+            FileKind::Observation => "observation",
+            FileKind::Navigation => "navigation",
+        }
+    }
+}
+
+/// The kind of a RINEX file from its first line (after gzip), `None` for anything else.
+fn sniff(path: &Path) -> Option<FileKind> {
+    use std::io::BufRead as _;
+    use std::io::Read as _;
+    let reader = obs::open_decompressed(path).ok()?;
+    let mut first = Vec::new();
+    reader.take(200).read_until(b'\n', &mut first).ok()?;
+    let line = String::from_utf8_lossy(&first);
+    let label = line.get(60..).unwrap_or("").trim_end();
+    if label.starts_with("CRINEX VERS") {
+        return Some(FileKind::Observation);
+    }
+    if !label.starts_with("RINEX VERSION / TYPE") {
+        return None;
+    }
+    match line.as_bytes().get(20) {
+        Some(b'O') => Some(FileKind::Observation),
+        Some(b'N' | b'G' | b'H' | b'L') => Some(FileKind::Navigation),
+        _ => None,
+    }
 }
 
 /// Runs one positioning pass and keeps every row (for commands that need them all).

@@ -20,7 +20,7 @@ use stochastic::{
 
 use crate::output::write_atomically;
 use crate::plot::{line_chart, Series, Style};
-use crate::run::{load_navigation, parse_systems};
+use crate::run::{expand_inputs, parse_systems, FileKind, Navigation};
 
 /// The paper's acceptance band of empirical over predicted σ (issue 5).
 pub const RATIO_BOUNDS: (f64, f64) = (0.75, 1.33);
@@ -92,7 +92,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .combination
         .parse()
         .map_err(|e| anyhow::anyhow!("--combination: {e}"))?;
-    let (store, _) = load_navigation(&args.nav)?;
+    let store = Navigation::load(&expand_inputs(&args.nav, FileKind::Navigation)?, &systems)?.store;
     let precise = match &args.sp3 {
         Some(p) => {
             let r =

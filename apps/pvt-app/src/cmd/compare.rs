@@ -366,7 +366,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     plots(&args.out, &outputs)?;
     let json = serde_json::json!({
         "format": "pvt-compare/1",
-        "observation_file": args.run.obs.display().to_string(),
+        "observation_file": args.run.obs_path()?.display().to_string(),
         "alert_limits_m": {"hal": hal, "val": val},
         "modes": reports,
         "normalised_smoothed_error": normalised,
@@ -437,7 +437,12 @@ fn report_md(
     let _ = writeln!(
         s,
         "Observation file `{}`; alert limits HAL {hal} m, VAL {val} m.\n",
-        args.run.obs.display()
+        args.run
+            .obs
+            .iter()
+            .map(|p| p.display().to_string())
+            .collect::<Vec<_>>()
+            .join(" ")
     );
     s.push_str(&table(reports, hal, val));
     let (p, e) = (&reports["propagated"], &reports["elevation"]);

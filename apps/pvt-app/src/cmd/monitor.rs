@@ -21,7 +21,10 @@ use stochastic::{Combination, ModelParams};
 
 use crate::output::write_atomically;
 use crate::plot::{line_chart, Series, Style};
-use crate::run::{load_navigation, load_table, run as run_chain, RunArgs, RunOutput};
+use crate::run::{
+    expand_inputs, load_table, parse_systems, run as run_chain, FileKind, Navigation, RunArgs,
+    RunOutput,
+};
 use crate::stats::percentile;
 
 /// Options of `monitor`.
@@ -873,7 +876,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .map_err(|e| anyhow::anyhow!("--combination: {e}"))?;
     let klobuchar = match combination {
         Combination::IonoFree => None,
-        _ => load_navigation(&args.run.nav)?.1,
+        _ => Navigation::load(
+            &expand_inputs(&args.run.nav, FileKind::Navigation)?,
+            &parse_systems(&args.run.systems)?,
+        )?
+        .klobuchar_at(out.header.time_of_first_obs),
     };
     let settings = Settings {
         k_alarm: args.k_alarm,
@@ -901,7 +908,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         bail!(
             "{}: no line of sight could be monitored ({} below the mask, {} without a clock \
              from at least {MIN_CLOCK_LINES} other lines)",
-            args.run.obs.display(),
+            args.run.obs_path()?.display(),
             skips.below_mask,
             skips.no_clock
         );
@@ -912,7 +919,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         write_atomically(&dir.join("residuals.csv"), residuals_csv(&rs).as_bytes())?;
         let json = serde_json::json!({
             "format": "pvt-monitor/1",
-            "observation_file": args.run.obs.display().to_string(),
+            "observation_file": args.run.obs_path()?.display().to_string(),
             "marker": out.header.marker_name.trim(),
             "truth_arp_ecef_m": truth,
             "signals": out.signals.iter().map(|(s, l)| format!("{}: {l}", s.letter())).collect::<Vec<_>>(),

@@ -174,6 +174,37 @@ impl NavFile {
 /// (a cut gzip file) ends the file: the records read so far are kept and the failure is the last
 /// entry of [`NavFile::skipped`].
 pub fn read<R: BufRead>(reader: R) -> Result<NavFile, Error> {
+    read_with(reader, &ReadOptions::default())
+}
+
+/// What [`read_with`] decodes.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+#[non_exhaustive]
+pub struct ReadOptions {
+    /// Decode the ephemerides of these constellations only (`None`: all). Records of the others
+    /// are recognised by their first line and counted in [`NavFile::ignored`] as
+    /// `not requested G` (etc.), without being decoded or checked: a merged daily file is
+    /// mostly SBAS, GLONASS and BeiDou records that a GPS + Galileo solution never reads.
+    /// Ionosphere, time-offset and EOP messages are always decoded.
+    pub systems: Option<Vec<Constellation>>,
+}
+
+impl ReadOptions {
+    /// Decode every constellation.
+    pub fn all() -> ReadOptions {
+        ReadOptions::default()
+    }
+
+    /// Decode the ephemerides of `systems` only.
+    pub fn systems(systems: &[Constellation]) -> ReadOptions {
+        ReadOptions {
+            systems: Some(systems.to_vec()),
+        }
+    }
+}
+
+/// [`read`], decoding only what `options` asks for.
+pub fn read_with<R: BufRead>(reader: R, options: &ReadOptions) -> Result<NavFile, Error> {
     let mut lines = Lines::new(reader);
     let mut nav = NavFile::default();
     let mut state = HeaderState::default();
@@ -201,6 +232,7 @@ pub fn read<R: BufRead>(reader: R) -> Result<NavFile, Error> {
         version,
         file_system: None,
         orphans: None,
+        systems: options.systems.clone(),
     };
     body.file_system = body.nav.header.system;
     let mut pending: Vec<String> = Vec::new();
@@ -286,6 +318,8 @@ struct Body {
     file_system: Option<Constellation>,
     /// A run of continuation lines outside any record: its first line and length.
     orphans: Option<(u64, usize)>,
+    /// Constellations whose ephemerides are decoded (`None`: all).
+    systems: Option<Vec<Constellation>>,
 }
 
 /// Longest record accepted (RINEX 4 BeiDou CNV1 frames have 11 lines with the `>` line).
@@ -339,6 +373,24 @@ impl Body {
         }
     }
 
+    /// The constellation of an ephemeris record starting with `first` when it was not asked
+    /// for (records whose system cannot be told are decoded, and judged, as usual).
+    fn unrequested_system(&self, first: &str) -> Option<Constellation> {
+        let wanted = self.systems.as_ref()?;
+        let letter = if self.version >= 400 {
+            if cols(first, 2, 3) != "EPH" {
+                return None;
+            }
+            cols(first, 6, 1)
+        } else if self.version >= 300 {
+            cols(first, 0, 1)
+        } else {
+            return self.file_system.filter(|s| !wanted.contains(s));
+        };
+        let system = letter.chars().next().and_then(Constellation::from_letter)?;
+        (!wanted.contains(&system)).then_some(system)
+    }
+
     fn flush(&mut self, pending: &mut Vec<String>, line: u64) {
         if let Some((first, n)) = self.orphans.take() {
             let what = if n == 1 {
@@ -351,6 +403,15 @@ impl Body {
                 .push(ParseError::new(first, ParseErrorKind::BadRecord(what)));
         }
         if pending.is_empty() {
+            return;
+        }
+        if let Some(system) = self.unrequested_system(&pending[0]) {
+            *self
+                .nav
+                .ignored
+                .entry(format!("not requested {}", system.letter()))
+                .or_insert(0) += 1;
+            pending.clear();
             return;
         }
         let result = if self.version >= 400 {
@@ -462,11 +523,20 @@ pub(crate) fn number(text: &str) -> Result<Option<f64>, String> {
     if t.is_empty() {
         return Ok(None);
     }
-    let fixed: String = t
-        .chars()
-        .map(|c| if c == 'D' || c == 'd' { 'E' } else { c })
-        .collect();
-    match fixed.parse::<f64>() {
+    // Fortran `D` exponents: swapped for `E` in a stack copy (fields are 19 wide), so the
+    // common case allocates nothing.
+    let mut buf = [0u8; 32];
+    let parsed = if t.len() <= buf.len() && t.bytes().any(|b| b == b'D' || b == b'd') {
+        for (dst, b) in buf.iter_mut().zip(t.bytes()) {
+            *dst = if b == b'D' || b == b'd' { b'E' } else { b };
+        }
+        std::str::from_utf8(&buf[..t.len()])
+            .map_err(|_| format!("cannot read {t:?} as a number"))?
+            .parse::<f64>()
+    } else {
+        t.replace(['D', 'd'], "E").parse::<f64>()
+    };
+    match parsed {
         Ok(x) if x.abs() < MAX_NAV_VALUE => Ok(Some(x)),
         Ok(x) if x.is_finite() => Err(format!("value {t:?} out of range")),
         _ => Err(format!("cannot read {t:?} as a number")),

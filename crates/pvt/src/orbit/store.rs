@@ -41,7 +41,15 @@ pub struct EphemerisStore {
     by_sat: BTreeMap<Sat, Vec<Ephemeris>>,
     /// Per satellite, parallel to `by_sat`: the selection keys in integer GPST nanoseconds, so
     /// that selection, run for every line of sight at every epoch, does no time conversion.
-    keys: BTreeMap<Sat, Vec<SelectionKey>>,
+    keys: BTreeMap<Sat, SatKeys>,
+}
+
+/// The selection keys of one satellite, by reference time, and the largest validity among them
+/// (which bounds the window selection has to look at).
+#[derive(Debug, Clone, Default)]
+struct SatKeys {
+    keys: Vec<SelectionKey>,
+    max_age_ns: i64,
 }
 
 /// What selection needs of one ephemeris, precomputed.
@@ -100,18 +108,38 @@ impl EphemerisStore {
         EphemerisStore::default()
     }
 
-    /// Adds ephemerides (from any number of files); exact repeats are kept once.
+    /// Adds ephemerides (from any number of files, e.g. several days); exact repeats are kept
+    /// once.
     pub fn extend<'a>(&mut self, ephemerides: impl IntoIterator<Item = &'a Ephemeris>) {
+        let mut touched = std::collections::BTreeSet::new();
         for e in ephemerides {
-            let list = self.by_sat.entry(e.sat()).or_default();
-            if !list.contains(e) {
-                list.push(e.clone());
-            }
+            self.by_sat.entry(e.sat()).or_default().push(e.clone());
+            touched.insert(e.sat());
         }
-        for (sat, list) in self.by_sat.iter_mut() {
+        for sat in touched {
+            let Some(list) = self.by_sat.get_mut(&sat) else {
+                continue;
+            };
+            // Stable: equal reference times keep file order. Exact repeats share a reference
+            // time, so they are looked for among that run only (merging many days stays linear).
             list.sort_by_key(|e| e.reference_time());
-            self.keys
-                .insert(*sat, list.iter().map(SelectionKey::of).collect());
+            let mut kept: Vec<Ephemeris> = Vec::with_capacity(list.len());
+            let mut run_start = 0;
+            for e in list.drain(..) {
+                if kept
+                    .get(run_start)
+                    .is_some_and(|first| first.reference_time() != e.reference_time())
+                {
+                    run_start = kept.len();
+                }
+                if !kept[run_start..].contains(&e) {
+                    kept.push(e);
+                }
+            }
+            *list = kept;
+            let keys: Vec<SelectionKey> = list.iter().map(SelectionKey::of).collect();
+            let max_age_ns = keys.iter().map(|k| k.max_age_ns).max().unwrap_or(0);
+            self.keys.insert(sat, SatKeys { keys, max_age_ns });
         }
     }
 
@@ -131,12 +159,23 @@ impl EphemerisStore {
     /// transmission, which drops stale repeats of merged files).
     pub fn select(&self, sat: Sat, t: Epoch, sel: Selection) -> Result<&Ephemeris, Error> {
         let list = self.ephemerides(sat);
-        let keys = self.keys.get(&sat).map(Vec::as_slice).unwrap_or(&[]);
+        let Some(sat_keys) = self.keys.get(&sat) else {
+            return Err(Error::NoEphemeris { sat, t });
+        };
         let wanted = match (sat.system, sel.signals) {
             (Constellation::Galileo, Some(s)) => Some(s.galileo_message()),
             _ => None,
         };
         let t_ns = t.gpst_ns();
+        // Only reference times within the largest validity of t can be usable: a binary search
+        // on the sorted keys finds that window (a day of Galileo repeats is ~300 per satellite).
+        let all = &sat_keys.keys;
+        let from =
+            all.partition_point(|k| k.reference_ns < t_ns.saturating_sub(sat_keys.max_age_ns));
+        let to =
+            all.partition_point(|k| k.reference_ns <= t_ns.saturating_add(sat_keys.max_age_ns));
+        let keys = &all[from..to.max(from)];
+        let list = &list[from..to.max(from)];
         let usable = |k: &SelectionKey| {
             if wanted.is_some_and(|m| k.message != m) {
                 return false;
