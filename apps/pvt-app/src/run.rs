@@ -450,6 +450,8 @@ pub struct RunMeta {
     pub signals: Vec<(Constellation, String)>,
     /// Records the reader skipped (final after the run).
     pub skipped: usize,
+    /// Warnings of the run (constellations left out).
+    pub notes: Vec<String>,
 }
 
 /// What every job of a run shares: navigation, calibration table, precise orbits.
@@ -540,7 +542,27 @@ pub fn run_stream(
     let header = stream.header().clone();
     let truth_ecef_m = resolve_truth(args, &header)?;
     let klobuchar = inputs.nav.klobuchar_at(header.time_of_first_obs);
-    let config = engine_config(args, weighting, klobuchar)?;
+    let mut config = engine_config(args, weighting, klobuchar)?;
+    // A constellation the file has no signals for (a GPS-only station in a batch with the
+    // default G,E) is left out with a note, as long as another one remains; signals named
+    // with --signals that are not in the file stay an error.
+    let (present, absent): (Vec<Constellation>, Vec<Constellation>) =
+        config.systems.iter().partition(|&&sys| {
+            let wanted = config.signal_override.get(&sys).map(String::as_str);
+            wanted.is_some()
+                || pvt::engine::plan_signals(&header, sys, config.combination, None).is_some()
+        });
+    let mut notes = Vec::new();
+    if !present.is_empty() && !absent.is_empty() {
+        for sys in &absent {
+            notes.push(format!(
+                "{}: no {} signals for {sys} in the file, left out",
+                obs_path.display(),
+                config.combination
+            ));
+        }
+        config.systems = present;
+    }
     let table_name = args
         .calibration
         .as_ref()
@@ -558,6 +580,7 @@ pub fn run_stream(
         truth_ecef_m,
         signals,
         skipped: 0,
+        notes,
     };
     let own_bar = match progress {
         Progress::Own => progress_bar(true, &meta.header),
@@ -680,6 +703,9 @@ pub fn run(args: &RunArgs, weighting: Weighting, progress: bool) -> anyhow::Resu
         rows.push(row);
         Ok(())
     })?;
+    for note in &meta.notes {
+        eprintln!("pvt-app: {note}");
+    }
     Ok(RunOutput {
         rows,
         header: meta.header,

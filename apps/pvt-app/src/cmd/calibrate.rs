@@ -18,6 +18,7 @@ use stochastic::{
     RatioTable,
 };
 
+use crate::batch;
 use crate::output::write_atomically;
 use crate::plot::{line_chart, Series, Style};
 use crate::run::{expand_inputs, parse_systems, FileKind, Navigation};
@@ -66,8 +67,16 @@ pub struct Args {
     #[arg(long, default_value_t = 2000.0)]
     max_lag_s: f64,
     /// The calibration table to write (JSON, docs/calibration-table.md); written atomically.
+    #[arg(long, required_unless_present = "out_dir", conflicts_with = "out_dir")]
+    out: Option<PathBuf>,
+    /// Batch mode: one table per observation file instead of one pooled table, in this folder
+    /// (`<input>.json`, its report `<input>.txt`, `<input>.check.json` with --check) and
+    /// `summary.csv` (also shown on screen).
     #[arg(long)]
-    out: PathBuf,
+    out_dir: Option<PathBuf>,
+    /// Jobs running at once in batch mode (0: one per core).
+    #[arg(long, default_value_t = 0)]
+    jobs: usize,
     /// Folder for plots: per constellation the reconstructed ACF with the fitted model, the
     /// straight-line first guess, σ and τ against elevation (and the --check ratios).
     #[arg(long)]
@@ -80,11 +89,30 @@ pub struct Args {
     #[arg(long, default_value_t = 60)]
     check_epochs: u32,
     /// Also write the --check tables as JSON to this file.
-    #[arg(long, requires = "check")]
+    #[arg(long, requires = "check", conflicts_with = "out_dir")]
     check_out: Option<PathBuf>,
 }
 
-/// Runs `calibrate`.
+/// Where one calibration writes.
+struct Outputs<'a> {
+    table: &'a Path,
+    check: Option<&'a Path>,
+    plots: Option<&'a Path>,
+}
+
+/// What one calibration did.
+struct Outcome {
+    /// The report (per-file lines, the table, the check).
+    log: String,
+    calibration: Calibration,
+    check: Option<Vec<CheckTables>>,
+    epochs: u64,
+    samples: u64,
+    interval_s: f64,
+    header: obs::ObsHeader,
+}
+
+/// Runs `calibrate`: one table pooled over the files (`--out`), or one per file (`--out-dir`).
 pub fn run(args: Args) -> anyhow::Result<()> {
     validate(&args)?;
     let systems = parse_systems(&args.systems)?;
@@ -92,6 +120,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .combination
         .parse()
         .map_err(|e| anyhow::anyhow!("--combination: {e}"))?;
+    let obs_files = expand_inputs(&args.obs, FileKind::Observation)?;
     let store = Navigation::load(&expand_inputs(&args.nav, FileKind::Navigation)?, &systems)?.store;
     let precise = match &args.sp3 {
         Some(p) => {
@@ -103,15 +132,44 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
         None => None,
     };
-    let orbits: &dyn OrbitSource = match &precise {
+    let orbits: &(dyn OrbitSource + Sync) = match &precise {
         Some(p) => p,
         None => &store,
     };
+    if let Some(dir) = &args.out_dir {
+        return run_batch(&args, dir, &obs_files, orbits, &systems, combination);
+    }
+    let out = args
+        .out
+        .as_deref()
+        .context("--out FILE for one pooled table, or --out-dir DIR for one table per file")?;
+    let outputs = Outputs {
+        table: out,
+        check: args.check_out.as_deref(),
+        plots: args.plots.as_deref(),
+    };
+    let outcome = calibrate_files(&args, &obs_files, orbits, &systems, combination, &outputs)?;
+    eprint!("{}", outcome.log);
+    eprintln!("pvt-app: wrote {}", out.display());
+    Ok(())
+}
 
+/// One calibration pooled over `paths`: the table (and check, plots) written to `outputs`.
+fn calibrate_files(
+    args: &Args,
+    paths: &[PathBuf],
+    orbits: &dyn OrbitSource,
+    systems: &[obs::Constellation],
+    combination: Combination,
+    outputs: &Outputs<'_>,
+) -> anyhow::Result<Outcome> {
+    let mut log = String::new();
     let mut arcs = Vec::new();
     let mut interval_s: Option<f64> = None;
-    for path in &args.obs {
-        let file = read_arcs(path, orbits, &systems, combination)?;
+    let (mut epochs, mut samples) = (0, 0);
+    let mut header = None;
+    for path in paths {
+        let file = read_arcs(path, orbits, systems, combination)?;
         let dt = file.interval_s;
         match interval_s {
             None => interval_s = Some(dt),
@@ -123,10 +181,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             ),
             Some(_) => {}
         }
-        eprint!("{}", file.summary);
+        log.push_str(&file.summary);
+        epochs += file.epochs;
+        samples += file.samples;
+        header.get_or_insert(file.header);
         arcs.extend(file.arcs);
     }
-    let Some(interval_s) = interval_s else {
+    let (Some(interval_s), Some(header)) = (interval_s, header) else {
         bail!("no observation file given");
     };
 
@@ -157,13 +218,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     let calibration = acc.finish().context("calibration")?;
     let json = serde_json::to_string_pretty(&calibration.table).context("encoding the table")?;
-    write_atomically(&args.out, format!("{json}\n").as_bytes())?;
-    eprint!("{}", table_report(&calibration, &per_key, &config));
+    write_atomically(outputs.table, format!("{json}\n").as_bytes())?;
+    log.push_str(&table_report(&calibration, &per_key, &config));
 
     let check = if args.check {
         let c = run_check(&calibration.table, &used, &config, args.check_epochs)?;
-        eprint!("{}", check_report(&c, &config, args.check_epochs));
-        if let Some(p) = &args.check_out {
+        log.push_str(&check_report(&c, &config, args.check_epochs));
+        if let Some(p) = outputs.check {
             let text = serde_json::to_string_pretty(&check_json(&c, &config, args.check_epochs))
                 .context("encoding the check")?;
             write_atomically(p, format!("{text}\n").as_bytes())?;
@@ -172,11 +233,193 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     } else {
         None
     };
-    if let Some(dir) = &args.plots {
+    if let Some(dir) = outputs.plots {
         plots(dir, &calibration.table, check.as_ref())?;
     }
-    eprintln!("pvt-app: wrote {}", args.out.display());
+    Ok(Outcome {
+        log,
+        calibration,
+        check,
+        epochs,
+        samples,
+        interval_s,
+        header,
+    })
+}
+
+/// What a batch job reports.
+struct JobReport {
+    outcome: Outcome,
+    seconds: f64,
+}
+
+/// One table per observation file, on the job pool, with a summary table.
+fn run_batch(
+    args: &Args,
+    dir: &Path,
+    obs_files: &[PathBuf],
+    orbits: &(dyn OrbitSource + Sync),
+    systems: &[obs::Constellation],
+    combination: Combination,
+) -> anyhow::Result<()> {
+    let jobs = batch::jobs(obs_files)?;
+    batch::prepare_out_dir(dir)?;
+    let reports = batch::run_jobs(&jobs, args.jobs, |job, bar| -> anyhow::Result<JobReport> {
+        let started = std::time::Instant::now();
+        let table = dir.join(format!("{}.json", job.name));
+        let check = dir.join(format!("{}.check.json", job.name));
+        let plot_dir = args.plots.as_ref().map(|p| p.join(&job.name));
+        let outputs = Outputs {
+            table: &table,
+            check: args.check.then_some(check.as_path()),
+            plots: plot_dir.as_deref(),
+        };
+        let paths = [job.input.clone()];
+        let outcome = calibrate_files(args, &paths, orbits, systems, combination, &outputs)?;
+        write_atomically(
+            &dir.join(format!("{}.txt", job.name)),
+            outcome.log.as_bytes(),
+        )?;
+        bar.inc(outcome.epochs);
+        Ok(JobReport {
+            outcome,
+            seconds: started.elapsed().as_secs_f64(),
+        })
+    })?;
+    let table = summary_table(&jobs, &reports, args.check);
+    let summary_path = dir.join("summary.csv");
+    write_atomically(&summary_path, table.csv().as_bytes())?;
+    print!("{}", table.text());
+    let failed: Vec<(&batch::Job, &anyhow::Error)> = jobs
+        .iter()
+        .zip(&reports)
+        .filter_map(|(j, r)| r.as_ref().err().map(|e| (j, e)))
+        .collect();
+    for (job, e) in &failed {
+        println!("failed: {}: {e:#}", job.input.display());
+    }
+    println!(
+        "{} jobs, {} tables, {} failed; summary {}",
+        jobs.len(),
+        jobs.len() - failed.len(),
+        failed.len(),
+        summary_path.display()
+    );
+    if !failed.is_empty() {
+        return Err(batch::JobsFailed {
+            failed: failed.len(),
+            total: jobs.len(),
+            summary: summary_path,
+        }
+        .into());
+    }
     Ok(())
+}
+
+const SUMMARY_COLUMNS: [&str; 15] = [
+    "input",
+    "station",
+    "day",
+    "interval_s",
+    "epochs",
+    "samples",
+    "arcs_used",
+    "arcs_short",
+    "models",
+    "check_judged_cells",
+    "check_outside_cells",
+    "output",
+    "seconds",
+    "result",
+    "error",
+];
+
+/// The batch summary of `calibrate`: one row a file.
+fn summary_table(
+    jobs: &[batch::Job],
+    reports: &[anyhow::Result<JobReport>],
+    check: bool,
+) -> batch::Table {
+    let mut rows = Vec::with_capacity(jobs.len());
+    for (job, report) in jobs.iter().zip(reports) {
+        let mut row = vec![String::new(); SUMMARY_COLUMNS.len()];
+        let mut set = |col: &str, v: String| {
+            if let Some(i) = SUMMARY_COLUMNS.iter().position(|c| *c == col) {
+                row[i] = v;
+            }
+        };
+        set("input", job.name.clone());
+        let station = |marker: &str| {
+            if marker.trim().is_empty() {
+                job.name.chars().take(4).collect::<String>().to_uppercase()
+            } else {
+                marker.trim().to_uppercase()
+            }
+        };
+        match report {
+            Err(e) => {
+                set("station", station(""));
+                set("result", "failed".into());
+                set("error", format!("{e:#}"));
+            }
+            Ok(r) => {
+                let o = &r.outcome;
+                set("station", station(&o.header.marker_name));
+                if let Some(t) = o.header.time_of_first_obs {
+                    set("day", batch::day_of_year(t));
+                }
+                set("interval_s", format!("{}", o.interval_s));
+                set("epochs", o.epochs.to_string());
+                set("samples", o.samples.to_string());
+                set("arcs_used", o.calibration.arcs_used.to_string());
+                set("arcs_short", o.calibration.arcs_too_short.to_string());
+                let models: Vec<String> = o
+                    .calibration
+                    .table
+                    .models()
+                    .iter()
+                    .map(|m| format!("{}: {} bins", m.key(), m.bins().len()))
+                    .collect();
+                set("models", models.join("; "));
+                if let (true, Some(c)) = (check, &o.check) {
+                    let judged: usize = c
+                        .iter()
+                        .map(|t| {
+                            (0..t.propagated.bin_count())
+                                .filter(|&i| bin_epochs(&t.propagated, i) >= MIN_CHECK_EPOCHS)
+                                .count()
+                                * AgeClass::ALL.len()
+                        })
+                        .sum();
+                    let bad: usize = c.iter().map(|t| outside(&t.propagated).len()).sum();
+                    set("check_judged_cells", judged.to_string());
+                    set("check_outside_cells", bad.to_string());
+                }
+                set("output", format!("{}.json", job.name));
+                set("seconds", batch::cell(Some(r.seconds), 2));
+                set("result", "ok".into());
+            }
+        }
+        rows.push(row);
+    }
+    let mut screen = vec![
+        "input",
+        "station",
+        "day",
+        "interval_s",
+        "epochs",
+        "arcs_used",
+        "models",
+    ];
+    if check {
+        screen.extend(["check_judged_cells", "check_outside_cells"]);
+    }
+    screen.push("result");
+    batch::Table {
+        columns: SUMMARY_COLUMNS.to_vec(),
+        screen,
+        rows,
+    }
 }
 
 fn validate(args: &Args) -> anyhow::Result<()> {
@@ -214,6 +457,9 @@ struct FileArcs {
     arcs: Vec<CmcArc>,
     interval_s: f64,
     summary: String,
+    epochs: u64,
+    samples: u64,
+    header: obs::ObsHeader,
 }
 
 fn read_arcs(
@@ -296,6 +542,9 @@ fn read_arcs(
         arcs: out.arcs,
         interval_s,
         summary,
+        epochs: out.stats.epochs,
+        samples: out.stats.samples,
+        header,
     })
 }
 

@@ -8,8 +8,12 @@ use anyhow::{bail, Context};
 use obs::TimeSystem;
 use pvt::engine::Weighting;
 
+use crate::batch;
 use crate::plot::{line_chart, scatter_chart, Series, Style};
-use crate::run::{run_streaming, Row, RunArgs, RunMeta};
+use crate::run::{
+    expand_inputs, run_stream, run_streaming, EpochStream, FileKind, Inputs, Progress, Row,
+    RunArgs, RunMeta,
+};
 use crate::stats::accuracy;
 
 /// Options of `solve`.
@@ -25,9 +29,17 @@ pub struct Args {
     #[arg(long, default_value = "csv", value_parser = ["csv", "pos", "json"])]
     format: String,
     /// Output file (stdout if absent); written under a temporary name and renamed when complete.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "out_dir")]
     out: Option<PathBuf>,
-    /// Folder for plots (error and PL time series, horizontal scatter, Stanford diagrams).
+    /// Batch mode: one output per observation file in this folder, named after the input
+    /// (`NIST00USA_R_20230010000_01D_30S_MO.csv`), and `summary.csv` (also shown on screen).
+    #[arg(long)]
+    out_dir: Option<PathBuf>,
+    /// Jobs running at once in batch mode (0: one per core).
+    #[arg(long, default_value_t = 0)]
+    jobs: usize,
+    /// Folder for plots (error and PL time series, horizontal scatter, Stanford diagrams); in
+    /// batch mode one subfolder per input and `batch_summary.svg`.
     #[arg(long)]
     plots: Option<PathBuf>,
 }
@@ -107,24 +119,81 @@ impl Sink {
             Sink::Stdout(mut w) => w.flush().context("writing to stdout"),
         }
     }
+    /// Drops a partly written file (the final name is never created).
+    fn abandon(&self) {
+        if let Sink::File { tmp, .. } = self {
+            let _ = std::fs::remove_file(tmp);
+        }
+    }
 }
 
-/// Runs `solve`.
+/// What a pass over one observation file leaves: the compact records (summary, plots), the
+/// run's metadata and the warnings to show.
+struct Outcome {
+    compact: Vec<Compact>,
+    meta: RunMeta,
+    notes: Vec<String>,
+}
+
+/// Runs `solve`: one file (rows to `--out` or stdout), or a batch with `--out-dir`.
 pub fn run_cmd(args: Args) -> anyhow::Result<()> {
     let weighting = parse_weighting(&args.weighting)?;
-    let mut sink = Sink::open(args.out.as_deref())?;
+    let inputs = expand_inputs(&args.run.obs, FileKind::Observation)?;
+    if args.out_dir.is_some() {
+        return run_batch(&args, weighting, &inputs);
+    }
+    if inputs.len() != 1 {
+        bail!(
+            "--obs: {} observation files: give --out-dir DIR for one output each and a summary",
+            inputs.len()
+        );
+    }
+    let mut run = args.run.clone();
+    run.obs = inputs;
+    let navs = run
+        .nav
+        .iter()
+        .map(|p| p.display().to_string())
+        .collect::<Vec<_>>()
+        .join(", ");
+    let sink = Sink::open(args.out.as_deref())?;
+    let outcome = solve_into(&args, &navs, sink, true, &mut |on_row| {
+        run_streaming(&run, weighting, true, on_row)
+    })?;
+    for note in &outcome.notes {
+        eprintln!("pvt-app: {note}");
+    }
+    if let Some(dir) = &args.plots {
+        plots(dir, &outcome.compact, outcome.meta.truth_ecef_m.is_some())?;
+    }
+    eprint!("{}", summary(&outcome.compact, &outcome.meta));
+    Ok(())
+}
+
+/// One pass: rows written to `sink` as `drive` produces them, the compact records kept.
+fn solve_into(
+    args: &Args,
+    navs: &str,
+    mut sink: Sink,
+    announce: bool,
+    drive: &mut dyn FnMut(
+        &mut dyn FnMut(&RunMeta, Row) -> anyhow::Result<()>,
+    ) -> anyhow::Result<RunMeta>,
+) -> anyhow::Result<Outcome> {
     let mut compact: Vec<Compact> = Vec::new();
     let mut t0: Option<obs::Epoch> = None;
     let mut started = false;
     let mut missing: std::collections::BTreeMap<obs::Sat, (obs::Epoch, obs::Epoch)> =
         Default::default();
     let format = args.format.clone();
-    let result = run_streaming(&args.run, weighting, true, &mut |meta, row| {
+    let result = drive(&mut |meta, row| {
         let with_truth = meta.truth_ecef_m.is_some();
         if !started {
             started = true;
-            for (sys, label) in &meta.signals {
-                eprintln!("pvt-app: {sys}: {} {label}", args.run.combination);
+            if announce {
+                for (sys, label) in &meta.signals {
+                    eprintln!("pvt-app: {sys}: {} {label}", args.run.combination);
+                }
             }
             sink.write(&file_header(&format, meta))?;
         }
@@ -151,22 +220,13 @@ pub fn run_cmd(args: Args) -> anyhow::Result<()> {
     let meta = match result {
         Ok(m) => m,
         Err(e) => {
-            if let Sink::File { tmp, .. } = &sink {
-                let _ = std::fs::remove_file(tmp);
-            }
+            sink.abandon();
             return Err(e);
         }
     };
     if !started {
         sink.write(&file_header(&format, &meta))?;
     }
-    let navs = args
-        .run
-        .nav
-        .iter()
-        .map(|p| p.display().to_string())
-        .collect::<Vec<_>>()
-        .join(", ");
     let missing_text = |m: &std::collections::BTreeMap<obs::Sat, (obs::Epoch, obs::Epoch)>| {
         let sats: Vec<String> = m.keys().map(|s| s.to_string()).collect();
         let from = m.values().map(|v| v.0).min();
@@ -179,26 +239,337 @@ pub fn run_cmd(args: Args) -> anyhow::Result<()> {
         }
     };
     if !compact.is_empty() && compact.iter().all(|r| r.status == "no-ephemeris") {
-        if let Sink::File { tmp, .. } = &sink {
-            let _ = std::fs::remove_file(tmp);
-        }
+        sink.abandon();
         bail!(
             "{navs}: no usable ephemeris for the observations (wrong day?): {}",
             missing_text(&missing)
         );
     }
+    let mut notes = meta.notes.clone();
     if !missing.is_empty() {
-        eprintln!(
-            "pvt-app: {navs}: no usable ephemeris for {}",
+        notes.push(format!(
+            "{navs}: no usable ephemeris for {}",
             missing_text(&missing)
-        );
+        ));
     }
     sink.finish()?;
-    if let Some(dir) = &args.plots {
-        plots(dir, &compact, meta.truth_ecef_m.is_some())?;
+    Ok(Outcome {
+        compact,
+        meta,
+        notes,
+    })
+}
+
+/// The file extension of a `--format`.
+fn extension(format: &str) -> &'static str {
+    match format {
+        "pos" => "pos",
+        "json" => "jsonl",
+        _ => "csv",
     }
-    eprint!("{}", summary(&compact, &meta));
+}
+
+/// What one job of a batch reports.
+struct JobReport {
+    outcome: Outcome,
+    output: PathBuf,
+    seconds: f64,
+}
+
+/// `solve` over many files: one job per file on the pool, the navigation, table and SP3 read
+/// once and shared, a summary table.
+fn run_batch(args: &Args, weighting: Weighting, inputs: &[PathBuf]) -> anyhow::Result<()> {
+    let out_dir = args
+        .out_dir
+        .as_deref()
+        .context("batch mode needs --out-dir")?;
+    // Options are checked once, before any job starts.
+    crate::run::engine_config(&args.run, weighting, None)?;
+    let truth_rows = match &args.run.truth_csv {
+        Some(p) => Some(crate::truth::read_station_csv(p)?),
+        None => None,
+    };
+    let jobs = batch::jobs(inputs)?;
+    batch::prepare_out_dir(out_dir)?;
+    let navs = expand_inputs(&args.run.nav, FileKind::Navigation)?;
+    let shared = Inputs::load(&args.run, &navs)?;
+    let nav_label = format!("the {} navigation file(s)", navs.len());
+    let reports = batch::run_jobs(&jobs, args.jobs, |job, bar| -> anyhow::Result<JobReport> {
+        let started = std::time::Instant::now();
+        let stream = EpochStream::open(&job.input)?;
+        let mut run = args.run.clone();
+        run.obs = vec![job.input.clone()];
+        let mut notes = Vec::new();
+        if let Some(rows) = &truth_rows {
+            if let Some(missing) = missing_truth(rows, stream.header()) {
+                // No truth for this station-day: solved all the same, accuracy left blank.
+                notes.push(missing);
+                run.truth_csv = None;
+            }
+        }
+        let output = out_dir.join(format!("{}.{}", job.name, extension(&args.format)));
+        let sink = Sink::open(Some(&output))?;
+        let mut stream = Some(stream);
+        let mut outcome = solve_into(args, &nav_label, sink, false, &mut |on_row| {
+            let stream = stream.take().context("the job's stream is used once")?;
+            run_stream(
+                &run,
+                &job.input,
+                stream,
+                &shared,
+                weighting,
+                Progress::Shared(bar),
+                on_row,
+            )
+        })?;
+        notes.append(&mut outcome.notes);
+        outcome.notes = notes;
+        if let Some(dir) = &args.plots {
+            plots(
+                &dir.join(&job.name),
+                &outcome.compact,
+                outcome.meta.truth_ecef_m.is_some(),
+            )?;
+        }
+        Ok(JobReport {
+            outcome,
+            output,
+            seconds: started.elapsed().as_secs_f64(),
+        })
+    })?;
+    let table = summary_table(&jobs, &reports);
+    let summary_path = out_dir.join("summary.csv");
+    crate::output::write_atomically(&summary_path, table.csv().as_bytes())?;
+    print!("{}", table.text());
+    let failed: Vec<(&batch::Job, &anyhow::Error)> = jobs
+        .iter()
+        .zip(&reports)
+        .filter_map(|(j, r)| r.as_ref().err().map(|e| (j, e)))
+        .collect();
+    for (job, e) in &failed {
+        println!("failed: {}: {e:#}", job.input.display());
+    }
+    if let Some(dir) = &args.plots {
+        batch_plot(dir, &jobs, &reports)?;
+    }
+    println!(
+        "{} jobs, {} solved files, {} failed; summary {}",
+        jobs.len(),
+        jobs.len() - failed.len(),
+        failed.len(),
+        summary_path.display()
+    );
+    if !failed.is_empty() {
+        return Err(batch::JobsFailed {
+            failed: failed.len(),
+            total: jobs.len(),
+            summary: summary_path,
+        }
+        .into());
+    }
     Ok(())
+}
+
+/// Why a station CSV has no truth for the file of `header` (`None`: it has one).
+fn missing_truth(rows: &[crate::truth::StationRow], header: &obs::ObsHeader) -> Option<String> {
+    let Some(first) = header.time_of_first_obs else {
+        return Some("no truth: the header has no TIME OF FIRST OBS".into());
+    };
+    let c = first.calendar();
+    let date = format!("{:04}-{:02}-{:02}", c.year, c.month, c.day);
+    match crate::truth::find_station(rows, &header.marker_name, &date) {
+        Some(_) => None,
+        None => Some(format!(
+            "no truth for marker {:?} on {date}",
+            header.marker_name.trim()
+        )),
+    }
+}
+
+const SUMMARY_COLUMNS: [&str; 24] = [
+    "input",
+    "station",
+    "day",
+    "epochs",
+    "solved",
+    "solved_pct",
+    "sats_mean",
+    "h_rms_m",
+    "v_rms_m",
+    "h95_m",
+    "v95_m",
+    "misleading_h",
+    "misleading_v",
+    "hpl_mean_m",
+    "hpl_max_m",
+    "vpl_mean_m",
+    "vpl_max_m",
+    "exclusions",
+    "skipped_records",
+    "output",
+    "seconds",
+    "result",
+    "error",
+    "notes",
+];
+
+/// The batch summary: one row a job, failed ones with their error.
+fn summary_table(jobs: &[batch::Job], reports: &[anyhow::Result<JobReport>]) -> batch::Table {
+    let mut rows = Vec::with_capacity(jobs.len());
+    for (job, report) in jobs.iter().zip(reports) {
+        let mut row = vec![String::new(); SUMMARY_COLUMNS.len()];
+        let mut set = |col: &str, v: String| {
+            if let Some(i) = SUMMARY_COLUMNS.iter().position(|c| *c == col) {
+                row[i] = v;
+            }
+        };
+        set("input", job.name.clone());
+        match report {
+            Err(e) => {
+                set("result", "failed".into());
+                set("error", format!("{e:#}"));
+                // The station from the file name (RINEX 3 long names and RINEX 2 both start
+                // with the 4-character marker).
+                set(
+                    "station",
+                    job.name.chars().take(4).collect::<String>().to_uppercase(),
+                );
+            }
+            Ok(r) => {
+                let o = &r.outcome;
+                let h = &o.meta.header;
+                let marker = h.marker_name.trim();
+                set(
+                    "station",
+                    if marker.is_empty() {
+                        job.name.chars().take(4).collect::<String>().to_uppercase()
+                    } else {
+                        marker.to_uppercase()
+                    },
+                );
+                if let Some(t) = h.time_of_first_obs {
+                    set("day", batch::day_of_year(t));
+                }
+                let n = o.compact.len();
+                let solved: Vec<(f64, f64, usize, bool)> =
+                    o.compact.iter().filter_map(|c| c.solution).collect();
+                set("epochs", n.to_string());
+                set("solved", solved.len().to_string());
+                set(
+                    "solved_pct",
+                    batch::cell(Some(100.0 * solved.len() as f64 / n.max(1) as f64), 1),
+                );
+                if !solved.is_empty() {
+                    let k = solved.len() as f64;
+                    let mean = |f: fn(&(f64, f64, usize, bool)) -> f64| {
+                        Some(solved.iter().map(f).sum::<f64>() / k)
+                    };
+                    let max = |f: fn(&(f64, f64, usize, bool)) -> f64| {
+                        Some(solved.iter().map(f).fold(0.0, f64::max))
+                    };
+                    set("sats_mean", batch::cell(mean(|x| x.2 as f64), 1));
+                    set("hpl_mean_m", batch::cell(mean(|x| x.0), 2));
+                    set("hpl_max_m", batch::cell(max(|x| x.0), 2));
+                    set("vpl_mean_m", batch::cell(mean(|x| x.1), 2));
+                    set("vpl_max_m", batch::cell(max(|x| x.1), 2));
+                    set(
+                        "exclusions",
+                        solved.iter().filter(|x| x.3).count().to_string(),
+                    );
+                }
+                if o.meta.truth_ecef_m.is_some() {
+                    let (errors, pls) = errors_and_pls(&o.compact);
+                    if !errors.is_empty() {
+                        let a = accuracy(&errors, &pls);
+                        set("h_rms_m", batch::cell(Some(a.h_rms_m), 3));
+                        set("v_rms_m", batch::cell(Some(a.v_rms_m), 3));
+                        set("h95_m", batch::cell(Some(a.h95_m), 3));
+                        set("v95_m", batch::cell(Some(a.v95_m), 3));
+                        set("misleading_h", a.misleading_h.to_string());
+                        set("misleading_v", a.misleading_v.to_string());
+                    }
+                }
+                set("skipped_records", o.meta.skipped.to_string());
+                set(
+                    "output",
+                    r.output
+                        .file_name()
+                        .map(|f| f.to_string_lossy().into_owned())
+                        .unwrap_or_default(),
+                );
+                set("seconds", batch::cell(Some(r.seconds), 2));
+                set("result", "ok".into());
+                set("notes", o.notes.join("; "));
+            }
+        }
+        rows.push(row);
+    }
+    batch::Table {
+        columns: SUMMARY_COLUMNS.to_vec(),
+        screen: vec![
+            "input",
+            "station",
+            "day",
+            "epochs",
+            "solved_pct",
+            "h95_m",
+            "v95_m",
+            "hpl_mean_m",
+            "vpl_mean_m",
+            "misleading_h",
+            "misleading_v",
+            "result",
+        ],
+        rows,
+    }
+}
+
+/// Per job: 95 % errors (where a truth exists) and mean protection levels.
+fn batch_plot(
+    dir: &Path,
+    jobs: &[batch::Job],
+    reports: &[anyhow::Result<JobReport>],
+) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let mut series: Vec<Series> = ["H95", "V95", "HPL mean", "VPL mean"]
+        .iter()
+        .map(|n| Series {
+            name: (*n).into(),
+            points: Vec::new(),
+            style: Style::Points,
+        })
+        .collect();
+    for (i, (_, r)) in jobs.iter().zip(reports).enumerate() {
+        let Ok(r) = r else { continue };
+        let x = i as f64 + 1.0;
+        let c = &r.outcome.compact;
+        let solved: Vec<(f64, f64)> = c
+            .iter()
+            .filter_map(|c| c.solution.map(|s| (s.0, s.1)))
+            .collect();
+        if !solved.is_empty() {
+            let k = solved.len() as f64;
+            series[2]
+                .points
+                .push((x, solved.iter().map(|s| s.0).sum::<f64>() / k));
+            series[3]
+                .points
+                .push((x, solved.iter().map(|s| s.1).sum::<f64>() / k));
+        }
+        let (errors, pls) = errors_and_pls(c);
+        if r.outcome.meta.truth_ecef_m.is_some() && !errors.is_empty() {
+            let a = accuracy(&errors, &pls);
+            series[0].points.push((x, a.h95_m));
+            series[1].points.push((x, a.v95_m));
+        }
+    }
+    line_chart(
+        &dir.join("batch_summary.svg"),
+        "batch: 95 % errors and mean protection levels per file (summary.csv order)",
+        "file",
+        "m",
+        &series,
+    )
 }
 
 /// The lines a file of `format` starts with.

@@ -1,0 +1,307 @@
+//! Batches of station-days (issue 10): many observation files, one independent job each, run on
+//! a rayon pool (`--jobs`), one progress bar for the whole batch, one output per input named
+//! after it, and a summary table (CSV and on screen) where a failed job is a row with its error.
+
+use std::fmt::Write as _;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context};
+use rayon::prelude::*;
+
+/// The error of a batch that ran to the end with failed jobs (exit status 1: the summary has
+/// been written; usage and input errors that stop everything stay exit status 2).
+#[derive(Debug)]
+pub struct JobsFailed {
+    /// Failed jobs.
+    pub failed: usize,
+    /// All jobs.
+    pub total: usize,
+    /// Where the summary is.
+    pub summary: PathBuf,
+}
+
+impl std::fmt::Display for JobsFailed {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} of {} jobs failed (their errors are in {})",
+            self.failed,
+            self.total,
+            self.summary.display()
+        )
+    }
+}
+
+impl std::error::Error for JobsFailed {}
+
+/// One input of a batch.
+#[derive(Debug, Clone)]
+pub struct Job {
+    /// The observation file.
+    pub input: PathBuf,
+    /// Its name without directory and compression/format suffixes: the stem of its outputs.
+    pub name: String,
+}
+
+/// The output stem of an input: the file name without `.gz`/`.Z` and `.crx`/`.rnx`
+/// (`NIST00USA_R_20230010000_01D_30S_MO.crx.gz` → `NIST00USA_R_20230010000_01D_30S_MO`,
+/// `zimm0010.21o` stays `zimm0010.21o`).
+pub fn output_stem(path: &Path) -> String {
+    let mut name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "input".into());
+    for suffix in [".gz", ".Z", ".crx", ".rnx", ".CRX", ".RNX"] {
+        if let Some(stem) = name.strip_suffix(suffix) {
+            if !stem.is_empty() {
+                name = stem.to_string();
+            }
+        }
+    }
+    name
+}
+
+/// The jobs of `inputs`, refusing two inputs that would write the same output.
+pub fn jobs(inputs: &[PathBuf]) -> anyhow::Result<Vec<Job>> {
+    let mut seen: std::collections::BTreeMap<String, &Path> = Default::default();
+    let mut out = Vec::with_capacity(inputs.len());
+    for p in inputs {
+        let name = output_stem(p);
+        if let Some(other) = seen.insert(name.clone(), p) {
+            bail!(
+                "{} and {} would both write {name}.*: give them to separate runs",
+                other.display(),
+                p.display()
+            );
+        }
+        out.push(Job {
+            input: p.clone(),
+            name,
+        });
+    }
+    Ok(out)
+}
+
+/// Runs `work` for every job on `threads` threads (0: one per core), in any order, returning
+/// the results in job order. One bar counts the epochs of the whole batch on a terminal; its
+/// length comes from the observation headers (first/last epoch, interval) when they tell.
+pub fn run_jobs<T: Send>(
+    jobs: &[Job],
+    threads: usize,
+    work: impl Fn(&Job, &indicatif::ProgressBar) -> T + Sync,
+) -> anyhow::Result<Vec<T>> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .context("starting the job threads")?;
+    let bar = batch_bar(jobs);
+    let results = pool.install(|| {
+        jobs.par_iter()
+            .map(|job| {
+                let r = work(job, &bar);
+                bar.set_message(format!("{} done", job.name));
+                r
+            })
+            .collect()
+    });
+    bar.finish_and_clear();
+    Ok(results)
+}
+
+fn batch_bar(jobs: &[Job]) -> indicatif::ProgressBar {
+    if !std::io::stderr().is_terminal() {
+        return indicatif::ProgressBar::hidden();
+    }
+    let expected: u64 = jobs.iter().map(|j| expected_epochs(&j.input)).sum();
+    let bar = indicatif::ProgressBar::new(expected);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(&format!(
+            "{{spinner}} {} files: {{pos}}/{{len}} epochs [{{elapsed_precise}}, eta {{eta}}] {{wide_bar}} {{msg}}",
+            jobs.len()
+        ))
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    bar
+}
+
+/// Epochs the header of `path` announces (0 when it does not say).
+fn expected_epochs(path: &Path) -> u64 {
+    let Ok(reader) = obs::open(path) else {
+        return 0;
+    };
+    let h = reader.header();
+    match (h.time_of_first_obs, h.time_of_last_obs, h.interval_s) {
+        (Some(a), Some(b), Some(dt)) if dt > 0.0 && b >= a => {
+            (b.seconds_since(a) / dt).round() as u64 + 1
+        }
+        _ => 0,
+    }
+}
+
+/// A summary table: the CSV file has every column, the screen the `screen` ones.
+pub struct Table {
+    /// Column names.
+    pub columns: Vec<&'static str>,
+    /// Columns shown on screen (the rest only in the CSV).
+    pub screen: Vec<&'static str>,
+    /// One row a job, a cell a column.
+    pub rows: Vec<Vec<String>>,
+}
+
+impl Table {
+    /// The CSV text (cells with commas or quotes quoted).
+    pub fn csv(&self) -> String {
+        let quote = |c: &str| {
+            if c.contains([',', '"', '\n']) {
+                format!("\"{}\"", c.replace('"', "\"\"").replace('\n', " "))
+            } else {
+                c.to_string()
+            }
+        };
+        let mut s = self.columns.join(",");
+        s.push('\n');
+        for row in &self.rows {
+            let cells: Vec<String> = row.iter().map(|c| quote(c)).collect();
+            s.push_str(&cells.join(","));
+            s.push('\n');
+        }
+        s
+    }
+
+    /// The screen columns, aligned; long cells are cut.
+    pub fn text(&self) -> String {
+        const MAX: usize = 48;
+        let idx: Vec<usize> = self
+            .screen
+            .iter()
+            .filter_map(|c| self.columns.iter().position(|x| x == c))
+            .collect();
+        let cut = |c: &str| {
+            if c.chars().count() > MAX {
+                format!("{}…", c.chars().take(MAX - 1).collect::<String>())
+            } else {
+                c.to_string()
+            }
+        };
+        let cells: Vec<Vec<String>> =
+            std::iter::once(idx.iter().map(|&i| self.columns[i].to_string()).collect())
+                .chain(self.rows.iter().map(|r| {
+                    idx.iter()
+                        .map(|&i| cut(r.get(i).map_or("", |c| c)))
+                        .collect()
+                }))
+                .collect();
+        let widths: Vec<usize> = (0..idx.len())
+            .map(|k| {
+                cells
+                    .iter()
+                    .map(|r| r[k].chars().count())
+                    .max()
+                    .unwrap_or(0)
+            })
+            .collect();
+        let mut s = String::new();
+        for row in &cells {
+            let line: Vec<String> = row
+                .iter()
+                .zip(&widths)
+                .map(|(c, w)| format!("{c:<w$}"))
+                .collect();
+            let _ = writeln!(s, "{}", line.join("  ").trim_end());
+        }
+        s
+    }
+}
+
+/// A number cell: fixed decimals, empty when absent or not finite.
+pub fn cell(x: Option<f64>, decimals: usize) -> String {
+    match x {
+        Some(v) if v.is_finite() => format!("{v:.decimals$}"),
+        _ => String::new(),
+    }
+}
+
+/// `YYYY-DDD` of an epoch (the IGS way of naming a station-day).
+pub fn day_of_year(t: obs::Epoch) -> String {
+    let c = t.calendar();
+    let leap = |y: i32| (y % 4 == 0 && y % 100 != 0) || y % 400 == 0;
+    const BEFORE: [u32; 12] = [0, 31, 59, 90, 120, 151, 181, 212, 243, 273, 304, 334];
+    let month = c.month.clamp(1, 12) as usize;
+    let doy = BEFORE[month - 1] + c.day + u32::from(month > 2 && leap(c.year));
+    format!("{:04}-{doy:03}", c.year)
+}
+
+/// Checks the output folder of a batch (created when missing).
+pub fn prepare_out_dir(dir: &Path) -> anyhow::Result<()> {
+    if dir.exists() && !dir.is_dir() {
+        bail!("--out-dir {}: not a directory", dir.display());
+    }
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stems_drop_compression_and_format_suffixes_only() {
+        let s = |p: &str| output_stem(Path::new(p));
+        assert_eq!(
+            s("/d/NIST00USA_R_20230010000_01D_30S_MO.crx.gz"),
+            "NIST00USA_R_20230010000_01D_30S_MO"
+        );
+        assert_eq!(
+            s("KMS300DNK_R_20221591000_01H_30S_MO.crx"),
+            "KMS300DNK_R_20221591000_01H_30S_MO"
+        );
+        assert_eq!(s("x/zimm0010.21o"), "zimm0010.21o");
+        assert_eq!(s("a.rnx.gz"), "a");
+        assert_eq!(s(".gz"), ".gz");
+    }
+
+    #[test]
+    fn two_inputs_with_one_output_name_are_refused() {
+        let e = jobs(&[PathBuf::from("a/x.crx.gz"), PathBuf::from("b/x.crx")]);
+        assert!(e.is_err());
+        assert_eq!(
+            jobs(&[PathBuf::from("a/x.crx.gz"), PathBuf::from("b/y.crx")])
+                .map(|j| j.len())
+                .ok(),
+            Some(2)
+        );
+    }
+
+    #[test]
+    fn days_of_year() {
+        let t = |y, m, d| {
+            obs::Epoch::from_calendar(
+                obs::time::Calendar {
+                    year: y,
+                    month: m,
+                    day: d,
+                    hour: 0,
+                    minute: 0,
+                    nanos_of_minute: 0,
+                },
+                obs::TimeSystem::Gpst,
+            )
+            .expect("valid")
+        };
+        assert_eq!(day_of_year(t(2023, 1, 1)), "2023-001");
+        assert_eq!(day_of_year(t(2024, 7, 8)), "2024-190");
+        assert_eq!(day_of_year(t(2022, 6, 8)), "2022-159");
+        assert_eq!(day_of_year(t(2024, 12, 31)), "2024-366");
+    }
+
+    #[test]
+    fn csv_quotes_and_text_aligns() {
+        let t = Table {
+            columns: vec!["a", "b", "c"],
+            screen: vec!["a", "c"],
+            rows: vec![vec!["1".into(), "x,y".into(), "long".into()]],
+        };
+        assert_eq!(t.csv(), "a,b,c\n1,\"x,y\",long\n");
+        assert_eq!(t.text(), "a  c\n1  long\n");
+    }
+}
