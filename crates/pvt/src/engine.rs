@@ -70,8 +70,9 @@ impl OrbitSource for EphemerisStore {
         EphemerisStore::state(self, sat, t, sel)
     }
 
-    /// Selects the ephemeris once (at the receive time less the flight time) and evaluates it
-    /// twice.
+    /// Selects the ephemeris once (at the receive time less the flight time), evaluates it
+    /// there and moves the state by the satellite clock offset (< 1 ms) along its velocity and
+    /// clock drift: the second Kepler evaluation this replaces differs by ½·a·Δt² < 1 µm.
     fn state_at_transmit(
         &self,
         sat: Sat,
@@ -85,9 +86,12 @@ impl OrbitSource for EphemerisStore {
             (Some(signals), obs::nav::Ephemeris::Kepler(k)) => crate::group_delay_s(k, signals)?,
             _ => 0.0,
         };
-        let first = crate::ephemeris_state(eph, t_tx);
-        let mut state =
-            crate::ephemeris_state(eph, t_tx.add_ns(-seconds_to_ns(first.clock_s + delay_s)));
+        let mut state = crate::ephemeris_state(eph, t_tx);
+        let dt_s = -seconds_to_ns(state.clock_s + delay_s) as f64 * 1e-9;
+        for (p, v) in state.pos_ecef_m.iter_mut().zip(state.vel_ecef_m_per_s) {
+            *p += v * dt_s;
+        }
+        state.clock_s += state.clock_drift_s_per_s * dt_s;
         state.group_delay_s = delay_s;
         state.clock_s += delay_s;
         Ok(state)

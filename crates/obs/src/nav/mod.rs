@@ -495,11 +495,16 @@ impl<R: BufRead> Lines<R> {
         while matches!(self.buf.last(), Some(b'\n' | b'\r')) {
             self.buf.pop();
         }
-        let s: String = self
-            .buf
-            .iter()
-            .map(|&b| if b.is_ascii() { char::from(b) } else { '?' })
-            .collect();
+        // Navigation files are ASCII: copied as they are (a vectorised check), other bytes
+        // shown as `?` (the fixed columns stay where they are).
+        let s = match std::str::from_utf8(&self.buf) {
+            Ok(text) if self.buf.is_ascii() => text.to_owned(),
+            _ => self
+                .buf
+                .iter()
+                .map(|&b| if b.is_ascii() { char::from(b) } else { '?' })
+                .collect(),
+        };
         Ok(Some(s))
     }
 }
