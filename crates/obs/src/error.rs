@@ -15,6 +15,7 @@ pub enum Error {
 /// A malformed record, with the 1-based line where it was found.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("line {line}: {kind}")]
+#[non_exhaustive]
 pub struct ParseError {
     /// 1-based line number in the (decoded) text.
     pub line: u64,

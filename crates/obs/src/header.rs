@@ -50,6 +50,7 @@ pub struct ScaleFactor {
 /// each satellite's record of an [`crate::ObsEpoch`].
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[non_exhaustive]
 pub struct ObsHeader {
     /// Format version as written (2.11, 3.04, 4.00).
     pub version: f64,

@@ -285,6 +285,7 @@ impl ObsEpoch {
 /// A record that was read, found malformed, reported and skipped.
 #[derive(Debug, Clone, PartialEq, Eq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[non_exhaustive]
 pub struct Skipped {
     /// 1-based line in the (decoded) text where the problem is.
     pub line: u64,

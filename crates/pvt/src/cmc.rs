@@ -44,6 +44,7 @@ use crate::orbit::store::Selection;
 
 /// Settings of the arc builder. [`CmcConfig::new`] gives the defaults.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct CmcConfig {
     /// Constellations (GPS and Galileo have signal plans).
     pub systems: Vec<Constellation>,
@@ -70,6 +71,7 @@ impl CmcConfig {
 
 /// One uninterrupted arc of one line of sight.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct CmcArc {
     /// The satellite.
     pub sat: Sat,
@@ -83,6 +85,7 @@ pub struct CmcArc {
 
 /// Counts of what the builder saw and did.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[non_exhaustive]
 pub struct CmcStats {
     /// Observation epochs processed.
     pub epochs: u64,
@@ -113,6 +116,7 @@ pub struct CmcStats {
 
 /// What [`CmcArcs::finish`] returns.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct CmcOutput {
     /// Every arc, by satellite then time.
     pub arcs: Vec<CmcArc>,

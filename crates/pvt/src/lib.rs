@@ -8,9 +8,47 @@
 //! SP3. Corrections ([`corrections`]): Earth rotation, troposphere, Klobuchar; [`geodesy`]:
 //! WGS-84, ENU, azimuth/elevation.
 //!
+//! Positioning: [`solve`] takes prepared [`Line`]s (satellite position at transmit time,
+//! pseudorange with satellite clock and group delays removed, σ) and gives a [`Solution`]
+//! (position, receiver clock per constellation, ENU covariance, DOPs, protection levels, the
+//! residual test and any exclusion). [`engine::Engine`] runs the whole chain epoch by epoch
+//! (orbits, corrections, `smooth` line-of-sight filters, weights, [`solve`]); [`sim`]
+//! simulates observation files with known truth; [`cmc`] extracts code-minus-carrier arcs for
+//! `stochastic`'s calibration.
+//!
 //! What it does not do: no I/O, no printing; no NeQuick-G or BDGIM ionosphere; no antenna
 //! phase-centre offsets (broadcast orbits refer to the antenna phase centre, SP3 to the centre
-//! of mass).
+//! of mass). Its public API uses plain arrays (`[f64; 3]` ECEF metres, `[[f64; 3]; 3]`
+//! covariances), never `nalgebra` types; `obs`, `smooth` and `stochastic` types appear where
+//! they are the input (epochs, ephemerides, models).
+//!
+//! Solve one epoch from prepared ranges (six satellites 20 200 km up, exact ranges plus a
+//! 150 m receiver clock):
+//!
+//! ```
+//! use pvt::corrections::corrected_range_m;
+//! use pvt::geodesy::{geodetic_to_ecef, Geodetic};
+//! use pvt::{solve, Line, NoDelays, SolverConfig};
+//!
+//! let deg = f64::to_radians;
+//! let at = |lat: f64, lon: f64, height_m| Geodetic { lat_rad: deg(lat), lon_rad: deg(lon), height_m };
+//! let rx = geodetic_to_ecef(at(43.56, 1.48, 200.0));
+//! let lines: Vec<Line> = [(0.0, 0.0), (30.0, 20.0), (-25.0, 35.0), (10.0, -40.0), (-35.0, -30.0), (40.0, -5.0)]
+//!     .into_iter()
+//!     .map(|(dlat, dlon)| {
+//!         let sat = geodetic_to_ecef(at(43.56 + dlat, 1.48 + dlon, 20.2e6)); // ECEF at transmit time
+//!         Line { clock_group: 0, sat_pos_ecef_m: sat, range_m: corrected_range_m(rx, sat) + 150.0, sigma_m: 0.5 }
+//!     })
+//!     .collect();
+//! let fix = solve(&lines, 1, &NoDelays, None, &SolverConfig::default(), None)?;
+//! assert!((0..3).all(|i| (fix.pos_ecef_m[i] - rx[i]).abs() < 1e-3));
+//! assert!((fix.clocks_m[0].expect("one clock group") - 150.0).abs() < 1e-3);
+//! let [east_m, north_m, up_m] = fix.sigma_enu_m();
+//! assert!(fix.hpl_m >= 6.0 * east_m.max(north_m) && (fix.vpl_m - 5.33 * up_m).abs() < 1e-9);
+//! # Ok::<(), pvt::SolveError>(())
+//! ```
+//!
+//! Geodesy:
 //!
 //! ```
 //! use pvt::geodesy::{azimuth_elevation, geodetic_to_ecef, Geodetic};

@@ -104,6 +104,7 @@ pub enum SolveError {
 
 /// Result of the residual (chi-square) consistency test.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct FaultTest {
     /// Weighted sum of squared residuals (dimensionless).
     pub statistic: f64,
@@ -115,6 +116,7 @@ pub struct FaultTest {
 
 /// A position solution.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct Solution {
     /// Receiver position (ECEF, m).
     pub pos_ecef_m: [f64; 3],
@@ -265,7 +267,7 @@ pub fn solve(
         if passes
             && best
                 .as_ref()
-                .is_none_or(|b| s.test.statistic < b.test.statistic)
+                .map_or(true, |b| s.test.statistic < b.test.statistic)
         {
             s.excluded = Some(skip);
             best = Some(s);

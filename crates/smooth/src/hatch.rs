@@ -65,6 +65,7 @@ pub(crate) fn ns_to_s(ns: i64) -> f64 {
 
 /// One step of the Hatch recursion: what the filter produced.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct HatchStep {
     /// Smoothed range R̂_k (m).
     pub range_m: f64,

@@ -96,6 +96,7 @@ impl Observation {
 
 /// What the filter gives at one epoch.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct Smoothed {
     /// Smoothed range R̂_k (m) of the variant's code (P1 or P_IF).
     pub range_m: f64,

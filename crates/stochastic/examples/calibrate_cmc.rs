@@ -38,7 +38,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         None => 1,
     };
     // (lower edge, upper edge, truth) per simulated bin.
-    let truth = [
+    let truth: [(f64, f64, ModelParams); 2] = [
         (
             15.0,
             30.0,
@@ -69,7 +69,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let q = (1.0 - a * a).sqrt();
         for n in 0..ARCS_PER_BIN {
             // One elevation per arc; the ambiguity is the arc's offset.
-            let elevation_rad = rng.gen_range(*lo..*hi as f64).to_radians();
+            let elevation_rad = rng.gen_range(*lo..*hi).to_radians();
             let offset_m: f64 = rng.gen_range(-1e3..1e3);
             let t0_ns = n as i64 * (ARC_SAMPLES as i64 + 60) * dt_ns;
             let mut g: f64 = rng.sample(StandardNormal); // unit Gauss-Markov, stationary

@@ -700,6 +700,7 @@ fn arc_error(index: usize, problem: ArcProblem) -> Error {
 
 /// The result of [`CalibrationAccumulator::finish`].
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct Calibration {
     /// The calibrated table (bins with too little data left out).
     pub table: CalibrationTable,
@@ -715,6 +716,7 @@ pub struct Calibration {
 
 /// A bin left out of the table.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct SkippedBin {
     /// Its model.
     pub key: ModelKey,

@@ -97,6 +97,7 @@ const IONO_M_HZ2_PER_TECU: f64 = 40.3e16;
 
 /// Settings of a simulated scenario. [`SimConfig::new`] gives the defaults.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct SimConfig {
     /// Seed of every random draw.
     pub seed: u64,
@@ -204,6 +205,7 @@ pub struct ReceiverClock {
 
 /// The truth of one line of sight at one written epoch.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct LosTruth {
     /// The satellite.
     pub sat: Sat,
@@ -238,6 +240,7 @@ pub struct LosTruth {
 
 /// The truth of one epoch.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct EpochTruth {
     /// Epoch (receiver clock reading, GPST).
     pub time: Epoch,
@@ -249,6 +252,7 @@ pub struct EpochTruth {
 
 /// One simulated epoch: the record and its truth.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct SimEpoch {
     /// The observation record (values rounded as RINEX writes them).
     pub obs: ObsEpoch,

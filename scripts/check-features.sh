@@ -1,0 +1,17 @@
+#!/usr/bin/env bash
+# Issue 12: each library crate builds and its unit tests pass with and without its optional
+# features (obs: `serde`, off by default; stochastic: `serde`, on by default; smooth and pvt
+# have none). Cheap by design: `cargo check`, and the unit tests (`--lib`) of the two crates
+# with features, in the dev profile.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+run() { echo "+ $*" >&2; "$@"; }
+for crate in obs stochastic; do
+    run cargo check -p "$crate" --no-default-features --all-targets
+    run cargo check -p "$crate" --all-features --all-targets
+    run cargo test -p "$crate" --no-default-features --lib -q
+done
+run cargo test -p obs --features serde --lib -q
+# smooth and pvt take stochastic without its default features: nothing here may need serde.
+run cargo check -p smooth -p pvt --all-targets
+echo "check-features: ok" >&2
