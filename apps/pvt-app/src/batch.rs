@@ -1,5 +1,5 @@
 //! Batches of station-days (issue 10): many observation files, one independent job each, run on
-//! a rayon pool (`--jobs`), one progress bar for the whole batch, one output per input named
+//! `--jobs` threads (longest job first), one progress bar for the whole batch, one output per input named
 //! after it, and a summary table (CSV and on screen) where a failed job is a row with its error.
 
 use std::fmt::Write as _;
@@ -7,7 +7,6 @@ use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
-use rayon::prelude::*;
 
 /// The error of a batch that ran to the end with failed jobs (exit status 1: the summary has
 /// been written; usage and input errors that stop everything stay exit status 2).
@@ -83,30 +82,87 @@ pub fn jobs(inputs: &[PathBuf]) -> anyhow::Result<Vec<Job>> {
     Ok(out)
 }
 
-/// Runs `work` for every job on `threads` threads (0: one per core), in any order, returning
-/// the results in job order. One bar counts the epochs of the whole batch on a terminal; its
-/// length comes from the observation headers (first/last epoch, interval) when they tell.
+/// Runs `work` for every job on `threads` threads (0: one per core), returning the results in
+/// job order. The jobs are handed out longest first (by the size of their decoded text,
+/// estimated from the file size and its compression), each thread taking the next one when it
+/// is free: the batch then ends at most one short job after the ideal. One bar counts the
+/// epochs of the whole batch on a terminal; its length comes from the observation headers
+/// (first/last epoch, interval) when they tell.
 pub fn run_jobs<T: Send>(
     jobs: &[Job],
     threads: usize,
     work: impl Fn(&Job, &indicatif::ProgressBar) -> T + Sync,
 ) -> anyhow::Result<Vec<T>> {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .context("starting the job threads")?;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    let threads = thread_count(threads, jobs.len());
     let bar = batch_bar(jobs);
-    let results = pool.install(|| {
-        jobs.par_iter()
-            .map(|job| {
+    let order = schedule(jobs);
+    let next = AtomicUsize::new(0);
+    let slots: Vec<std::sync::Mutex<Option<T>>> =
+        jobs.iter().map(|_| std::sync::Mutex::new(None)).collect();
+    // Plain threads taking the next job from a counter: a rayon pool (scope_fifo, same order)
+    // made the 8-day batch of benches/end_to_end.rs 0.59 s instead of 0.48 s on 2 cores, its
+    // idle workers competing with the jobs' decoding threads.
+    std::thread::scope(|scope| {
+        for _ in 0..threads {
+            scope.spawn(|| loop {
+                let k = next.fetch_add(1, Ordering::Relaxed);
+                let Some(&i) = order.get(k) else { break };
+                let job = &jobs[i];
                 let r = work(job, &bar);
                 bar.set_message(format!("{} done", job.name));
-                r
-            })
-            .collect()
+                if let Ok(mut slot) = slots[i].lock() {
+                    *slot = Some(r);
+                }
+            });
+        }
     });
     bar.finish_and_clear();
-    Ok(results)
+    slots
+        .into_iter()
+        .zip(jobs)
+        .map(|(slot, job)| {
+            slot.into_inner()
+                .ok()
+                .flatten()
+                .with_context(|| format!("{}: the job did not finish", job.input.display()))
+        })
+        .collect()
+}
+
+/// Threads for `jobs` jobs with `--jobs requested` (0: one per core).
+pub fn thread_count(requested: usize, jobs: usize) -> usize {
+    match requested {
+        0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+        n => n,
+    }
+    .min(jobs.max(1))
+}
+
+/// The order [`run_jobs`] starts the jobs in: longest first.
+pub fn schedule(jobs: &[Job]) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..jobs.len()).collect();
+    order.sort_by_key(|&i| std::cmp::Reverse(estimated_work(&jobs[i].input)));
+    order
+}
+
+/// Bytes of RINEX text a file holds, roughly: its size, × 4 when gzip, × 3.3 when CRINEX
+/// (the NIST day: 2.0 MB → 16.1 MB decoded). Only the order of the jobs depends on it.
+fn estimated_work(path: &Path) -> u64 {
+    let size = std::fs::metadata(path).map_or(0, |m| m.len());
+    let name = path.to_string_lossy().to_ascii_lowercase();
+    let gz = if name.ends_with(".gz") || name.ends_with(".z") {
+        4.0
+    } else {
+        1.0
+    };
+    let stem = name.trim_end_matches(".gz").trim_end_matches(".z");
+    let crx = if stem.ends_with(".crx") || stem.ends_with('d') {
+        3.3
+    } else {
+        1.0
+    };
+    (size as f64 * gz * crx) as u64
 }
 
 fn batch_bar(jobs: &[Job]) -> indicatif::ProgressBar {

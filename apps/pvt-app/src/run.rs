@@ -157,8 +157,7 @@ impl Navigation {
         let mut files = Vec::new();
         let options = obs::nav::ReadOptions::systems(systems);
         for p in paths {
-            let reader =
-                obs::open_decompressed(p).with_context(|| format!("reading {}", p.display()))?;
+            let reader = read_ahead(p).with_context(|| format!("reading {}", p.display()))?;
             let nav = obs::nav::read_with(reader, &options)
                 .with_context(|| format!("reading {}", p.display()))?;
             if let Some(first) = nav.skipped.first() {
@@ -214,6 +213,71 @@ impl Navigation {
         with.iter()
             .min_by(|a, b| distance_s(a).total_cmp(&distance_s(b)))
             .and_then(|f| f.klobuchar)
+    }
+}
+
+/// `path` decompressed on a thread of its own, a few blocks ahead of the reader: inflating a
+/// daily navigation file (9 MB of text) is 40 % of reading it, and runs beside the parsing.
+pub fn read_ahead(path: &Path) -> std::io::Result<std::io::BufReader<ReadAhead>> {
+    use std::io::Read as _;
+    const BLOCK: usize = 256 * 1024;
+    let mut source = obs::open_decompressed(path)?;
+    let (tx, rx) = std::sync::mpsc::sync_channel::<std::io::Result<Vec<u8>>>(4);
+    std::thread::spawn(move || loop {
+        let mut block = vec![0; BLOCK];
+        let mut filled = 0;
+        // Full blocks, so that the parser is woken once per block.
+        while filled < BLOCK {
+            match source.read(&mut block[filled..]) {
+                Ok(0) => break,
+                Ok(n) => filled += n,
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(e) => {
+                    let _ = tx.send(Err(e));
+                    return;
+                }
+            }
+        }
+        block.truncate(filled);
+        let end = filled == 0;
+        if tx.send(Ok(block)).is_err() || end {
+            return;
+        }
+    });
+    Ok(std::io::BufReader::with_capacity(
+        BLOCK,
+        ReadAhead {
+            blocks: rx,
+            current: Vec::new(),
+            at: 0,
+        },
+    ))
+}
+
+/// The reading end of [`read_ahead`].
+pub struct ReadAhead {
+    blocks: std::sync::mpsc::Receiver<std::io::Result<Vec<u8>>>,
+    current: Vec<u8>,
+    at: usize,
+}
+
+impl std::io::Read for ReadAhead {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        if self.at == self.current.len() {
+            match self.blocks.recv() {
+                Ok(Ok(block)) => {
+                    self.current = block;
+                    self.at = 0;
+                }
+                Ok(Err(e)) => return Err(e),
+                // The thread ended after the empty block: end of file.
+                Err(_) => return Ok(0),
+            }
+        }
+        let n = buf.len().min(self.current.len() - self.at);
+        buf[..n].copy_from_slice(&self.current[self.at..self.at + n]);
+        self.at += n;
+        Ok(n)
     }
 }
 
@@ -364,24 +428,43 @@ pub fn resolve_truth(args: &RunArgs, header: &ObsHeader) -> anyhow::Result<Optio
 /// that decoding runs on while the navigation files are read).
 const EPOCHS_IN_FLIGHT: usize = 512;
 
-/// A reader thread: decodes the observation file while the caller computes, and hands back
-/// emptied epoch buffers for reuse.
+/// The epochs of an observation file: decoded on a thread of its own while the caller computes
+/// (emptied epoch buffers are handed back for reuse), or in the caller's thread (a batch job,
+/// whose parallelism is the other jobs).
 pub struct EpochStream {
     header: ObsHeader,
-    epochs: std::sync::mpsc::Receiver<anyhow::Result<ObsEpoch>>,
-    recycle: std::sync::mpsc::SyncSender<ObsEpoch>,
-    skipped: std::sync::Arc<std::sync::atomic::AtomicUsize>,
-    handle: Option<std::thread::JoinHandle<()>>,
+    source: Source,
+}
+
+enum Source {
+    Thread {
+        epochs: std::sync::mpsc::Receiver<anyhow::Result<ObsEpoch>>,
+        recycle: std::sync::mpsc::SyncSender<ObsEpoch>,
+        skipped: std::sync::Arc<std::sync::atomic::AtomicUsize>,
+        handle: Option<std::thread::JoinHandle<()>>,
+    },
+    Inline {
+        reader: Box<obs::ObsReader<obs::TextReader>>,
+        spare: Option<ObsEpoch>,
+        shown: String,
+        done: bool,
+    },
 }
 
 impl EpochStream {
     /// Opens `path` and starts decoding on a thread of its own.
     pub fn open(path: &Path) -> anyhow::Result<EpochStream> {
+        EpochStream::open_ahead(path, EPOCHS_IN_FLIGHT)
+    }
+
+    /// [`EpochStream::open`] with up to `in_flight` decoded epochs waiting (a batch's first
+    /// jobs decode far ahead while the navigation files are read).
+    pub fn open_ahead(path: &Path, in_flight: usize) -> anyhow::Result<EpochStream> {
         use std::sync::atomic::{AtomicUsize, Ordering};
         let mut reader = obs::open(path).with_context(|| format!("reading {}", path.display()))?;
         let header = reader.header().clone();
-        let (tx, epochs) = std::sync::mpsc::sync_channel(EPOCHS_IN_FLIGHT);
-        let (recycle, spare) = std::sync::mpsc::sync_channel::<ObsEpoch>(EPOCHS_IN_FLIGHT + 2);
+        let (tx, epochs) = std::sync::mpsc::sync_channel(in_flight.max(1));
+        let (recycle, spare) = std::sync::mpsc::sync_channel::<ObsEpoch>(in_flight.max(1) + 2);
         let skipped = std::sync::Arc::new(AtomicUsize::new(0));
         let counter = skipped.clone();
         let shown = path.display().to_string();
@@ -408,10 +491,26 @@ impl EpochStream {
         });
         Ok(EpochStream {
             header,
-            epochs,
-            recycle,
-            skipped,
-            handle: Some(handle),
+            source: Source::Thread {
+                epochs,
+                recycle,
+                skipped,
+                handle: Some(handle),
+            },
+        })
+    }
+
+    /// Opens `path` to be decoded in the caller's thread, epoch by epoch.
+    pub fn open_inline(path: &Path) -> anyhow::Result<EpochStream> {
+        let reader = obs::open(path).with_context(|| format!("reading {}", path.display()))?;
+        Ok(EpochStream {
+            header: reader.header().clone(),
+            source: Source::Inline {
+                reader: Box::new(reader),
+                spare: None,
+                shown: path.display().to_string(),
+                done: false,
+            },
         })
     }
 
@@ -422,20 +521,58 @@ impl EpochStream {
 
     /// The next epoch, `None` at the end of the file.
     pub fn next(&mut self) -> Option<anyhow::Result<ObsEpoch>> {
-        self.epochs.recv().ok()
+        match &mut self.source {
+            Source::Thread { epochs, .. } => epochs.recv().ok(),
+            Source::Inline {
+                reader,
+                spare,
+                shown,
+                done,
+            } => {
+                if *done {
+                    return None;
+                }
+                let mut epoch = spare.take().unwrap_or_default();
+                match reader.next_epoch(&mut epoch) {
+                    Ok(true) => Some(Ok(epoch)),
+                    Ok(false) => {
+                        *done = true;
+                        None
+                    }
+                    Err(e) => {
+                        *done = true;
+                        Some(Err(
+                            anyhow::Error::new(e).context(format!("reading {shown}"))
+                        ))
+                    }
+                }
+            }
+        }
     }
 
     /// Gives a processed epoch's buffers back to the reader.
-    pub fn give_back(&self, epoch: ObsEpoch) {
-        let _ = self.recycle.try_send(epoch);
+    pub fn give_back(&mut self, epoch: ObsEpoch) {
+        match &mut self.source {
+            Source::Thread { recycle, .. } => {
+                let _ = recycle.try_send(epoch);
+            }
+            Source::Inline { spare, .. } => *spare = Some(epoch),
+        }
     }
 
     /// Records the reader reported and skipped (final once `next` has returned `None`).
     pub fn skipped(&mut self) -> usize {
-        if let Some(h) = self.handle.take() {
-            let _ = h.join();
+        match &mut self.source {
+            Source::Thread {
+                skipped, handle, ..
+            } => {
+                if let Some(h) = handle.take() {
+                    let _ = h.join();
+                }
+                skipped.load(std::sync::atomic::Ordering::Relaxed)
+            }
+            Source::Inline { reader, .. } => reader.skipped().len(),
         }
-        self.skipped.load(std::sync::atomic::Ordering::Relaxed)
     }
 }
 

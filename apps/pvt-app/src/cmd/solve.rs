@@ -292,11 +292,32 @@ fn run_batch(args: &Args, weighting: Weighting, inputs: &[PathBuf]) -> anyhow::R
     let jobs = batch::jobs(inputs)?;
     batch::prepare_out_dir(out_dir)?;
     let navs = expand_inputs(&args.run.nav, FileKind::Navigation)?;
+    // The first jobs start decoding while the navigation files are read.
+    let first: Vec<usize> = batch::schedule(&jobs)
+        .into_iter()
+        .take(batch::thread_count(args.jobs, jobs.len()))
+        .collect();
+    let prefetched: Vec<std::sync::Mutex<Option<anyhow::Result<EpochStream>>>> = (0..jobs.len())
+        .map(|i| {
+            std::sync::Mutex::new(
+                first
+                    .contains(&i)
+                    .then(|| EpochStream::open_ahead(&jobs[i].input, PREFETCH_EPOCHS)),
+            )
+        })
+        .collect();
     let shared = Inputs::load(&args.run, &navs)?;
     let nav_label = format!("the {} navigation file(s)", navs.len());
     let reports = batch::run_jobs(&jobs, args.jobs, |job, bar| -> anyhow::Result<JobReport> {
         let started = std::time::Instant::now();
-        let stream = EpochStream::open(&job.input)?;
+        let early = jobs
+            .iter()
+            .position(|j| std::ptr::eq(j, job))
+            .and_then(|i| prefetched[i].lock().ok().and_then(|mut s| s.take()));
+        let stream = match early {
+            Some(s) => s?,
+            None => EpochStream::open_inline(&job.input)?,
+        };
         let mut run = args.run.clone();
         run.obs = vec![job.input.clone()];
         let mut notes = Vec::new();
@@ -369,6 +390,11 @@ fn run_batch(args: &Args, weighting: Weighting, inputs: &[PathBuf]) -> anyhow::R
     }
     Ok(())
 }
+
+/// Epochs the first jobs of a batch may decode ahead while the navigation files are read (a
+/// bound on memory: ~5 KB an epoch of 60 satellites; the NIST day decodes ~1 500 epochs in that
+/// time). The later jobs decode in their own thread, epoch by epoch.
+const PREFETCH_EPOCHS: usize = 2048;
 
 /// Why a station CSV has no truth for the file of `header` (`None`: it has one).
 fn missing_truth(rows: &[crate::truth::StationRow], header: &obs::ObsHeader) -> Option<String> {

@@ -237,10 +237,24 @@ pub fn read_with<R: BufRead>(reader: R, options: &ReadOptions) -> Result<NavFile
     body.file_system = body.nav.header.system;
     let mut pending: Vec<String> = Vec::new();
     let mut pending_line = 0u64;
+    // Inside a record of a constellation not asked for: its lines are dropped unread.
+    let mut skipping = false;
     loop {
-        let line = match lines.next_line() {
-            Ok(Some(line)) => line,
-            Ok(None) => break,
+        let line = match lines.next_raw() {
+            Ok(true) => {
+                if skipping {
+                    let raw = &lines.buf;
+                    let label = std::str::from_utf8(raw.get(60..).unwrap_or(&[]))
+                        .map(|l| l.get(..20).unwrap_or(l).trim())
+                        .unwrap_or("");
+                    if !body.starts_record_bytes(raw) && !is_known_header_label(label) {
+                        continue;
+                    }
+                    skipping = false;
+                }
+                lines.text()
+            }
+            Ok(false) => break,
             // A stream that fails in the body (cut or corrupt gzip): keep what was read, report
             // the tail as skipped after the last good line.
             Err(Error::Parse(p)) => {
@@ -281,6 +295,15 @@ pub fn read_with<R: BufRead>(reader: R, options: &ReadOptions) -> Result<NavFile
         if body.starts_record(&line) {
             body.flush(&mut pending, pending_line);
             pending_line = number;
+            if let Some(system) = body.unrequested_system(&line) {
+                *body
+                    .nav
+                    .ignored
+                    .entry(format!("not requested {}", system.letter()))
+                    .or_insert(0) += 1;
+                skipping = true;
+                continue;
+            }
         } else if pending.len() >= MAX_RECORD_LINES {
             // A record that does not end (garbage, or a body of another format): reported once,
             // and the lines up to the next record are counted, not kept.
@@ -363,7 +386,10 @@ fn dedup_key(e: &Ephemeris) -> DedupKey {
 
 impl Body {
     fn starts_record(&self, line: &str) -> bool {
-        let b = line.as_bytes();
+        self.starts_record_bytes(line.as_bytes())
+    }
+
+    fn starts_record_bytes(&self, b: &[u8]) -> bool {
         if self.version >= 400 {
             b.first() == Some(&b'>')
         } else if self.version >= 300 {
@@ -483,29 +509,42 @@ impl<R: BufRead> Lines<R> {
     /// The next line; a failing stream is a [`ParseErrorKind::Stream`] error naming the last line
     /// read.
     fn next_line(&mut self) -> Result<Option<String>, Error> {
+        Ok(if self.next_raw()? {
+            Some(self.text())
+        } else {
+            None
+        })
+    }
+
+    /// The next line into `buf`, without its line end; `false` at the end of the stream.
+    fn next_raw(&mut self) -> Result<bool, Error> {
         self.buf.clear();
         let n = self
             .reader
             .read_until(b'\n', &mut self.buf)
             .map_err(|e| ParseError::new(self.number, ParseErrorKind::Stream(e.to_string())))?;
         if n == 0 {
-            return Ok(None);
+            return Ok(false);
         }
         self.number += 1;
         while matches!(self.buf.last(), Some(b'\n' | b'\r')) {
             self.buf.pop();
         }
+        Ok(true)
+    }
+
+    /// The line in `buf` as text.
+    fn text(&self) -> String {
         // Navigation files are ASCII: copied as they are (a vectorised check), other bytes
         // shown as `?` (the fixed columns stay where they are).
-        let s = match std::str::from_utf8(&self.buf) {
+        match std::str::from_utf8(&self.buf) {
             Ok(text) if self.buf.is_ascii() => text.to_owned(),
             _ => self
                 .buf
                 .iter()
                 .map(|&b| if b.is_ascii() { char::from(b) } else { '?' })
                 .collect(),
-        };
-        Ok(Some(s))
+        }
     }
 }
 
