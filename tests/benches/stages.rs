@@ -253,12 +253,10 @@ fn bench(c: &mut Criterion) {
             let mut acc = 0.0;
             for s in &smooth_inputs {
                 let los = filters.entry(s.sat).or_insert_with(|| {
-                    let cfg = SmootherConfig {
-                        variant: Variant::IonoFree,
-                        pair: pairs.get(&s.sat.system).copied().flatten(),
-                        hatch: smooth::HatchConfig::new(100.0, Some(30.0)).unwrap_or_default(),
-                        ..SmootherConfig::default()
-                    };
+                    let mut cfg = SmootherConfig::default();
+                    cfg.variant = Variant::IonoFree;
+                    cfg.pair = pairs.get(&s.sat.system).copied().flatten();
+                    cfg.hatch = smooth::HatchConfig::new(100.0, Some(30.0)).unwrap_or_default();
                     LineOfSight::new(cfg).expect("valid config")
                 });
                 if let Ok(out) = los.update(s.t_ns, &s.obs, s.elevation_rad, &model) {

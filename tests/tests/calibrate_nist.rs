@@ -178,10 +178,8 @@ fn every_loss_of_lock_flag_starts_an_arc_and_slip_splits_stay_few() {
 #[test]
 fn accumulator_matches_a_brute_force_recomputation_on_real_arcs() {
     let (out, _) = nist_arcs(&broadcast(), false);
-    let config = CalibrationConfig {
-        smoothing_s: 300.0,
-        ..CalibrationConfig::new(30.0)
-    };
+    let mut config = CalibrationConfig::new(30.0);
+    config.smoothing_s = 300.0;
     let mut acc = CalibrationAccumulator::new(config).expect("valid config");
     let gps: Vec<&CmcArc> = out
         .arcs

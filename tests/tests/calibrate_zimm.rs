@@ -44,10 +44,8 @@ fn zimm_arcs() -> Vec<CmcArc> {
 fn zimm_rinex2_calibration_follows_young_filters() {
     let arcs = zimm_arcs();
     assert!(arcs.iter().all(|a| a.key.signals == "C1C+C2W"));
-    let config = CalibrationConfig {
-        smoothing_s: SMOOTHING_S,
-        ..CalibrationConfig::new(INTERVAL_S)
-    };
+    let mut config = CalibrationConfig::new(INTERVAL_S);
+    config.smoothing_s = SMOOTHING_S;
     let mut acc = CalibrationAccumulator::new(config).expect("valid config");
     let mut used = Vec::new();
     for a in &arcs {

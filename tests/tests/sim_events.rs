@@ -29,17 +29,15 @@ fn every_slip_and_long_gap_restarts_the_filter_and_nothing_else_does() {
         let store = sim.store().clone();
         let header = sim.header().clone();
         // Exact simulated orbits and troposphere: no σ_SIS or troposphere residual; mask 0°.
-        let config = EngineConfig {
-            elevation_mask_deg: 0.0,
-            sis: SisSigma::new([0.0; 7]),
-            tropo_zenith_sigma_m: 0.0,
-            iono_residual_share: 0.0,
-            ..EngineConfig::new(
-                vec![Constellation::Gps, Constellation::Galileo],
-                Combination::IonoFree,
-                Weighting::Propagated,
-            )
-        };
+        let mut config = EngineConfig::new(
+            vec![Constellation::Gps, Constellation::Galileo],
+            Combination::IonoFree,
+            Weighting::Propagated,
+        );
+        config.elevation_mask_deg = 0.0;
+        config.sis = SisSigma::new([0.0; 7]);
+        config.tropo_zenith_sigma_m = 0.0;
+        config.iono_residual_share = 0.0;
         let mut engine = Engine::new(&header, &store, &table, config).expect("engine");
         // Expected restarts: (sat, epoch) -> why.
         let mut expected: BTreeMap<(Sat, Epoch), &str> = BTreeMap::new();

@@ -168,12 +168,10 @@ fn smoothed_range_error_matches_propagated_sigma() {
         }
         for (sat, samples) in &arcs {
             let model = &models[&sat.system];
-            let config = SmootherConfig {
-                variant: Variant::IonoFree,
-                pair: Some(pair_of(sat.system)),
-                hatch: HatchConfig::new(100.0, Some(1.0)).expect("valid T"),
-                ..SmootherConfig::default()
-            };
+            let mut config = SmootherConfig::default();
+            config.variant = Variant::IonoFree;
+            config.pair = Some(pair_of(sat.system));
+            config.hatch = HatchConfig::new(100.0, Some(1.0)).expect("valid T");
             for start in (0..samples.len()).step_by(START_EVERY) {
                 let mut los = LineOfSight::new(config).expect("valid filter");
                 for s in &samples[start..(start + RUN_EPOCHS).min(samples.len())] {
@@ -229,21 +227,16 @@ fn position_error_normalised_by_formal_sigma_is_unit() {
         let header = sim.header().clone();
         // Exact simulated orbits and troposphere: no σ_SIS or troposphere residual; mask 0°,
         // fault detection off (the statistics must see every epoch).
-        let engine_config = EngineConfig {
-            elevation_mask_deg: 0.0,
-            sis: SisSigma::new([0.0; 7]),
-            tropo_zenith_sigma_m: 0.0,
-            iono_residual_share: 0.0,
-            solver: pvt::SolverConfig {
-                p_false_alarm: None,
-                ..pvt::SolverConfig::default()
-            },
-            ..EngineConfig::new(
-                vec![Constellation::Gps, Constellation::Galileo],
-                Combination::IonoFree,
-                Weighting::Propagated,
-            )
-        };
+        let mut engine_config = EngineConfig::new(
+            vec![Constellation::Gps, Constellation::Galileo],
+            Combination::IonoFree,
+            Weighting::Propagated,
+        );
+        engine_config.elevation_mask_deg = 0.0;
+        engine_config.sis = SisSigma::new([0.0; 7]);
+        engine_config.tropo_zenith_sigma_m = 0.0;
+        engine_config.iono_residual_share = 0.0;
+        engine_config.solver.p_false_alarm = None;
         let mut engine =
             Engine::new(&header, &store, &table, engine_config).expect("engine builds");
         let station = pvt::geodesy::ecef_to_geodetic(c.station_ecef_m);

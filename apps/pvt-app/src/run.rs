@@ -373,24 +373,25 @@ pub fn engine_config(
     if !(args.pfa.is_finite() && (0.0..0.5).contains(&args.pfa)) {
         bail!("--pfa must be within [0, 0.5), got {}", args.pfa);
     }
-    Ok(EngineConfig {
-        systems: parse_systems(&args.systems)?,
-        combination: parse_combination(&args.combination)?,
+    let mut config = EngineConfig::new(
+        parse_systems(&args.systems)?,
+        parse_combination(&args.combination)?,
         weighting,
-        smoothing_s: args.smoothing_s,
-        elevation_mask_deg: args.elevation_mask_deg,
-        sis,
-        tropo_zenith_sigma_m: args.tropo_zenith_sigma_m,
-        iono_residual_share: args.iono_residual_share,
-        solver: SolverConfig {
-            k_h: args.k_h,
-            k_v: args.k_v,
-            p_false_alarm: (args.pfa > 0.0).then_some(args.pfa),
-            exclude: true,
-        },
-        signal_override,
-        klobuchar,
-    })
+    );
+    config.smoothing_s = args.smoothing_s;
+    config.elevation_mask_deg = args.elevation_mask_deg;
+    config.sis = sis;
+    config.tropo_zenith_sigma_m = args.tropo_zenith_sigma_m;
+    config.iono_residual_share = args.iono_residual_share;
+    let mut solver = SolverConfig::default();
+    solver.k_h = args.k_h;
+    solver.k_v = args.k_v;
+    solver.p_false_alarm = (args.pfa > 0.0).then_some(args.pfa);
+    solver.exclude = true;
+    config.solver = solver;
+    config.signal_override = signal_override;
+    config.klobuchar = klobuchar;
+    Ok(config)
 }
 
 /// The truth at the antenna reference point, from `--truth` or `--truth-csv`.

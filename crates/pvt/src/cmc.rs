@@ -178,16 +178,12 @@ impl<'a> CmcArcs<'a> {
                 Combination::DivergenceFree => Variant::DivergenceFree,
                 Combination::Single => Variant::SingleFrequency,
             };
-            smoother.insert(
-                system,
-                SmootherConfig {
-                    variant,
-                    pair: plan.frequency_pair(),
-                    hatch,
-                    slips: config.slips,
-                    ..SmootherConfig::default()
-                },
-            );
+            let mut smoother_config = SmootherConfig::default();
+            smoother_config.variant = variant;
+            smoother_config.pair = plan.frequency_pair();
+            smoother_config.hatch = hatch;
+            smoother_config.slips = config.slips;
+            smoother.insert(system, smoother_config);
             plans.insert(system, plan);
         }
         let station_ecef_m = station_ecef_m.or(header

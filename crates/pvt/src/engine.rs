@@ -160,8 +160,10 @@ impl SisSigma {
     }
 }
 
-/// Settings of a positioning run.
+/// Settings of a positioning run. `#[non_exhaustive]`: start from [`EngineConfig::new`] and
+/// assign the fields to change.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct EngineConfig {
     /// Constellations used.
     pub systems: Vec<Constellation>,
@@ -397,8 +399,9 @@ impl EpochStatus {
     }
 }
 
-/// What happened to one line of sight at one epoch.
+/// What happened to one line of sight at one epoch. Built by the [`Engine`]: read its fields.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct LosReport {
     /// The satellite.
     pub sat: Sat,
@@ -424,8 +427,9 @@ pub struct LosReport {
     pub reset: bool,
 }
 
-/// The result of one epoch.
+/// The result of one epoch. Built by the [`Engine`]: read its fields.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct EpochResult {
     /// Receive time (the file's time system).
     pub time: Epoch,
@@ -590,20 +594,16 @@ impl<'a> Engine<'a> {
             let los = match self.los.get_mut(&so.sat) {
                 Some(l) => l,
                 None => {
-                    let cfg = SmootherConfig {
-                        variant: match plan.combination {
-                            Combination::IonoFree => Variant::IonoFree,
-                            Combination::DivergenceFree => Variant::DivergenceFree,
-                            Combination::Single => Variant::SingleFrequency,
-                        },
-                        pair: plan.pair,
-                        hatch: smooth::HatchConfig::new(
-                            self.config.smoothing_s,
-                            Some(self.nominal_dt_s),
-                        )
-                        .unwrap_or_default(),
-                        ..SmootherConfig::default()
+                    let mut cfg = SmootherConfig::default();
+                    cfg.variant = match plan.combination {
+                        Combination::IonoFree => Variant::IonoFree,
+                        Combination::DivergenceFree => Variant::DivergenceFree,
+                        Combination::Single => Variant::SingleFrequency,
                     };
+                    cfg.pair = plan.pair;
+                    cfg.hatch =
+                        smooth::HatchConfig::new(self.config.smoothing_s, Some(self.nominal_dt_s))
+                            .unwrap_or_default();
                     let Ok(filter) = LineOfSight::new(cfg) else {
                         continue;
                     };

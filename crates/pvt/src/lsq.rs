@@ -42,8 +42,10 @@ impl Delays for NoDelays {
     }
 }
 
-/// Settings of the solver and its integrity outputs.
+/// Settings of the solver and its integrity outputs. `#[non_exhaustive]`: start from
+/// `SolverConfig::default()` and assign the fields to change.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct SolverConfig {
     /// Horizontal protection-level factor (6.0 precision approach, 6.18 en route).
     pub k_h: f64,
@@ -56,6 +58,7 @@ pub struct SolverConfig {
 }
 
 impl Default for SolverConfig {
+    /// K_H = 6.0, K_V = 5.33, P_FA = 1e-5, exclusion of one faulty line on.
     fn default() -> Self {
         SolverConfig {
             k_h: 6.0,

@@ -37,11 +37,9 @@ fn update_per_los(c: &mut Criterion) {
         ("update_per_los", Form::Simplified),
         ("update_per_los_exact", Form::Exact),
     ] {
-        let config = SmootherConfig {
-            form,
-            sigma_phase_m: 0.003,
-            ..SmootherConfig::default()
-        };
+        let mut config = SmootherConfig::default();
+        config.form = form;
+        config.sigma_phase_m = 0.003;
         let mut los = LineOfSight::new(config).expect("valid");
         let mut i = 0usize;
         g.bench_function(name, |b| {

@@ -88,11 +88,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         (5.0, ModelParams::new(1.2, 0.9, 30.0, 0.1)?),
         (60.0, ModelParams::new(0.3, 0.2, 120.0, 0.05)?),
     ])?;
-    let exact = SmootherConfig {
-        form: Form::Exact,
-        sigma_phase_m: 0.003,
-        ..SmootherConfig::default()
-    };
+    let mut exact = SmootherConfig::default();
+    exact.form = Form::Exact;
+    exact.sigma_phase_m = 0.003;
     day(
         "simplified, constant model",
         SmootherConfig::default(),

@@ -39,8 +39,10 @@ pub enum ResetReason {
 }
 
 /// Thresholds of the reset rules. Plain values; checked by [`SlipConfig::validate`] (called by
-/// [`crate::LineOfSight::new`]).
+/// [`crate::LineOfSight::new`]). `#[non_exhaustive]`: start from `SlipConfig::default()` and
+/// assign the fields to change.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct SlipConfig {
     /// Largest gap between epochs that does not reset (s). Default 40 s: passes 30 s data with
     /// no epoch missing, resets on a missing 30 s epoch (60 s), and at 1 Hz bridges short

@@ -32,8 +32,10 @@ impl Variant {
 
 /// Configuration of a [`LineOfSight`]. `Default`: single frequency without a frequency pair,
 /// T = 100 s with the interval from the data, the [`SlipConfig`] defaults, simplified form,
-/// σ_Φ = 0.
+/// σ_Φ = 0. `#[non_exhaustive]`: start from `SmootherConfig::default()` and assign the fields
+/// to change.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[non_exhaustive]
 pub struct SmootherConfig {
     /// The filter variant.
     pub variant: Variant,

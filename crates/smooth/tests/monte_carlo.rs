@@ -38,12 +38,10 @@ fn elevation_rad(t_s: f64) -> f64 {
 /// Returns per epoch (propagated σ, Monte Carlo σ, reset reason) and the worst relative deviation.
 fn run(sc: &Scenario) -> (Vec<(f64, f64, Option<ResetReason>)>, f64) {
     let n = sc.t_s.len();
-    let config = SmootherConfig {
-        hatch: HatchConfig::new(sc.smoothing_s, None).expect("valid T"),
-        form: sc.form,
-        sigma_phase_m: sc.sigma_phase_m,
-        ..SmootherConfig::default()
-    };
+    let mut config = SmootherConfig::default();
+    config.hatch = HatchConfig::new(sc.smoothing_s, None).expect("valid T");
+    config.form = sc.form;
+    config.sigma_phase_m = sc.sigma_phase_m;
     let p: Vec<ModelParams> = sc
         .t_s
         .iter()

@@ -89,12 +89,10 @@ proptest! {
     ) {
         let pair = FrequencyPair::GPS_L1_L2;
         let g = pair.gamma();
-        let config = SmootherConfig {
-            variant,
-            pair: Some(pair),
-            hatch: HatchConfig::new(smoothing_s, None).expect("valid T"),
-            ..SmootherConfig::default()
-        };
+        let mut config = SmootherConfig::default();
+        config.variant = variant;
+        config.pair = Some(pair);
+        config.hatch = HatchConfig::new(smoothing_s, None).expect("valid T");
         let model = ModelParams::new(0.5, 0.3, 60.0, 0.1).expect("valid");
         let mut los = LineOfSight::new(config).expect("valid configuration");
         let (mut t, mut n1, mut n2) = (0i64, 3.7, -11.2);
@@ -133,10 +131,8 @@ proptest! {
         steps in prop::collection::vec((prop::bool::weighted(0.03), prop_oneof![9 => Just(1i64), 1 => 2i64..60]), 1..400),
     ) {
         // With code-carrier divergence R̂ is biased by the filter; a constant code bias adds to it.
-        let config = SmootherConfig {
-            hatch: HatchConfig::new(smoothing_s, None).expect("valid T"),
-            ..SmootherConfig::default()
-        };
+        let mut config = SmootherConfig::default();
+        config.hatch = HatchConfig::new(smoothing_s, None).expect("valid T");
         let model = ModelParams::new(0.5, 0.3, 60.0, 0.1).expect("valid");
         let mut with_bias = LineOfSight::new(config).expect("valid");
         let mut without = LineOfSight::new(config).expect("valid");

@@ -16,11 +16,10 @@ fn model() -> ModelParams {
 }
 
 fn dual_config() -> SmootherConfig {
-    SmootherConfig {
-        variant: Variant::DivergenceFree,
-        pair: Some(FrequencyPair::GPS_L1_L2),
-        ..SmootherConfig::default()
-    }
+    let mut config = SmootherConfig::default();
+    config.variant = Variant::DivergenceFree;
+    config.pair = Some(FrequencyPair::GPS_L1_L2);
+    config
 }
 
 /// Dual-frequency observations at 30 s with a fast ionosphere (geometry-free first difference
@@ -185,20 +184,16 @@ fn bad_input_is_a_typed_error_and_leaves_the_state() {
     ));
     assert_eq!(los.update(11 * NS, &o, 0.5, &m).expect("continues").k, 2);
 
-    let iono_free = SmootherConfig {
-        variant: Variant::IonoFree,
-        pair: Some(FrequencyPair::GPS_L1_L2),
-        ..SmootherConfig::default()
-    };
+    let mut iono_free = SmootherConfig::default();
+    iono_free.variant = Variant::IonoFree;
+    iono_free.pair = Some(FrequencyPair::GPS_L1_L2);
     let mut los = LineOfSight::new(iono_free).expect("valid");
     assert!(matches!(
         los.update(0, &o, 0.5, &m),
         Err(Error::MissingObservable { what: "code2_m" })
     ));
-    let no_pair = SmootherConfig {
-        variant: Variant::DivergenceFree,
-        ..SmootherConfig::default()
-    };
+    let mut no_pair = SmootherConfig::default();
+    no_pair.variant = Variant::DivergenceFree;
     assert!(matches!(
         LineOfSight::new(no_pair),
         Err(Error::MissingFrequencyPair { .. })
@@ -206,10 +201,8 @@ fn bad_input_is_a_typed_error_and_leaves_the_state() {
     let mut bad = SmootherConfig::default();
     bad.slips.max_gap_s = -1.0;
     assert!(LineOfSight::new(bad).is_err());
-    bad = SmootherConfig {
-        sigma_phase_m: -0.1,
-        ..SmootherConfig::default()
-    };
+    bad = SmootherConfig::default();
+    bad.sigma_phase_m = -0.1;
     assert!(LineOfSight::new(bad).is_err());
 
     // Extreme times: no overflow panic, a gap reset, finite outputs.

@@ -51,12 +51,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         ),
     ];
     // Bins of 15° from 15° (the three without data are simply absent from the table).
-    let config = CalibrationConfig {
-        bin_deg: 15.0,
-        min_elevation_deg: 15.0,
-        noise_floor_m: NOISE_FLOOR_M,
-        ..CalibrationConfig::new(DT_S)
-    };
+    let mut config = CalibrationConfig::new(DT_S);
+    config.bin_deg = 15.0;
+    config.min_elevation_deg = 15.0;
+    config.noise_floor_m = NOISE_FLOOR_M;
     let key = ModelKey::new('G', "C1C+C2W", Combination::IonoFree);
     let mut acc = CalibrationAccumulator::new(config)?;
 

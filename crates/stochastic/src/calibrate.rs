@@ -144,7 +144,9 @@ pub fn for_each_restarted_smoothing(
 }
 
 /// Settings of a calibration. Plain values; [`CalibrationConfig::new`] gives the defaults.
+/// `#[non_exhaustive]`: start from `new` and assign the fields to change.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct CalibrationConfig {
     /// Epoch spacing of the data (s): lags are 1, 2, 4, ... times this, and the table is
     /// stated valid for it.

@@ -33,7 +33,10 @@
 //! use rand_distr::StandardNormal;
 //! use stochastic::*;
 //!
-//! let config = CalibrationConfig { bin_deg: 10.0, min_elevation_deg: 40.0, noise_floor_m: 0.0, ..CalibrationConfig::new(1.0) };
+//! let mut config = CalibrationConfig::new(1.0);
+//! config.bin_deg = 10.0;
+//! config.min_elevation_deg = 40.0;
+//! config.noise_floor_m = 0.0;
 //! let key = ModelKey::new('G', "C1C+C2W", Combination::IonoFree);
 //! let mut acc = CalibrationAccumulator::new(config)?;
 //! let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);

@@ -85,11 +85,9 @@ fn calibrate_simulated(
     arcs: usize,
     len: usize,
 ) -> stochastic::Calibration {
-    let config = CalibrationConfig {
-        bin_deg: 15.0,
-        noise_floor_m: NOISE_FLOOR_M,
-        ..CalibrationConfig::new(dt_s)
-    };
+    let mut config = CalibrationConfig::new(dt_s);
+    config.bin_deg = 15.0;
+    config.noise_floor_m = NOISE_FLOOR_M;
     let key = ModelKey::new('G', "C1C+C2W", Combination::IonoFree);
     let mut acc = CalibrationAccumulator::new(config).expect("valid config");
     simulate(&mut acc, &key, bins, arcs, len, dt_s, 0x5eed ^ dt_s as u64);
@@ -194,10 +192,8 @@ fn calibrated_table_survives_json() {
 fn acf_falling_faster_than_an_exponential_is_flagged_not_diverged() {
     // y_k = (n_k + n_{k-1})/sqrt(2): R(dt) = R(0)/2, R(2 dt) = 0. No exponential does that.
     let dt_s = 30.0;
-    let config = CalibrationConfig {
-        bin_deg: 15.0,
-        ..CalibrationConfig::new(dt_s)
-    };
+    let mut config = CalibrationConfig::new(dt_s);
+    config.bin_deg = 15.0;
     let key = ModelKey::new('E', "C1C+C5Q", Combination::IonoFree);
     let mut acc = CalibrationAccumulator::new(config).expect("valid config");
     let mut rng = ChaCha8Rng::seed_from_u64(42);
@@ -259,11 +255,9 @@ fn recovers_parameters_on_sweeping_passes_at_30_s() {
         )
         .expect("valid truth")
     };
-    let config = CalibrationConfig {
-        bin_deg: 15.0,
-        noise_floor_m: NOISE_FLOOR_M,
-        ..CalibrationConfig::new(dt_s)
-    };
+    let mut config = CalibrationConfig::new(dt_s);
+    config.bin_deg = 15.0;
+    config.noise_floor_m = NOISE_FLOOR_M;
     let key = ModelKey::new('G', "C1C+C2W", Combination::IonoFree);
     let mut acc = CalibrationAccumulator::new(config).expect("valid config");
     let mut rng = ChaCha8Rng::seed_from_u64(7);

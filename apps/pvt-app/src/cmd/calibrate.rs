@@ -191,15 +191,13 @@ fn calibrate_files(
         bail!("no observation file given");
     };
 
-    let config = CalibrationConfig {
-        bin_deg: args.bin_deg,
-        min_elevation_deg: args.elevation_mask_deg,
-        max_lag_s: args.max_lag_s.max(interval_s),
-        noise_floor_m: args.noise_floor_m,
-        min_arc_s: args.min_arc_s,
-        smoothing_s: args.smoothing_s,
-        ..CalibrationConfig::new(interval_s)
-    };
+    let mut config = CalibrationConfig::new(interval_s);
+    config.bin_deg = args.bin_deg;
+    config.min_elevation_deg = args.elevation_mask_deg;
+    config.max_lag_s = args.max_lag_s.max(interval_s);
+    config.noise_floor_m = args.noise_floor_m;
+    config.min_arc_s = args.min_arc_s;
+    config.smoothing_s = args.smoothing_s;
     let mut acc = CalibrationAccumulator::new(config).context("calibration settings")?;
     let mut used = Vec::with_capacity(arcs.len());
     let mut per_key: BTreeMap<ModelKey, (u64, u64)> = BTreeMap::new();

@@ -201,10 +201,8 @@ fn normalised_table(
     dt_s: f64,
 ) -> anyhow::Result<Vec<NormalisedCell>> {
     let hatch = smooth::HatchConfig::new(smoothing_s, Some(dt_s)).context("smoothing settings")?;
-    let config = smooth::SmootherConfig {
-        hatch,
-        ..smooth::SmootherConfig::default()
-    };
+    let mut config = smooth::SmootherConfig::default();
+    config.hatch = hatch;
     let mut cells: BTreeMap<(i64, usize), (usize, f64, f64)> = BTreeMap::new();
     for (sat, series) in truth {
         let Some(label) = signals

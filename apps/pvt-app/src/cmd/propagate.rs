@@ -11,8 +11,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use smooth::{
-    hatch_weight, Form, HatchConfig, LineOfSight, Observation, Propagator, SlipConfig,
-    SmootherConfig,
+    hatch_weight, Form, HatchConfig, LineOfSight, Observation, Propagator, SmootherConfig,
 };
 use stochastic::ModelParams;
 
@@ -106,21 +105,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if args.monte_carlo == Some(0) {
         bail!("--monte-carlo needs at least one run");
     }
-    let config = SmootherConfig {
-        hatch: HatchConfig::new(args.smoothing_s, Some(args.dt_s)).context("--smoothing-s")?,
-        form: match args.form {
-            FormArg::Simplified => Form::Simplified,
-            FormArg::Exact => Form::Exact,
-        },
-        sigma_phase_m: args.sigma_phase_m,
-        // Only the requested resets: no gap or code-carrier test on simulated data.
-        slips: SlipConfig {
-            max_gap_s: f64::MAX,
-            cmc_threshold_m: f64::MAX,
-            ..SlipConfig::default()
-        },
-        ..SmootherConfig::default()
+    let mut config = SmootherConfig::default();
+    config.hatch = HatchConfig::new(args.smoothing_s, Some(args.dt_s)).context("--smoothing-s")?;
+    config.form = match args.form {
+        FormArg::Simplified => Form::Simplified,
+        FormArg::Exact => Form::Exact,
     };
+    config.sigma_phase_m = args.sigma_phase_m;
+    // Only the requested resets: no gap or code-carrier test on simulated data.
+    config.slips.max_gap_s = f64::MAX;
+    config.slips.cmc_threshold_m = f64::MAX;
     LineOfSight::new(config).context("--sigma-phase-m")?;
     let mut reset = vec![false; args.epochs];
     for &i in &args.reset_at {

@@ -188,16 +188,15 @@ pub fn write_scenario(
         cal.minute,
         cal.nanos_of_minute / 1_000_000_000
     );
-    let nav_config = NavWriterConfig {
-        system: None,
-        program: ["pvt-app simulate".into(), "pvt".into(), date],
-        comments: vec![
-            format!("simulated broadcast ephemerides, seed {}", config.seed),
-            "GPS-like 24 sats a=26560 km i=55; Galileo-like 24 sats".into(),
-            "a=29600 km i=56; healthy, zero group delays".into(),
-        ],
-        leap_seconds: Some(18),
-    };
+    let mut nav_config = NavWriterConfig::default();
+    nav_config.system = None;
+    nav_config.program = ["pvt-app simulate".into(), "pvt".into(), date];
+    nav_config.comments = vec![
+        format!("simulated broadcast ephemerides, seed {}", config.seed),
+        "GPS-like 24 sats a=26560 km i=55; Galileo-like 24 sats".into(),
+        "a=29600 km i=56; healthy, zero group delays".into(),
+    ];
+    nav_config.leap_seconds = Some(18);
     let mut nav = NavWriter::new(nav_file, &nav_config).map_err(io(&nav_path))?;
     for e in sim.ephemerides() {
         nav.write_ephemeris(e).map_err(io(&nav_path))?;

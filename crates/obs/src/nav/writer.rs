@@ -24,8 +24,11 @@ use crate::nav::Ephemeris;
 use crate::time::NS_PER_S;
 use crate::{Constellation, Epoch};
 
-/// What goes into the header of a written navigation file.
+/// What goes into the header of a written navigation file. `Default`: a mixed file, empty
+/// program fields, no comments, leap seconds unknown. `#[non_exhaustive]`: start from
+/// `NavWriterConfig::default()` and assign the fields to change.
 #[derive(Debug, Clone, PartialEq, Default)]
+#[non_exhaustive]
 pub struct NavWriterConfig {
     /// The file's constellation; `None` writes a mixed (`M`) file.
     pub system: Option<Constellation>,
