@@ -307,6 +307,10 @@ fn run_batch(args: &Args, weighting: Weighting, inputs: &[PathBuf]) -> anyhow::R
         })
         .collect();
     let shared = Inputs::load(&args.run, &navs)?;
+    // With a job per core the jobs are the parallelism and each decodes in its own thread;
+    // with fewer (--jobs 1) each job decodes on a thread beside its computation.
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let inline = batch::thread_count(args.jobs, jobs.len()) >= cores;
     let nav_label = format!("the {} navigation file(s)", navs.len());
     let reports = batch::run_jobs(&jobs, args.jobs, |job, bar| -> anyhow::Result<JobReport> {
         let started = std::time::Instant::now();
@@ -316,7 +320,8 @@ fn run_batch(args: &Args, weighting: Weighting, inputs: &[PathBuf]) -> anyhow::R
             .and_then(|i| prefetched[i].lock().ok().and_then(|mut s| s.take()));
         let stream = match early {
             Some(s) => s?,
-            None => EpochStream::open_inline(&job.input)?,
+            None if inline => EpochStream::open_inline(&job.input)?,
+            None => EpochStream::open(&job.input)?,
         };
         let mut run = args.run.clone();
         run.obs = vec![job.input.clone()];
