@@ -192,13 +192,45 @@ impl EphemerisStore {
             let msg_rank = u8::from(wanted.is_none() && k.message == NavMessage::GalFnav);
             (msg_rank, age_ns, std::cmp::Reverse(k.transmission_ns))
         };
+        // The minimum of (score, index) over the usable keys, visited nearest reference time
+        // first (outward from t on both sides): once an I/NAV-ranked best is found, keys further
+        // away can only score worse, so the walk stops there. Equal to a full scan's first
+        // minimum (tests/tests/orbits_merge.rs compares the two over two merged days).
         let best = |healthy_only: bool| {
-            keys.iter()
-                .enumerate()
-                .filter(|(_, k)| usable(k))
-                .filter(|(_, k)| !healthy_only || k.healthy)
-                .min_by_key(|(_, k)| score(k))
-                .map(|(i, _)| &list[i])
+            let p = keys.partition_point(|k| k.reference_ns < t_ns);
+            let (mut left, mut right) = (p, p);
+            let mut best: Option<((u8, u64, std::cmp::Reverse<i64>), usize)> = None;
+            loop {
+                let left_age = (left > 0).then(|| t_ns.abs_diff(keys[left - 1].reference_ns));
+                let right_age = keys.get(right).map(|k| t_ns.abs_diff(k.reference_ns));
+                let (i, age_ns) = match (left_age, right_age) {
+                    (None, None) => break,
+                    (Some(a), Some(b)) if a <= b => {
+                        left -= 1;
+                        (left, a)
+                    }
+                    (Some(a), None) => {
+                        left -= 1;
+                        (left, a)
+                    }
+                    (_, Some(b)) => {
+                        right += 1;
+                        (right - 1, b)
+                    }
+                };
+                if best.is_some_and(|(s, _)| s.0 == 0 && age_ns > s.1) {
+                    break;
+                }
+                let k = &keys[i];
+                if !usable(k) || (healthy_only && !k.healthy) {
+                    continue;
+                }
+                let candidate = (score(k), i);
+                if best.map_or(true, |b| candidate < b) {
+                    best = Some(candidate);
+                }
+            }
+            best.map(|(_, i)| &list[i])
         };
         best(true)
             .or_else(|| {
