@@ -288,6 +288,42 @@ pub fn day_of_year(t: obs::Epoch) -> String {
     format!("{:04}-{doy:03}", c.year)
 }
 
+/// Ends a batch: `summary.csv` in `dir`, the table and each failure on screen, a closing count
+/// (`done` names what the good jobs made), and [`JobsFailed`] when any job failed.
+pub fn finish<T>(
+    dir: &Path,
+    jobs: &[Job],
+    reports: &[anyhow::Result<T>],
+    table: &Table,
+    done: &str,
+) -> anyhow::Result<()> {
+    let summary = dir.join("summary.csv");
+    crate::output::write_atomically(&summary, table.csv().as_bytes())?;
+    print!("{}", table.text());
+    let mut failed = 0;
+    for (job, report) in jobs.iter().zip(reports) {
+        if let Err(e) = report {
+            println!("failed: {}: {e:#}", job.input.display());
+            failed += 1;
+        }
+    }
+    println!(
+        "{} jobs, {} {done}, {failed} failed; summary {}",
+        jobs.len(),
+        jobs.len() - failed,
+        summary.display()
+    );
+    if failed > 0 {
+        return Err(JobsFailed {
+            failed,
+            total: jobs.len(),
+            summary,
+        }
+        .into());
+    }
+    Ok(())
+}
+
 /// Checks the output folder of a batch (created when missing).
 pub fn prepare_out_dir(dir: &Path) -> anyhow::Result<()> {
     if dir.exists() && !dir.is_dir() {

@@ -5,30 +5,12 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
-fn data() -> PathBuf {
-    std::env::var_os("PVT_DATA_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data"))
-}
+mod common;
+use common::{data, pvt_app, truth_csv};
 
 fn rinex_dir() -> String {
     data().join("rinex").display().to_string()
-}
-
-fn truth_csv() -> String {
-    data()
-        .join("truth/station_coordinates_at_obs_epoch.csv")
-        .display()
-        .to_string()
-}
-
-fn pvt_app(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_pvt-app"))
-        .args(args)
-        .output()
-        .expect("pvt-app runs")
 }
 
 fn temp_dir(name: &str) -> PathBuf {

@@ -4,8 +4,11 @@
 //! calibration under-predicts young filters; the table loads into `solve`; bad input exits 2.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 use std::sync::OnceLock;
+
+mod common;
+use common::{pvt_app, rinex};
 
 /// Issue 5: empirical / propagated σ must lie within this band.
 const RATIO_BOUNDS: (f64, f64) = (0.75, 1.33);
@@ -14,27 +17,10 @@ const MIN_EPOCHS: u64 = 2000;
 /// Issue 5: σ_total of the lowest bin ≥ this × the highest.
 const LOW_OVER_HIGH: f64 = 1.5;
 
-fn data() -> PathBuf {
-    std::env::var_os("PVT_DATA_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data"))
-}
-
-fn rinex(name: &str) -> String {
-    data().join("rinex").join(name).display().to_string()
-}
-
 fn scratch(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("pvt-calibrate-{}-{name}", std::process::id()));
     std::fs::create_dir_all(&d).expect("temp dir");
     d
-}
-
-fn pvt_app(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_pvt-app"))
-        .args(args)
-        .output()
-        .expect("pvt-app runs")
 }
 
 fn read_json(path: &Path) -> serde_json::Value {

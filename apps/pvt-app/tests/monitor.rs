@@ -4,9 +4,12 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 use obs::{Constellation, Epoch, ObsEpoch, ObsKind, ObsWriter, Sat, TimeSystem};
+
+mod common;
+use common::{pvt_app, rinex, truth_csv};
 
 /// Alarm factor (the default of `--k-alarm`).
 const K_ALARM: f64 = 5.33;
@@ -31,30 +34,6 @@ const CLOCK_RATIO_RANGE: (f64, f64) = (0.6, 1.5);
 /// a missing Sagnac term (tens of m), troposphere (metres at low elevation) or a wrong
 /// antenna reference would exceed it.
 const CLOCK_ERROR_MAX_M: f64 = 1.0;
-
-fn data() -> PathBuf {
-    std::env::var_os("PVT_DATA_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data"))
-}
-
-fn rinex(name: &str) -> String {
-    data().join("rinex").join(name).display().to_string()
-}
-
-fn truth_csv() -> String {
-    data()
-        .join("truth/station_coordinates_at_obs_epoch.csv")
-        .display()
-        .to_string()
-}
-
-fn pvt_app(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_pvt-app"))
-        .args(args)
-        .output()
-        .expect("pvt-app runs")
-}
 
 /// A fresh folder under the system temporary directory.
 fn scratch(name: &str) -> PathBuf {

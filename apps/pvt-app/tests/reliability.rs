@@ -9,33 +9,19 @@ use std::process::{Command, Output, Stdio};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
+mod common;
+use common::{data, pvt_app, rinex};
+
 /// Cut points of the acceptance test.
 const CUTS: usize = 200;
 /// Solves run at once in the acceptance test.
 const WORKERS: usize = 3;
-
-fn data() -> PathBuf {
-    std::env::var_os("PVT_DATA_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data"))
-}
-
-fn rinex(name: &str) -> String {
-    data().join("rinex").join(name).display().to_string()
-}
 
 const TLSE_2024: &str = "TLSE00FRA_R_20240011200_15M_01S_MO.crx.gz";
 const NAV_2024: &str = "BRDC00IGS_R_20240010000_01D_MN.rnx.gz";
 const NIST_2023: &str = "NIST00USA_R_20230010000_01D_30S_MO.crx.gz";
 const NAV_2023: &str = "BRDC00IGS_R_20230010000_01D_MN.rnx.gz";
 const SP3_2023: &str = "COD0MGXFIN_20230010000_01D_05M_ORB.SP3.gz";
-
-fn pvt_app(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_pvt-app"))
-        .args(args)
-        .output()
-        .expect("pvt-app runs")
-}
 
 /// A fresh temporary folder for one test.
 fn temp_dir(tag: &str) -> PathBuf {

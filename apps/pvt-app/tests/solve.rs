@@ -2,8 +2,10 @@
 //! solutions of ../shared/data/reference (same files, GPS + Galileo iono-free; figures in
 //! ../shared/data/README.md) and the truth coordinates of ../shared/data/truth.
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
+use std::process::Output;
+
+mod common;
+use common::{pvt_app, rinex, truth_csv};
 
 /// RTKLIB on TLSE 2024-001 1 Hz, GPS + Galileo iono-free: H95, V95 (m).
 const RTKLIB_TLSE_IF_95_M: (f64, f64) = (1.01, 3.12);
@@ -13,30 +15,6 @@ const RTKLIB_NIST_IF_95_M: (f64, f64) = (1.44, 2.84);
 const RTKLIB_NIST_L1_95_M: (f64, f64) = (2.15, 5.53);
 /// RTKLIB on TLSE 2024-001, GPS L1 with Klobuchar, its 15° mask: H95, V95 (m).
 const RTKLIB_TLSE_L1_95_M: (f64, f64) = (1.02, 2.64);
-
-fn data() -> PathBuf {
-    std::env::var_os("PVT_DATA_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data"))
-}
-
-fn rinex(name: &str) -> String {
-    data().join("rinex").join(name).display().to_string()
-}
-
-fn truth_csv() -> String {
-    data()
-        .join("truth/station_coordinates_at_obs_epoch.csv")
-        .display()
-        .to_string()
-}
-
-fn pvt_app(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_pvt-app"))
-        .args(args)
-        .output()
-        .expect("pvt-app runs")
-}
 
 /// Rows of a solve CSV as (column name → text) lookups.
 struct Csv {

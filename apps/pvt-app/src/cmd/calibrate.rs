@@ -285,33 +285,7 @@ fn run_batch(
         })
     })?;
     let table = summary_table(&jobs, &reports, args.check);
-    let summary_path = dir.join("summary.csv");
-    write_atomically(&summary_path, table.csv().as_bytes())?;
-    print!("{}", table.text());
-    let failed: Vec<(&batch::Job, &anyhow::Error)> = jobs
-        .iter()
-        .zip(&reports)
-        .filter_map(|(j, r)| r.as_ref().err().map(|e| (j, e)))
-        .collect();
-    for (job, e) in &failed {
-        println!("failed: {}: {e:#}", job.input.display());
-    }
-    println!(
-        "{} jobs, {} tables, {} failed; summary {}",
-        jobs.len(),
-        jobs.len() - failed.len(),
-        failed.len(),
-        summary_path.display()
-    );
-    if !failed.is_empty() {
-        return Err(batch::JobsFailed {
-            failed: failed.len(),
-            total: jobs.len(),
-            summary: summary_path,
-        }
-        .into());
-    }
-    Ok(())
+    batch::finish(dir, &jobs, &reports, &table, "tables")
 }
 
 const SUMMARY_COLUMNS: [&str; 15] = [

@@ -363,37 +363,11 @@ fn run_batch(args: &Args, weighting: Weighting, inputs: &[PathBuf]) -> anyhow::R
             seconds: started.elapsed().as_secs_f64(),
         })
     })?;
-    let table = summary_table(&jobs, &reports);
-    let summary_path = out_dir.join("summary.csv");
-    crate::output::write_atomically(&summary_path, table.csv().as_bytes())?;
-    print!("{}", table.text());
-    let failed: Vec<(&batch::Job, &anyhow::Error)> = jobs
-        .iter()
-        .zip(&reports)
-        .filter_map(|(j, r)| r.as_ref().err().map(|e| (j, e)))
-        .collect();
-    for (job, e) in &failed {
-        println!("failed: {}: {e:#}", job.input.display());
-    }
     if let Some(dir) = &args.plots {
         batch_plot(dir, &jobs, &reports)?;
     }
-    println!(
-        "{} jobs, {} solved files, {} failed; summary {}",
-        jobs.len(),
-        jobs.len() - failed.len(),
-        failed.len(),
-        summary_path.display()
-    );
-    if !failed.is_empty() {
-        return Err(batch::JobsFailed {
-            failed: failed.len(),
-            total: jobs.len(),
-            summary: summary_path,
-        }
-        .into());
-    }
-    Ok(())
+    let table = summary_table(&jobs, &reports);
+    batch::finish(out_dir, &jobs, &reports, &table, "solved files")
 }
 
 /// Epochs the first jobs of a batch may decode ahead while the navigation files are read (a
