@@ -14,4 +14,7 @@ done
 run cargo test -p obs --features serde --lib -q
 # smooth and pvt take stochastic without its default features: nothing here may need serde.
 run cargo check -p smooth -p pvt --all-targets
+# The four library crates pack and their packages build on their own (issue 12). Together:
+# smooth and pvt need their path dependencies, unpublished, in the same run.
+run cargo package -p obs -p stochastic -p smooth -p pvt --allow-dirty -q
 echo "check-features: ok" >&2
