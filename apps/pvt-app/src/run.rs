@@ -155,6 +155,7 @@ impl Navigation {
     pub fn load(paths: &[PathBuf], systems: &[Constellation]) -> anyhow::Result<Navigation> {
         let mut store = EphemerisStore::new();
         let mut files = Vec::new();
+        let mut empty = Vec::new();
         let options = obs::nav::ReadOptions::systems(systems);
         for p in paths {
             let reader = read_ahead(p).with_context(|| format!("reading {}", p.display()))?;
@@ -172,12 +173,10 @@ impl Navigation {
                 .iter()
                 .map(|e| e.reference_time().to_system(obs::TimeSystem::Gpst));
             let (Some(first), Some(last)) = (times.clone().min(), times.max()) else {
-                let wanted: Vec<String> = systems.iter().map(|s| s.to_string()).collect();
-                bail!(
-                    "reading {}: no ephemeris of {} in the file",
-                    p.display(),
-                    wanted.join(", ")
-                );
+                // A file of other constellations (a GLONASS-only RINEX 2 `g` file in a folder
+                // of navigation files) is passed over; nothing usable at all is an error.
+                empty.push(p.display().to_string());
+                continue;
             };
             store.extend(nav.ephemerides.iter());
             files.push(NavSpan {
@@ -185,6 +184,20 @@ impl Navigation {
                 last,
                 klobuchar: nav.header_klobuchar(Constellation::Gps),
             });
+        }
+        let wanted: Vec<String> = systems.iter().map(|s| s.to_string()).collect();
+        if files.is_empty() {
+            bail!(
+                "reading {}: no ephemeris of {} in the navigation files",
+                empty.join(", "),
+                wanted.join(", ")
+            );
+        }
+        for name in &empty {
+            eprintln!(
+                "pvt-app: {name}: no ephemeris of {}, passed over",
+                wanted.join(", ")
+            );
         }
         Ok(Navigation { store, files })
     }
