@@ -315,6 +315,8 @@ fn solve_subset(
     let mut iterations = 0;
     let mut converged = false;
     let mut geodetic;
+    let mut normal = vec![0.0; m * m];
+    let mut rhs = vec![0.0; m];
     while iterations < MAX_ITERATIONS {
         iterations += 1;
         let rx = Vector3::new(x[0], x[1], x[2]);
@@ -347,12 +349,29 @@ fn solve_subset(
             h[(row, 2)] = -e[2];
             h[(row, col)] = 1.0;
         }
-        let ht_w = weighted_transpose(&h, &w);
-        let normal = &ht_w * &h;
-        let Some(inv) = normal.clone().try_inverse() else {
+        // HᵀWH and HᵀWr from the rows' four non-zeros (three direction cosines and the
+        // clock), solved by Cholesky in buffers kept across iterations.
+        normal.fill(0.0);
+        rhs.fill(0.0);
+        for (row, &i) in subset.iter().enumerate() {
+            let col = group_col[lines[i].clock_group].unwrap_or(3);
+            let nz = [
+                (0, h[(row, 0)]),
+                (1, h[(row, 1)]),
+                (2, h[(row, 2)]),
+                (col, 1.0),
+            ];
+            for &(a, ha) in &nz {
+                rhs[a] += w[row] * ha * r[row];
+                for &(b, hb) in &nz {
+                    normal[a * m + b] += w[row] * ha * hb;
+                }
+            }
+        }
+        if !cholesky_solve(&mut normal, &mut rhs, m) {
             return Err(SolveError::SingularGeometry);
-        };
-        let dx = &inv * (&ht_w * &r);
+        }
+        let dx = DVector::from_column_slice(&rhs);
         if !dx.iter().all(|v| v.is_finite()) {
             return Err(SolveError::SingularGeometry);
         }
@@ -433,6 +452,46 @@ fn solve_subset(
         },
         iterations,
     })
+}
+
+/// Solves `a x = b` in place (`b` becomes `x`) for a symmetric positive-definite `m × m`
+/// matrix `a` stored by rows (overwritten by its Cholesky factor); `false` when `a` is not
+/// positive definite (a singular geometry).
+fn cholesky_solve(a: &mut [f64], b: &mut [f64], m: usize) -> bool {
+    for j in 0..m {
+        let mut d = a[j * m + j];
+        for k in 0..j {
+            d -= a[j * m + k] * a[j * m + k];
+        }
+        if !(d > 0.0 && d.is_finite()) {
+            return false;
+        }
+        let d = d.sqrt();
+        a[j * m + j] = d;
+        for i in j + 1..m {
+            let mut v = a[i * m + j];
+            for k in 0..j {
+                v -= a[i * m + k] * a[j * m + k];
+            }
+            a[i * m + j] = v / d;
+        }
+    }
+    // L y = b, then Lᵀ x = y.
+    for i in 0..m {
+        let mut v = b[i];
+        for k in 0..i {
+            v -= a[i * m + k] * b[k];
+        }
+        b[i] = v / a[i * m + i];
+    }
+    for i in (0..m).rev() {
+        let mut v = b[i];
+        for k in i + 1..m {
+            v -= a[k * m + i] * b[k];
+        }
+        b[i] = v / a[i * m + i];
+    }
+    true
 }
 
 fn weighted_transpose(h: &DMatrix<f64>, w: &DVector<f64>) -> DMatrix<f64> {
