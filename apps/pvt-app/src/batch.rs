@@ -82,8 +82,8 @@ pub fn jobs(inputs: &[PathBuf]) -> anyhow::Result<Vec<Job>> {
     Ok(out)
 }
 
-/// Runs `work` for every job on `threads` threads (0: one per core), returning the results in
-/// job order. The jobs are handed out longest first (by the size of their decoded text,
+/// Runs `work(index, job, bar)` for every job on `threads` threads (0: one per core), returning
+/// the results in job order. The jobs are handed out longest first (by the size of their decoded text,
 /// estimated from the file size and its compression), each thread taking the next one when it
 /// is free: the batch then ends at most one short job after the ideal. One bar counts the
 /// epochs of the whole batch on a terminal; its length comes from the observation headers
@@ -91,7 +91,7 @@ pub fn jobs(inputs: &[PathBuf]) -> anyhow::Result<Vec<Job>> {
 pub fn run_jobs<T: Send>(
     jobs: &[Job],
     threads: usize,
-    work: impl Fn(&Job, &indicatif::ProgressBar) -> T + Sync,
+    work: impl Fn(usize, &Job, &indicatif::ProgressBar) -> T + Sync,
 ) -> anyhow::Result<Vec<T>> {
     use std::sync::atomic::{AtomicUsize, Ordering};
     let threads = thread_count(threads, jobs.len());
@@ -109,7 +109,7 @@ pub fn run_jobs<T: Send>(
                 let k = next.fetch_add(1, Ordering::Relaxed);
                 let Some(&i) = order.get(k) else { break };
                 let job = &jobs[i];
-                let r = work(job, &bar);
+                let r = work(i, job, &bar);
                 bar.set_message(format!("{} done", job.name));
                 if let Ok(mut slot) = slots[i].lock() {
                     *slot = Some(r);

@@ -407,29 +407,27 @@ pub fn engine_config(
     Ok(config)
 }
 
-/// The truth at the antenna reference point, from `--truth` or `--truth-csv`.
-pub fn resolve_truth(args: &RunArgs, header: &ObsHeader) -> anyhow::Result<Option<[f64; 3]>> {
+/// The truth at the antenna reference point, from `--truth` or `--truth-csv` (whose rows
+/// [`Inputs::load`] has read).
+pub fn resolve_truth(
+    args: &RunArgs,
+    header: &ObsHeader,
+    rows: Option<&[truth::StationRow]>,
+) -> anyhow::Result<Option<[f64; 3]>> {
     let marker = if let Some(t) = &args.truth {
         Some(truth::parse_xyz(t).context("--truth")?)
-    } else if let Some(p) = &args.truth_csv {
-        let rows = truth::read_station_csv(p)?;
-        let first = header.time_of_first_obs.with_context(|| {
-            format!(
-                "{}: the header has no TIME OF FIRST OBS to match the truth date",
+    } else if let (Some(p), Some(rows)) = (&args.truth_csv, rows) {
+        // A header without a first epoch is the observation file's problem, a missing row the
+        // CSV's.
+        let row = truth::row_for(rows, header).map_err(|why| match header.time_of_first_obs {
+            None => anyhow::anyhow!(
+                "{}: {why}",
                 args.obs_path().map_or_else(
                     |_| "the observation file".into(),
                     |p| p.display().to_string()
                 )
-            )
-        })?;
-        let c = first.calendar();
-        let date = format!("{:04}-{:02}-{:02}", c.year, c.month, c.day);
-        let row = truth::find_station(&rows, &header.marker_name, &date).with_context(|| {
-            format!(
-                "{}: no row for marker {:?} on {date}",
-                p.display(),
-                header.marker_name.trim()
-            )
+            ),
+            Some(_) => anyhow::anyhow!("{}: {why}", p.display()),
         })?;
         Some(row.ecef_m)
     } else {
@@ -613,6 +611,8 @@ pub struct Inputs {
     pub table: CalibrationTable,
     /// Precise orbits, when `--sp3` is given.
     pub precise: Option<PreciseOrbits>,
+    /// The rows of `--truth-csv`, when given.
+    pub truth_rows: Option<Vec<truth::StationRow>>,
 }
 
 impl Inputs {
@@ -631,10 +631,15 @@ impl Inputs {
             }
             None => None,
         };
+        let truth_rows = match &args.truth_csv {
+            Some(p) => Some(truth::read_station_csv(p)?),
+            None => None,
+        };
         Ok(Inputs {
             nav,
             table,
             precise,
+            truth_rows,
         })
     }
 
@@ -691,7 +696,7 @@ pub fn run_stream(
     on_row: &mut dyn FnMut(&RunMeta, Row) -> anyhow::Result<()>,
 ) -> anyhow::Result<RunMeta> {
     let header = stream.header().clone();
-    let truth_ecef_m = resolve_truth(args, &header)?;
+    let truth_ecef_m = resolve_truth(args, &header, inputs.truth_rows.as_deref())?;
     let klobuchar = inputs.nav.klobuchar_at(header.time_of_first_obs);
     let mut config = engine_config(args, weighting, klobuchar)?;
     // A constellation the file has no signals for (a GPS-only station in a batch with the

@@ -76,6 +76,25 @@ pub fn find_station<'a>(
     rows.iter().find(|r| r.station == key && r.date == date)
 }
 
+/// The row for the station-day of an observation header (its marker and the date of its first
+/// epoch), or why there is none.
+pub fn row_for<'a>(
+    rows: &'a [StationRow],
+    header: &obs::ObsHeader,
+) -> Result<&'a StationRow, String> {
+    let first = header
+        .time_of_first_obs
+        .ok_or("the header has no TIME OF FIRST OBS to match the truth date")?;
+    let c = first.calendar();
+    let date = format!("{:04}-{:02}-{:02}", c.year, c.month, c.day);
+    find_station(rows, &header.marker_name, &date).ok_or_else(|| {
+        format!(
+            "no row for marker {:?} on {date}",
+            header.marker_name.trim()
+        )
+    })
+}
+
 /// Marker position plus the antenna offset `ANTENNA: DELTA H/E/N` (m), giving the antenna
 /// reference point that the observations refer to.
 pub fn add_antenna_delta(marker_ecef_m: [f64; 3], delta_hen_m: [f64; 3]) -> [f64; 3] {

@@ -262,28 +262,32 @@ fn run_batch(
 ) -> anyhow::Result<()> {
     let jobs = batch::jobs(obs_files)?;
     batch::prepare_out_dir(dir)?;
-    let reports = batch::run_jobs(&jobs, args.jobs, |job, bar| -> anyhow::Result<JobReport> {
-        let started = std::time::Instant::now();
-        let table = dir.join(format!("{}.json", job.name));
-        let check = dir.join(format!("{}.check.json", job.name));
-        let plot_dir = args.plots.as_ref().map(|p| p.join(&job.name));
-        let outputs = Outputs {
-            table: &table,
-            check: args.check.then_some(check.as_path()),
-            plots: plot_dir.as_deref(),
-        };
-        let paths = [job.input.clone()];
-        let outcome = calibrate_files(args, &paths, orbits, systems, combination, &outputs)?;
-        write_atomically(
-            &dir.join(format!("{}.txt", job.name)),
-            outcome.log.as_bytes(),
-        )?;
-        bar.inc(outcome.epochs);
-        Ok(JobReport {
-            outcome,
-            seconds: started.elapsed().as_secs_f64(),
-        })
-    })?;
+    let reports = batch::run_jobs(
+        &jobs,
+        args.jobs,
+        |_, job, bar| -> anyhow::Result<JobReport> {
+            let started = std::time::Instant::now();
+            let table = dir.join(format!("{}.json", job.name));
+            let check = dir.join(format!("{}.check.json", job.name));
+            let plot_dir = args.plots.as_ref().map(|p| p.join(&job.name));
+            let outputs = Outputs {
+                table: &table,
+                check: args.check.then_some(check.as_path()),
+                plots: plot_dir.as_deref(),
+            };
+            let paths = [job.input.clone()];
+            let outcome = calibrate_files(args, &paths, orbits, systems, combination, &outputs)?;
+            write_atomically(
+                &dir.join(format!("{}.txt", job.name)),
+                outcome.log.as_bytes(),
+            )?;
+            bar.inc(outcome.epochs);
+            Ok(JobReport {
+                outcome,
+                seconds: started.elapsed().as_secs_f64(),
+            })
+        },
+    )?;
     let table = summary_table(&jobs, &reports, args.check);
     batch::finish(dir, &jobs, &reports, &table, "tables")
 }

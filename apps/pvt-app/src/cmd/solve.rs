@@ -285,10 +285,6 @@ fn run_batch(args: &Args, weighting: Weighting, inputs: &[PathBuf]) -> anyhow::R
         .context("batch mode needs --out-dir")?;
     // Options are checked once, before any job starts.
     crate::run::engine_config(&args.run, weighting, None)?;
-    let truth_rows = match &args.run.truth_csv {
-        Some(p) => Some(crate::truth::read_station_csv(p)?),
-        None => None,
-    };
     let jobs = batch::jobs(inputs)?;
     batch::prepare_out_dir(out_dir)?;
     let navs = expand_inputs(&args.run.nav, FileKind::Navigation)?;
@@ -312,57 +308,58 @@ fn run_batch(args: &Args, weighting: Weighting, inputs: &[PathBuf]) -> anyhow::R
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let inline = batch::thread_count(args.jobs, jobs.len()) >= cores;
     let nav_label = format!("the {} navigation file(s)", navs.len());
-    let reports = batch::run_jobs(&jobs, args.jobs, |job, bar| -> anyhow::Result<JobReport> {
-        let started = std::time::Instant::now();
-        let early = jobs
-            .iter()
-            .position(|j| std::ptr::eq(j, job))
-            .and_then(|i| prefetched[i].lock().ok().and_then(|mut s| s.take()));
-        let stream = match early {
-            Some(s) => s?,
-            None if inline => EpochStream::open_inline(&job.input)?,
-            None => EpochStream::open(&job.input)?,
-        };
-        let mut run = args.run.clone();
-        run.obs = vec![job.input.clone()];
-        let mut notes = Vec::new();
-        if let Some(rows) = &truth_rows {
-            if let Some(missing) = missing_truth(rows, stream.header()) {
-                // No truth for this station-day: solved all the same, accuracy left blank.
-                notes.push(missing);
-                run.truth_csv = None;
+    let reports = batch::run_jobs(
+        &jobs,
+        args.jobs,
+        |i, job, bar| -> anyhow::Result<JobReport> {
+            let started = std::time::Instant::now();
+            let early = prefetched[i].lock().ok().and_then(|mut s| s.take());
+            let stream = match early {
+                Some(s) => s?,
+                None if inline => EpochStream::open_inline(&job.input)?,
+                None => EpochStream::open(&job.input)?,
+            };
+            let mut run = args.run.clone();
+            run.obs = vec![job.input.clone()];
+            let mut notes = Vec::new();
+            if let Some(rows) = &shared.truth_rows {
+                if let Err(why) = crate::truth::row_for(rows, stream.header()) {
+                    // No truth for this station-day: solved all the same, accuracy left blank.
+                    notes.push(format!("no truth: {why}"));
+                    run.truth_csv = None;
+                }
             }
-        }
-        let output = out_dir.join(format!("{}.{}", job.name, extension(&args.format)));
-        let sink = Sink::open(Some(&output))?;
-        let mut stream = Some(stream);
-        let mut outcome = solve_into(args, &nav_label, sink, false, &mut |on_row| {
-            let stream = stream.take().context("the job's stream is used once")?;
-            run_stream(
-                &run,
-                &job.input,
-                stream,
-                &shared,
-                weighting,
-                Progress::Shared(bar),
-                on_row,
-            )
-        })?;
-        notes.append(&mut outcome.notes);
-        outcome.notes = notes;
-        if let Some(dir) = &args.plots {
-            plots(
-                &dir.join(&job.name),
-                &outcome.compact,
-                outcome.meta.truth_ecef_m.is_some(),
-            )?;
-        }
-        Ok(JobReport {
-            outcome,
-            output,
-            seconds: started.elapsed().as_secs_f64(),
-        })
-    })?;
+            let output = out_dir.join(format!("{}.{}", job.name, extension(&args.format)));
+            let sink = Sink::open(Some(&output))?;
+            let mut stream = Some(stream);
+            let mut outcome = solve_into(args, &nav_label, sink, false, &mut |on_row| {
+                let stream = stream.take().context("the job's stream is used once")?;
+                run_stream(
+                    &run,
+                    &job.input,
+                    stream,
+                    &shared,
+                    weighting,
+                    Progress::Shared(bar),
+                    on_row,
+                )
+            })?;
+            notes.append(&mut outcome.notes);
+            outcome.notes = notes;
+            if let Some(dir) = &args.plots {
+                plots(
+                    &dir.join(&job.name),
+                    &outcome.compact,
+                    outcome.meta.truth_ecef_m.is_some(),
+                )?;
+            }
+            Ok(JobReport {
+                outcome,
+                output,
+                seconds: started.elapsed().as_secs_f64(),
+            })
+        },
+    )?;
     if let Some(dir) = &args.plots {
         batch_plot(dir, &jobs, &reports)?;
     }
@@ -374,22 +371,6 @@ fn run_batch(args: &Args, weighting: Weighting, inputs: &[PathBuf]) -> anyhow::R
 /// bound on memory: ~5 KB an epoch of 60 satellites; the NIST day decodes ~1 500 epochs in that
 /// time). The later jobs decode in their own thread, epoch by epoch.
 const PREFETCH_EPOCHS: usize = 2048;
-
-/// Why a station CSV has no truth for the file of `header` (`None`: it has one).
-fn missing_truth(rows: &[crate::truth::StationRow], header: &obs::ObsHeader) -> Option<String> {
-    let Some(first) = header.time_of_first_obs else {
-        return Some("no truth: the header has no TIME OF FIRST OBS".into());
-    };
-    let c = first.calendar();
-    let date = format!("{:04}-{:02}-{:02}", c.year, c.month, c.day);
-    match crate::truth::find_station(rows, &header.marker_name, &date) {
-        Some(_) => None,
-        None => Some(format!(
-            "no truth for marker {:?} on {date}",
-            header.marker_name.trim()
-        )),
-    }
-}
 
 const SUMMARY_COLUMNS: [&str; 24] = [
     "input",
