@@ -6,13 +6,12 @@
 use std::path::PathBuf;
 use std::process::{Command, Output};
 
-use obs::nav::Ephemeris;
-use obs::{Constellation, ObsEpoch, Sat};
-use pvt::engine::{Engine, EngineConfig, Weighting};
-use pvt::EphemerisStore;
-use stochastic::{CalibrationTable, Combination};
+use obs::Sat;
 
 use e2e::data_dir as data;
+
+mod unhealthy;
+use unhealthy::run;
 
 fn rinex(name: &str) -> String {
     data().join("rinex").join(name).display().to_string()
@@ -102,60 +101,6 @@ fn issue_9_skipped_sp3_records_are_reported() {
         .find(|l| l.contains("bad_record.sp3"))
         .unwrap_or_else(|| panic!("no report of the skipped record in {err}"));
     assert!(report.contains(&format!("line {line}")), "{report}");
-}
-
-/// Epochs (1 Hz) processed per run.
-const EPOCHS: usize = 120;
-
-fn data_engine() -> PathBuf {
-    std::env::var_os("PVT_DATA_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/data"))
-}
-
-/// Per epoch: satellites among the lines of sight, whether solved, satellites reported without
-/// an ephemeris.
-type Trace = Vec<(Vec<Sat>, bool, Vec<Sat>)>;
-
-fn run(unhealthy: Option<Sat>) -> Trace {
-    let dir = data_engine().join("rinex");
-    let nav = obs::nav::read(
-        obs::open_decompressed(&dir.join("BRDC00IGS_R_20240010000_01D_MN.rnx.gz"))
-            .expect("nav opens"),
-    )
-    .expect("nav reads");
-    let mut ephemerides = nav.ephemerides.clone();
-    for e in &mut ephemerides {
-        if let Ephemeris::Kepler(k) = e {
-            if Some(k.sat) == unhealthy {
-                k.health = 1;
-            }
-        }
-    }
-    let mut store = EphemerisStore::new();
-    store.extend(ephemerides.iter());
-    let mut reader =
-        obs::open(&dir.join("TLSE00FRA_R_20240011200_15M_01S_MO.crx.gz")).expect("obs opens");
-    let header = reader.header().clone();
-    let table = CalibrationTable::builtin_default();
-    // The app's defaults: broadcast σ_SIS table, T 100 s, 10° mask.
-    let config = EngineConfig::new(
-        vec![Constellation::Gps, Constellation::Galileo],
-        Combination::IonoFree,
-        Weighting::Propagated,
-    );
-    let mut engine = Engine::new(&header, &store, &table, config).expect("engine");
-    let mut epoch = ObsEpoch::default();
-    let mut trace = Vec::new();
-    while trace.len() < EPOCHS && reader.next_epoch(&mut epoch).expect("epoch reads") {
-        let r = engine.process(&epoch).expect("an observation epoch");
-        trace.push((
-            r.lines.iter().map(|l| l.sat).collect(),
-            r.solution.is_some(),
-            r.no_ephemeris.clone(),
-        ));
-    }
-    trace
 }
 
 /// Fix 9 (crates/pvt/src/engine.rs `sat_state`/`process`): an unhealthy satellite is not a
