@@ -341,17 +341,12 @@ impl<'a> CmcArcs<'a> {
                 (Some(pair), Some(c2), Combination::IonoFree) => pair.iono_free(ob.code1_m, c2),
                 _ => ob.code1_m,
             };
-            let t_tx = t.add_ns(-((ob.code1_m / C_M_PER_S) * 1e9).round() as i64);
-            let Ok(state) = self.orbits.state(so.sat, t_tx, sel) else {
+            let Ok(state) = self.orbits.state_at_transmit(so.sat, t, ob.code1_m, sel) else {
                 continue;
             };
             if !state.healthy {
                 continue;
             }
-            let t_tx = t_tx.add_ns(-(state.clock_s * 1e9).round() as i64);
-            let Ok(state) = self.orbits.state(so.sat, t_tx, sel) else {
-                continue;
-            };
             lines.push(Line {
                 clock_group: so.sat.system.index(),
                 sat_pos_ecef_m: state.pos_ecef_m,
