@@ -17,4 +17,6 @@ run cargo check -p smooth -p pvt --all-targets
 # The four library crates pack and their packages build on their own (issue 12). Together:
 # smooth and pvt need their path dependencies, unpublished, in the same run.
 run cargo package -p obs -p stochastic -p smooth -p pvt --allow-dirty -q
+# No public item without docs and no broken intra-doc link (issue 12).
+RUSTDOCFLAGS="-D warnings" run cargo doc --workspace --no-deps -q
 echo "check-features: ok" >&2

@@ -313,3 +313,41 @@ fn several_files_without_out_dir_is_a_usage_error() {
     assert!(err.contains("--out-dir"), "{err}");
     assert_eq!(err.lines().count(), 1, "{err}");
 }
+
+#[test]
+fn a_navigation_file_without_the_runs_constellations_is_passed_over_unless_it_is_the_only_one() {
+    let dir = temp_dir("navmix");
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    // A GLONASS-only RINEX 2 navigation file (no record) beside the day's merged file.
+    let glonass = dir.join("empt0010.23g");
+    std::fs::write(
+        &glonass,
+        "     2.11           G: GLONASS NAV DATA                     RINEX VERSION / TYPE\n\
+         \x20                                                           END OF HEADER\n",
+    )
+    .expect("write");
+    std::os::unix::fs::symlink(
+        data().join("rinex/BRDC00IGS_R_20230010000_01D_MN.rnx.gz"),
+        dir.join("BRDC00IGS_R_20230010000_01D_MN.rnx.gz"),
+    )
+    .expect("link");
+    let obs = data().join("rinex/tlse001b.23o").display().to_string();
+    let out = dir.join("out.csv").display().to_string();
+    let nav_dir = dir.display().to_string();
+    let run = pvt_app(&["solve", "--obs", &obs, "--nav", &nav_dir, "--out", &out]);
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(run.status.success(), "{err}");
+    assert!(
+        err.contains("empt0010.23g: no ephemeris of G, E, passed over"),
+        "{err}"
+    );
+    let g = glonass.display().to_string();
+    let run = pvt_app(&["solve", "--obs", &obs, "--nav", &g, "--out", &out]);
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("no ephemeris of G, E in the navigation files"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
