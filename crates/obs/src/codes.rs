@@ -113,6 +113,62 @@ impl<'de> serde::Deserialize<'de> for ObsCode {
     }
 }
 
+/// The tracking attributes RINEX 3.05 / 4.01 define for a constellation's band digit (the
+/// observation-code tables of RINEX 3.05 §5.1 and 4.01 Table 11), as ASCII letters; empty for a
+/// band the constellation does not have. BeiDou band 1 also keeps `I`/`Q`, the B1I spelling of
+/// RINEX 3.02 files (3.03 and later write B1I as band 2).
+pub fn attributes(system: Constellation, band: u8) -> &'static [u8] {
+    use Constellation::*;
+    match (system, band) {
+        (Gps, 1) => b"CSLXPWYMN",
+        (Gps, 2) => b"CDSLXPWYMN",
+        (Gps, 5) => b"IQX",
+        (Glonass, 1 | 2) => b"CP",
+        (Glonass, 3) => b"IQX",
+        (Glonass, 4 | 6) => b"ABX",
+        (Galileo, 1 | 6) => b"ABCXZ",
+        (Galileo, 5 | 7 | 8) => b"IQX",
+        (Sbas, 1) => b"C",
+        (Sbas, 5) => b"IQX",
+        (Qzss, 1) => b"CSLXZEB",
+        (Qzss, 2) => b"SLX",
+        (Qzss, 5) => b"IQXDPZ",
+        (Qzss, 6) => b"SLXEZ",
+        (BeiDou, 1) => b"DPXANIQ",
+        (BeiDou, 2) => b"IQX",
+        (BeiDou, 5 | 8) => b"DPX",
+        (BeiDou, 6) => b"IQXADPZ",
+        (BeiDou, 7) => b"IQXDPZ",
+        (Navic, 1) => b"DPX",
+        (Navic, 5 | 9) => b"ABCX",
+        _ => b"",
+    }
+}
+
+/// The band digits a constellation has in RINEX 3.05 / 4.01, in ascending order.
+pub fn bands(system: Constellation) -> Vec<u8> {
+    (1..=9).filter(|&b| !attributes(system, b).is_empty()).collect()
+}
+
+/// Whether `code` is an observation code RINEX 3.05 / 4.01 defines for `system`: a pseudorange,
+/// phase, Doppler or signal-strength type (`C`, `L`, `D`, `S`) on one of the system's bands with
+/// one of that band's attributes. Ionosphere (`I`) and channel (`X`) types are not signals and
+/// are not accepted here.
+pub fn is_valid(system: Constellation, code: ObsCode) -> bool {
+    matches!(
+        code.kind(),
+        ObsKind::Pseudorange | ObsKind::Phase | ObsKind::Doppler | ObsKind::SignalStrength
+    ) && attributes(system, code.band()).contains(&code.attribute())
+}
+
+/// The valid pseudorange codes of `system` on `band`, as text (`["C1C", "C1S", ...]`).
+pub fn pseudorange_codes(system: Constellation, band: u8) -> Vec<String> {
+    attributes(system, band)
+        .iter()
+        .map(|&a| format!("C{band}{}", char::from(a)))
+        .collect()
+}
+
 /// The RINEX 3 attribute a RINEX 2.10/2.11 observation type of `system` stands for, as
 /// documented in `docs/obs-codes.md` (after RINEX 2.11 §10.1 and the conventions of RTKLIB's
 /// `convcode` and gfzrnx). `None` when the type has no meaning for that system (e.g. `P1` for
@@ -270,6 +326,58 @@ mod tests {
             rows >= 30,
             "only {rows} table rows found in docs/obs-codes.md"
         );
+    }
+
+    #[test]
+    fn rinex_tables_accept_and_refuse() {
+        let ok = |s: char, c: &str| {
+            let sys = Constellation::from_letter(s).expect("system");
+            is_valid(sys, ObsCode::parse(c).expect("code"))
+        };
+        for (s, c) in [
+            ('G', "C1C"),
+            ('G', "C1W"),
+            ('G', "C2L"),
+            ('G', "C5X"),
+            ('G', "L2W"),
+            ('E', "C1X"),
+            ('E', "C7Q"),
+            ('E', "C6C"),
+            ('E', "C8X"),
+            ('R', "C1P"),
+            ('R', "C2C"),
+            ('C', "C2I"),
+            ('C', "C6I"),
+            ('C', "C1P"),
+            ('C', "C1I"),
+            ('J', "C5Q"),
+            ('J', "C2L"),
+            ('I', "C5A"),
+            ('S', "C1C"),
+        ] {
+            assert!(ok(s, c), "{s} {c} is valid");
+        }
+        for (s, c) in [
+            ('G', "C7Q"),
+            ('G', "C6C"),
+            ('G', "C5C"),
+            ('G', "C2I"),
+            ('E', "C2W"),
+            ('E', "C1W"),
+            ('E', "C5C"),
+            ('R', "C5X"),
+            ('R', "C1W"),
+            ('J', "C2W"),
+            ('S', "C2W"),
+            ('C', "C2C"),
+            ('G', "X1C"),
+            ('G', "I1C"),
+        ] {
+            assert!(!ok(s, c), "{s} {c} is not valid");
+        }
+        assert_eq!(bands(Constellation::Gps), vec![1, 2, 5]);
+        assert_eq!(bands(Constellation::Galileo), vec![1, 5, 6, 7, 8]);
+        assert_eq!(pseudorange_codes(Constellation::Gps, 5), ["C5I", "C5Q", "C5X"]);
     }
 
     #[test]

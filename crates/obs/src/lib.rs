@@ -35,7 +35,7 @@
 #![deny(missing_docs)]
 #![forbid(unsafe_code)]
 
-mod codes;
+pub mod codes;
 pub mod crinex;
 mod error;
 mod header;
