@@ -6,7 +6,7 @@
 use obs::nav::{Ephemeris, NavFile, NavMessage, ReadOptions};
 use obs::time::{Calendar, NS_PER_S};
 use obs::{Constellation, Epoch, Sat, TimeSystem};
-use pvt::{is_healthy, max_age_s, EphemerisStore, Selection};
+use pvt::{is_healthy, max_age_s, EphemerisRule, EphemerisStore, Selection};
 
 use e2e::data_dir;
 
@@ -150,29 +150,43 @@ fn a_day_in_two_files_merges_into_the_store_of_the_whole_file() {
     assert!(compared > 5000, "{compared} states compared");
 }
 
-/// The selection rules of `EphemerisStore::select`, applied to every ephemeris of the satellite.
-fn exhaustive(store: &EphemerisStore, sat: Sat, t: Epoch, sel: Selection) -> Option<&Ephemeris> {
+/// The selection rules of `EphemerisStore::select` (issue 16: Galileo's other message ranks after
+/// the one the signals need; transmission time by `rule`; implausible records never), applied to
+/// every ephemeris of the satellite.
+fn exhaustive(
+    store: &EphemerisStore,
+    rule: EphemerisRule,
+    sat: Sat,
+    t: Epoch,
+    sel: Selection,
+) -> Option<&Ephemeris> {
     let t_ns = t.gpst_ns();
-    let wanted = match (sat.system, sel.signals) {
+    let preferred = match (sat.system, sel.signals) {
         (Constellation::Galileo, Some(s)) => Some(s.galileo_message()),
+        (Constellation::Galileo, None) => Some(NavMessage::GalInav),
         _ => None,
     };
+    let sent = |e: &Ephemeris| e.transmission().map_or(i64::MIN, |x| x.gpst_ns());
     let pick = |healthy_only: bool| {
         store
             .ephemerides(sat)
             .iter()
-            .filter(|e| wanted.is_none_or(|m| e.message() == m))
+            .filter(|e| pvt::implausibility(e).is_none())
             .filter(|e| {
                 let age_s = (t_ns - e.reference_time().gpst_ns()).abs() as f64 / 1e9;
                 age_s <= max_age_s(e)
             })
-            .filter(|e| e.transmission().is_none_or(|x| x.gpst_ns() <= t_ns))
+            .filter(|e| rule != EphemerisRule::Transmitted || sent(e) <= t_ns)
             .filter(|e| !healthy_only || is_healthy(e))
             .min_by_key(|e| {
-                let fnav = wanted.is_none() && e.message() == NavMessage::GalFnav;
+                let other = preferred.is_some_and(|m| e.message() != m);
+                let future = rule == EphemerisRule::TransmittedFirst && sent(e) > t_ns;
                 let age_ns = (t_ns - e.reference_time().gpst_ns()).unsigned_abs();
-                let sent = e.transmission().map_or(i64::MIN, |x| x.gpst_ns());
-                (u8::from(fnav), age_ns, std::cmp::Reverse(sent))
+                (
+                    2 * u8::from(other) + u8::from(future),
+                    age_ns,
+                    std::cmp::Reverse(sent(e)),
+                )
             })
     };
     pick(true).or_else(|| {
@@ -192,7 +206,13 @@ fn windowed_selection_equals_the_exhaustive_scan() {
         store.extend(read_with(name, &ReadOptions::all()).ephemerides.iter());
     }
     let mut checked = 0;
-    for (y, sel) in [(2023, false), (2024, true)] {
+    for (y, sel, rule) in [
+        (2023, false, EphemerisRule::TransmittedFirst),
+        (2024, true, EphemerisRule::TransmittedFirst),
+        (2023, true, EphemerisRule::Nearest),
+        (2024, false, EphemerisRule::Transmitted),
+    ] {
+        store.set_rule(rule);
         let day = new_year(y);
         let selection = Selection {
             signals: None,
@@ -203,11 +223,11 @@ fn windowed_selection_equals_the_exhaustive_scan() {
             for k in -12..=(26 * 3600 / 317) {
                 let t = day.add_ns(k * 317 * NS_PER_S);
                 let got = store.select(sat, t, selection).ok();
-                let want = exhaustive(&store, sat, t, selection);
+                let want = exhaustive(&store, rule, sat, t, selection);
                 assert_eq!(got, want, "{sat} at {}", t.iso8601());
                 checked += usize::from(got.is_some());
             }
         }
     }
-    assert!(checked > 50_000, "{checked} selections compared");
+    assert!(checked > 100_000, "{checked} selections compared");
 }

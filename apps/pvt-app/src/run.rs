@@ -43,9 +43,17 @@ pub struct RunArgs {
     /// Elevation mask (deg).
     #[arg(long, default_value_t = 10.0)]
     pub elevation_mask_deg: f64,
-    /// Signal choice per constellation, e.g. `G=C1C+C2W` (repeatable).
+    /// Signal choice per constellation, e.g. `G=C1C+C5X`, `E=C1X+C7X` (repeatable, once per
+    /// constellation): an iono-free pair of pseudorange codes on two bands, or one code for
+    /// single/divergence-free, as RINEX 3.05/4.01 define them (docs/solve.md, "Signals").
     #[arg(long = "signals", num_args = 1.., action = clap::ArgAction::Append)]
     pub signals: Vec<String>,
+    /// Broadcast ephemeris rule: `transmitted-first` (post-processing: the nearest healthy
+    /// ephemeris within its fit interval among those already transmitted, else the nearest not
+    /// yet transmitted), `nearest` (transmitted or not) or `transmitted` (real time: only
+    /// ephemerides already transmitted at the epoch).
+    #[arg(long, default_value = "transmitted-first", value_parser = ["transmitted-first", "nearest", "transmitted"])]
+    pub ephemeris: String,
     /// Signal-in-space σ per constellation (m), e.g. `G=0.6,E=0.25`.
     #[arg(long, value_delimiter = ',')]
     pub sis_sigma: Vec<String>,
@@ -161,11 +169,13 @@ impl Navigation {
             let reader = read_ahead(p).with_context(|| format!("reading {}", p.display()))?;
             let nav = obs::nav::read_with(reader, &options)
                 .with_context(|| format!("reading {}", p.display()))?;
-            if let Some(first) = nav.skipped.first() {
+            if !nav.skipped.is_empty() {
+                let texts: Vec<String> = nav.skipped.iter().map(|e| e.to_string()).collect();
                 eprintln!(
-                    "pvt-app: {}: {} navigation record(s) skipped, the first at {first}",
+                    "pvt-app: {}: {} navigation record(s) skipped: {}",
                     p.display(),
-                    nav.skipped.len()
+                    nav.skipped.len(),
+                    first_of_each_kind(&texts)
                 );
             }
             let times = nav
@@ -197,6 +207,18 @@ impl Navigation {
             eprintln!(
                 "pvt-app: {name}: no ephemeris of {}, passed over",
                 wanted.join(", ")
+            );
+        }
+        let implausible: Vec<String> = store
+            .implausible()
+            .iter()
+            .map(|(e, why)| format!("{} {}: {why}", e.sat(), e.reference_time().iso8601()))
+            .collect();
+        if !implausible.is_empty() {
+            eprintln!(
+                "pvt-app: {} implausible ephemeris record(s) skipped: {}",
+                implausible.len(),
+                first_of_each_kind(&implausible)
             );
         }
         Ok(Navigation { store, files })
@@ -342,6 +364,43 @@ fn parse_kv(list: &[String], what: &str) -> anyhow::Result<Vec<(Constellation, S
     Ok(out)
 }
 
+/// `--signals` values checked: once per constellation, a constellation of the run, codes valid
+/// for it by the RINEX tables ([`pvt::parse_request`]), a pair for iono-free and one code
+/// otherwise.
+pub fn parse_signals(
+    values: &[String],
+    systems: &[Constellation],
+    combination: Combination,
+) -> anyhow::Result<BTreeMap<Constellation, String>> {
+    let mut out = BTreeMap::new();
+    for (sys, spec) in parse_kv(values, "--signals")? {
+        if !systems.contains(&sys) {
+            let run: Vec<String> = systems.iter().map(|s| s.to_string()).collect();
+            bail!(
+                "--signals {sys}={spec}: {sys} is not among the run's constellations ({}; see --systems)",
+                run.join(",")
+            );
+        }
+        if out.contains_key(&sys) {
+            bail!("--signals: {sys} given twice; one value per constellation");
+        }
+        let (_, second) =
+            pvt::parse_request(sys, &spec).map_err(|e| anyhow::anyhow!("--signals {e}"))?;
+        match (combination, second) {
+            (Combination::IonoFree, None) => bail!(
+                "--signals {sys}={spec}: iono-free needs a pair of codes on two bands; valid {sys} codes: {}",
+                pvt::valid_codes_text(sys)
+            ),
+            (Combination::Single | Combination::DivergenceFree, Some(_)) => bail!(
+                "--signals {sys}={spec}: --combination {combination} takes one code, not a pair"
+            ),
+            _ => {}
+        }
+        out.insert(sys, spec);
+    }
+    Ok(out)
+}
+
 /// Builds the engine configuration from the options.
 pub fn engine_config(
     args: &RunArgs,
@@ -358,8 +417,9 @@ pub fn engine_config(
         }
         sis.set(s, x);
     }
-    let signal_override: BTreeMap<Constellation, String> =
-        parse_kv(&args.signals, "--signals")?.into_iter().collect();
+    let systems = parse_systems(&args.systems)?;
+    let combination = parse_combination(&args.combination)?;
+    let signal_override = parse_signals(&args.signals, &systems, combination)?;
     for (name, v) in [
         ("--smoothing-s", args.smoothing_s),
         ("--k-h", args.k_h),
@@ -386,11 +446,7 @@ pub fn engine_config(
     if !(args.pfa.is_finite() && (0.0..0.5).contains(&args.pfa)) {
         bail!("--pfa must be within [0, 0.5), got {}", args.pfa);
     }
-    let mut config = EngineConfig::new(
-        parse_systems(&args.systems)?,
-        parse_combination(&args.combination)?,
-        weighting,
-    );
+    let mut config = EngineConfig::new(systems, combination, weighting);
     config.smoothing_s = args.smoothing_s;
     config.elevation_mask_deg = args.elevation_mask_deg;
     config.sis = sis;
@@ -619,7 +675,12 @@ impl Inputs {
     /// Reads the navigation files, the calibration table and the SP3 file of `args`; `nav` are
     /// the navigation paths (directories and globs already expanded).
     pub fn load(args: &RunArgs, nav: &[PathBuf]) -> anyhow::Result<Inputs> {
-        let nav = Navigation::load(nav, &run_systems(args)?)?;
+        let mut nav = Navigation::load(nav, &run_systems(args)?)?;
+        nav.store.set_rule(
+            args.ephemeris
+                .parse::<pvt::EphemerisRule>()
+                .map_err(|e| anyhow::anyhow!("--ephemeris: {e}"))?,
+        );
         let table = load_table(args.calibration.as_deref())?;
         let precise = match &args.sp3 {
             Some(p) => {
@@ -718,6 +779,35 @@ pub fn run_stream(
             ));
         }
         config.systems = present;
+    }
+    for (sys, spec) in &config.signal_override {
+        let absent: Vec<&str> = spec
+            .split('+')
+            .map(str::trim)
+            .filter(|c| {
+                obs::ObsCode::parse(c)
+                    .and_then(|c| header.code_index(*sys, c))
+                    .is_none()
+            })
+            .collect();
+        if !absent.is_empty() {
+            let codes: Vec<String> = header
+                .codes(*sys)
+                .iter()
+                .filter(|c| c.kind() == obs::ObsKind::Pseudorange)
+                .map(|c| c.to_string())
+                .collect();
+            bail!(
+                "--signals {sys}={spec}: {} has no {} for {sys}; its {sys} pseudoranges: {}",
+                obs_path.display(),
+                absent.join(", "),
+                if codes.is_empty() {
+                    "none".to_string()
+                } else {
+                    codes.join(" ")
+                }
+            );
+        }
     }
     let table_name = args
         .calibration
@@ -901,4 +991,183 @@ fn progress_bar(enabled: bool, header: &ObsHeader) -> Option<indicatif::Progress
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     Some(bar)
+}
+
+/// What a run's epochs said of satellites without a usable ephemeris (per satellite: the epochs
+/// missing and why), of unhealthy satellites, and which broadcast message served the lines of
+/// sight used, per constellation.
+#[derive(Default)]
+pub struct MissingReport {
+    missing: BTreeMap<obs::Sat, MissingSat>,
+    unhealthy: BTreeMap<obs::Sat, (obs::Epoch, obs::Epoch, usize)>,
+    served: BTreeMap<(Constellation, obs::nav::NavMessage), usize>,
+    precise: bool,
+}
+
+struct MissingSat {
+    first: obs::Epoch,
+    last: obs::Epoch,
+    epochs: usize,
+    reason: pvt::MissingReason,
+}
+
+impl MissingReport {
+    /// Takes one epoch's result.
+    pub fn add(&mut self, result: &EpochResult) {
+        let t = result.time;
+        for (sat, reason) in result.no_ephemeris.iter().zip(&result.missing_reasons) {
+            if *reason == pvt::MissingReason::OutsidePrecise {
+                self.precise = true;
+            }
+            let m = self.missing.entry(*sat).or_insert(MissingSat {
+                first: t,
+                last: t,
+                epochs: 0,
+                reason: *reason,
+            });
+            m.last = t;
+            m.epochs += 1;
+        }
+        for sat in &result.unhealthy {
+            let u = self.unhealthy.entry(*sat).or_insert((t, t, 0));
+            u.1 = t;
+            u.2 += 1;
+        }
+        if let Some(solution) = &result.solution {
+            for line in result.lines.iter().take(solution.used.len()) {
+                if let Some(m) = line.message {
+                    *self.served.entry((line.sat.system, m)).or_default() += 1;
+                }
+            }
+        }
+    }
+
+    /// Whether any satellite lacked an ephemeris.
+    pub fn has_missing(&self) -> bool {
+        !self.missing.is_empty()
+    }
+
+    /// Whether any satellite was skipped as unhealthy.
+    pub fn has_unhealthy(&self) -> bool {
+        !self.unhealthy.is_empty()
+    }
+
+    /// Whether the unhealthy satellites are all there was (nothing lacked an ephemeris).
+    pub fn all_unhealthy(&self) -> bool {
+        self.has_unhealthy() && self.served.is_empty()
+    }
+
+    /// The file to blame: the SP3 file when the precise orbits did not cover, else the
+    /// navigation files.
+    pub fn source_name(&self, navs: &str, sp3: Option<&Path>) -> String {
+        match (self.precise, sp3) {
+            (true, Some(p)) => p.display().to_string(),
+            _ => navs.to_string(),
+        }
+    }
+
+    /// `G05 G07: none in the navigation files (2880 epochs each, 00:00:00 to 23:59:30); E11:
+    /// none within its fit interval, the nearest 4.2 h away (24 epochs, ...)`, grouped by reason.
+    pub fn text(&self) -> String {
+        let mut groups: Vec<(String, Vec<(obs::Sat, &MissingSat)>)> = Vec::new();
+        for (sat, m) in &self.missing {
+            let key = m.reason.to_string();
+            match groups.iter_mut().find(|g| g.0 == key) {
+                Some(g) => g.1.push((*sat, m)),
+                None => groups.push((key, vec![(*sat, m)])),
+            }
+        }
+        groups
+            .iter()
+            .map(|(reason, sats)| {
+                let names: Vec<String> = sats.iter().map(|(s, _)| s.to_string()).collect();
+                let epochs: Vec<usize> = sats.iter().map(|(_, m)| m.epochs).collect();
+                let from = sats.iter().map(|(_, m)| m.first).min();
+                let to = sats.iter().map(|(_, m)| m.last).max();
+                let count = if epochs.iter().all(|e| *e == epochs[0]) {
+                    format!("{} epoch(s) each", epochs[0])
+                } else {
+                    format!(
+                        "{}-{} epochs",
+                        epochs.iter().min().unwrap_or(&0),
+                        epochs.iter().max().unwrap_or(&0)
+                    )
+                };
+                let span = match (from, to) {
+                    (Some(a), Some(b)) => format!(", {} to {}", a.iso8601(), b.iso8601()),
+                    _ => String::new(),
+                };
+                format!("{}: {reason} ({count}{span})", names.join(" "))
+            })
+            .collect::<Vec<_>>()
+            .join("; ")
+    }
+
+    /// The unhealthy satellites with their epoch counts.
+    pub fn unhealthy_text(&self) -> String {
+        self.unhealthy
+            .iter()
+            .map(|(s, (a, b, n))| format!("{s} ({n} epochs, {} to {})", a.iso8601(), b.iso8601()))
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+
+    /// Which message served the lines of sight used, for constellations with more than one
+    /// broadcast message (Galileo I/NAV and F/NAV): `E lines of sight used: F/NAV 41230, I/NAV
+    /// 1204`.
+    pub fn served_text(&self) -> Option<String> {
+        let galileo: Vec<String> = self
+            .served
+            .iter()
+            .filter(|((sys, _), _)| *sys == Constellation::Galileo)
+            .map(|((_, m), n)| format!("{} {n}", message_name(*m)))
+            .collect();
+        (!galileo.is_empty()).then(|| {
+            format!(
+                "E lines of sight used by broadcast message: {}",
+                galileo.join(", ")
+            )
+        })
+    }
+}
+
+/// `I/NAV`, `F/NAV`, `LNAV`, ...
+pub fn message_name(m: obs::nav::NavMessage) -> &'static str {
+    match m {
+        obs::nav::NavMessage::GalInav => "I/NAV",
+        obs::nav::NavMessage::GalFnav => "F/NAV",
+        other => other.rinex4_code(),
+    }
+}
+
+/// The first message of each kind (messages alike but for their numbers count as one kind),
+/// joined, with how many of each: a report of hundreds of skips in one line that still names
+/// every distinct problem.
+pub fn first_of_each_kind(messages: &[String]) -> String {
+    let kind = |m: &str| -> String {
+        // Past the "line N: " / "G05 2021-..: " prefix, letters only.
+        let body = m.rsplit(": ").next().unwrap_or(m);
+        body.chars()
+            .filter(|c| c.is_alphabetic() || *c == ' ')
+            .collect()
+    };
+    let mut kinds: Vec<(String, &String, usize)> = Vec::new();
+    for m in messages {
+        let k = kind(m);
+        match kinds.iter_mut().find(|e| e.0 == k) {
+            Some(e) => e.2 += 1,
+            None => kinds.push((k, m, 1)),
+        }
+    }
+    kinds
+        .iter()
+        .map(|(_, first, n)| {
+            if *n > 1 {
+                format!("{first} (and {} more like it)", n - 1)
+            } else {
+                first.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("; ")
 }

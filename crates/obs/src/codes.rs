@@ -147,7 +147,9 @@ pub fn attributes(system: Constellation, band: u8) -> &'static [u8] {
 
 /// The band digits a constellation has in RINEX 3.05 / 4.01, in ascending order.
 pub fn bands(system: Constellation) -> Vec<u8> {
-    (1..=9).filter(|&b| !attributes(system, b).is_empty()).collect()
+    (1..=9)
+        .filter(|&b| !attributes(system, b).is_empty())
+        .collect()
 }
 
 /// Whether `code` is an observation code RINEX 3.05 / 4.01 defines for `system`: a pseudorange,
@@ -377,7 +379,10 @@ mod tests {
         }
         assert_eq!(bands(Constellation::Gps), vec![1, 2, 5]);
         assert_eq!(bands(Constellation::Galileo), vec![1, 5, 6, 7, 8]);
-        assert_eq!(pseudorange_codes(Constellation::Gps, 5), ["C5I", "C5Q", "C5X"]);
+        assert_eq!(
+            pseudorange_codes(Constellation::Gps, 5),
+            ["C5I", "C5Q", "C5X"]
+        );
     }
 
     #[test]

@@ -48,6 +48,19 @@ impl Constellation {
         })
     }
 
+    /// The constellation's name (`GPS`, `Galileo`, ...).
+    pub fn name(self) -> &'static str {
+        match self {
+            Constellation::Gps => "GPS",
+            Constellation::Glonass => "GLONASS",
+            Constellation::Galileo => "Galileo",
+            Constellation::BeiDou => "BeiDou",
+            Constellation::Qzss => "QZSS",
+            Constellation::Navic => "NavIC",
+            Constellation::Sbas => "SBAS",
+        }
+    }
+
     /// The RINEX system letter.
     pub fn letter(self) -> char {
         match self {

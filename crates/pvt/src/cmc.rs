@@ -462,6 +462,8 @@ G    4 C1C C2W L1C L2W                                      SYS / # / OBS TYPES
                 clock_drift_s_per_s: 0.0,
                 relativistic_s: 0.0,
                 group_delay_s: 0.0,
+                group_delay_sigma_s: 0.0,
+                message: None,
                 healthy: true,
             })
         }

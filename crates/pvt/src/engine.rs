@@ -8,7 +8,7 @@ use obs::{Constellation, Epoch, ObsCode, ObsEpoch, ObsHeader, Sat};
 use smooth::{FrequencyPair, LineOfSight, Observation, SmootherConfig, Variant};
 use stochastic::{CalibrationTable, Combination, ElevationModel};
 
-use crate::constants::C_M_PER_S;
+use crate::constants::{C_M_PER_S, F_L1_HZ};
 use crate::corrections::{
     klobuchar_l1_m, saastamoinen_zenith_m, tropo_mapping, troposphere_delay_m,
 };
@@ -16,7 +16,7 @@ use crate::geodesy::{ecef_to_geodetic, enu_rotation, Geodetic};
 use crate::lsq::{solve, Delays, Line, Solution, SolveError, SolverConfig};
 use crate::orbit::precise::PreciseOrbits;
 use crate::orbit::signals::{Band, Signals};
-use crate::orbit::store::{EphemerisStore, Selection};
+use crate::orbit::store::{EphemerisStore, MissingReason, Selection};
 use crate::orbit::SatState;
 
 /// Default zenith troposphere residual σ after the Saastamoinen standard-atmosphere model (m):
@@ -46,6 +46,12 @@ pub trait OrbitSource {
         let t_tx = t_rx.add_ns(-flight_ns(pseudorange_m));
         let first = self.state(sat, t_tx, sel)?;
         self.state(sat, t_tx.add_ns(-seconds_to_ns(first.clock_s)), sel)
+    }
+
+    /// Why `state` has nothing for `sat` at `t` (for the run's report); a source that cannot
+    /// tell says it has nothing for the satellite.
+    fn why_missing(&self, _sat: Sat, _t: Epoch) -> MissingReason {
+        MissingReason::NoneInFiles
     }
 }
 
@@ -87,6 +93,9 @@ impl OrbitSource for EphemerisStore {
             _ => 0.0,
         };
         let mut state = crate::ephemeris_state(eph, t_tx);
+        if let (Some(signals), obs::nav::Ephemeris::Kepler(k)) = (sel.signals, eph) {
+            state.group_delay_sigma_s = crate::group_delay_sigma_s(k, signals);
+        }
         let dt_s = -seconds_to_ns(state.clock_s + delay_s) as f64 * 1e-9;
         for (p, v) in state.pos_ecef_m.iter_mut().zip(state.vel_ecef_m_per_s) {
             *p += v * dt_s;
@@ -96,6 +105,10 @@ impl OrbitSource for EphemerisStore {
         state.clock_s += delay_s;
         Ok(state)
     }
+
+    fn why_missing(&self, sat: Sat, t: Epoch) -> MissingReason {
+        EphemerisStore::why_missing(self, sat, t)
+    }
 }
 
 impl OrbitSource for PreciseOrbits {
@@ -103,6 +116,10 @@ impl OrbitSource for PreciseOrbits {
     /// E1/E5a): no group delay is applied.
     fn state(&self, sat: Sat, t: Epoch, _sel: Selection) -> Result<SatState, crate::Error> {
         PreciseOrbits::state(self, sat, t)
+    }
+
+    fn why_missing(&self, _sat: Sat, _t: Epoch) -> MissingReason {
+        MissingReason::OutsidePrecise
     }
 }
 
@@ -258,101 +275,137 @@ impl SignalPlan {
     }
 }
 
-fn code(text: &str) -> ObsCode {
-    ObsCode::parse(text).unwrap_or_else(|| unreachable_code(text))
+/// The codes tried for a band when the file has several, in order (the first the header has
+/// is taken). L1 puts the P(Y) code first: it is taken only as the P(Y) pair C1W+C2W, to which
+/// the LNAV clock refers; otherwise the civil code leads.
+fn code_preference(band: Band) -> &'static [&'static str] {
+    match band {
+        Band::L1 => &["C1W", "C1C", "C1X", "C1L", "C1S"],
+        Band::L2 => &["C2W", "C2L", "C2X", "C2S", "C2P", "C2C", "C2D"],
+        Band::L5 => &["C5Q", "C5X", "C5I"],
+        Band::E1 => &["C1C", "C1X", "C1B"],
+        Band::E5a => &["C5Q", "C5X", "C5I"],
+        Band::E5b => &["C7Q", "C7X", "C7I"],
+        _ => &[],
+    }
 }
 
-#[cold]
-fn unreachable_code(text: &str) -> ObsCode {
-    // All literals below are valid three-character codes; keep a defined value regardless.
-    ObsCode::parse("C1C").unwrap_or_else(|| panic!("invalid built-in observation code {text}"))
+/// The carrier phases tried for a band, in order.
+fn phase_preference(band: Band) -> &'static [&'static str] {
+    match band {
+        Band::L1 => &["L1C", "L1W", "L1X", "L1L", "L1S"],
+        Band::L2 => &["L2W", "L2L", "L2X", "L2S", "L2P", "L2C", "L2D"],
+        Band::L5 | Band::E5a => &["L5Q", "L5X", "L5I"],
+        Band::E1 => &["L1C", "L1X", "L1B"],
+        Band::E5b => &["L7Q", "L7X", "L7I"],
+        _ => &[],
+    }
 }
 
-/// Chooses the signals of `system` from the header's codes. GPS iono-free prefers C1W+C2W (the
-/// broadcast clock refers to the P(Y) pair), else C1C+C2W, C1C+C2L, C1C+C2X; Galileo uses
-/// E1+E5a (F/NAV). `wanted` (`"C1C+C2W"`, `"C1C"`) overrides.
+/// The default pairs of a constellation, in the order they are tried: GPS/QZSS L1/L2 then L1/L5,
+/// Galileo E1/E5a (F/NAV clock) then E1/E5b (I/NAV clock). The first band of each is also the
+/// single-frequency band.
+fn default_pairs(system: Constellation) -> &'static [(Band, Band)] {
+    match system {
+        Constellation::Gps | Constellation::Qzss => &[(Band::L1, Band::L2), (Band::L1, Band::L5)],
+        Constellation::Galileo => &[(Band::E1, Band::E5a), (Band::E1, Band::E5b)],
+        _ => &[],
+    }
+}
+
+/// Chooses the signals of `system` from the header's codes (docs/solve.md, "Signals").
+///
+/// Iono-free: the first default pair (see [`default_pairs`]) whose two bands the file has codes
+/// for; on each band the first code of the band's preference list, C1W only together with C2W.
+/// Single frequency: the first band's civil code; divergence-free also needs a second band's
+/// phase. `wanted` (`"C1C+C5X"`, `"C1C"`; checked by [`crate::parse_request`]) overrides: its
+/// codes must be in the header, each on its own band with that band's frequency, wavelength and
+/// phase. `None` when the file has no usable signals (or `wanted` is not valid).
 pub fn plan_signals(
     header: &ObsHeader,
     system: Constellation,
     combination: Combination,
     wanted: Option<&str>,
 ) -> Option<SignalPlan> {
-    let has = |c: &str| header.code_index(system, code(c));
-    fn first_of<'s>(
-        list: &[&'s str],
-        has: &dyn Fn(&str) -> Option<usize>,
-    ) -> Option<(&'s str, usize)> {
-        list.iter().find_map(|c| has(c).map(|i| (*c, i)))
+    let pairs = default_pairs(system);
+    if pairs.is_empty() {
+        return None;
     }
-    let first = |list: &[&'static str]| first_of(list, &has);
-    let (b1, b2, codes1, codes2, phases1, phases2): (
-        Band,
-        Band,
-        Vec<&str>,
-        Vec<&str>,
-        Vec<&str>,
-        Vec<&str>,
-    ) = match system {
-        Constellation::Gps | Constellation::Qzss => (
-            Band::L1,
-            Band::L2,
-            vec!["C1W", "C1C", "C1X", "C1L"],
-            vec!["C2W", "C2L", "C2X", "C2S"],
-            vec!["L1C", "L1W", "L1X", "L1L"],
-            vec!["L2W", "L2L", "L2X", "L2S"],
-        ),
-        Constellation::Galileo => (
-            Band::E1,
-            Band::E5a,
-            vec!["C1C", "C1X", "C1B"],
-            vec!["C5Q", "C5X", "C5I"],
-            vec!["L1C", "L1X", "L1B"],
-            vec!["L5Q", "L5X", "L5I"],
-        ),
-        _ => return None,
+    let has = |c: &str| ObsCode::parse(c).and_then(|c| header.code_index(system, c));
+    let first_of = |list: &[&'static str]| -> Option<(String, usize)> {
+        list.iter().find_map(|c| has(c).map(|i| (c.to_string(), i)))
     };
-    // An explicit choice: "C1C+C2W" or "C1C".
-    let (c1, c2) = if let Some(w) = wanted {
-        let mut it = w.split('+');
-        let a = it.next().map(str::trim).filter(|s| !s.is_empty())?;
-        let b = it.next().map(str::trim);
-        let ia = has(a)?;
-        let ib = match b {
-            Some(b) => Some((b, has(b)?)),
+    let civil = |band: Band| -> Option<(String, usize)> {
+        let list: Vec<&'static str> = code_preference(band)
+            .iter()
+            .copied()
+            .filter(|c| *c != "C1W")
+            .collect();
+        first_of(&list)
+    };
+    // (first code, band), optional (second code, band).
+    type Pick = ((String, usize), Band, Option<((String, usize), Band)>);
+    let pick: Pick = if let Some(w) = wanted {
+        let (a, b) = crate::parse_request(system, w).ok()?;
+        let band_a = crate::band_of(system, a)?;
+        let ca = (a.to_string(), header.code_index(system, a)?);
+        let cb = match b {
+            Some(b) => Some((
+                (b.to_string(), header.code_index(system, b)?),
+                crate::band_of(system, b)?,
+            )),
             None => None,
         };
-        ((a, ia), ib)
+        (ca, band_a, cb)
     } else {
-        // C1W only as the P(Y) pair C1W+C2W; otherwise (and for single frequency) the civil code.
-        let civil: Vec<&'static str> = codes1.iter().copied().filter(|c| *c != "C1W").collect();
-        let c1 = match combination {
-            Combination::IonoFree if has("C1W").is_some() && has("C2W").is_some() => {
-                ("C1W", has("C1W")?)
+        match combination {
+            Combination::IonoFree => pairs.iter().find_map(|&(b1, b2)| {
+                let c2 = first_of(code_preference(b2))?;
+                let p_y = b1 == Band::L1 && c2.0 == "C2W" && has("C1W").is_some();
+                let c1 = if p_y {
+                    ("C1W".to_string(), has("C1W")?)
+                } else {
+                    civil(b1)?
+                };
+                Some((c1, b1, Some((c2, b2))))
+            })?,
+            _ => {
+                let b1 = pairs[0].0;
+                let c1 = civil(b1).or_else(|| first_of(code_preference(b1)))?;
+                (c1, b1, None)
             }
-            Combination::IonoFree => first(&civil)?,
-            _ => first(&civil).or_else(|| first(&codes1))?,
-        };
-        let c2 = match combination {
-            Combination::IonoFree => Some(first(&codes2)?),
-            _ => None,
-        };
-        (c1, c2)
+        }
     };
-    let p1 = first(&phases1)?;
-    let p2 = first(&phases2);
+    let (c1, b1, second) = pick;
+    let p1 = first_of(phase_preference(b1))?;
+    // The second band: the pair's; for divergence-free smoothing of one code, the first default
+    // second band whose phase the file has.
+    let (b2, c2) = match second {
+        Some((c2, b2)) => (b2, Some(c2)),
+        None => {
+            let b2 = pairs
+                .iter()
+                .map(|p| p.1)
+                .find(|&b| first_of(phase_preference(b)).is_some())
+                .unwrap_or(pairs[0].1);
+            (b2, None)
+        }
+    };
+    let p2 = first_of(phase_preference(b2));
     let f1 = b1.frequency_hz();
     let f2 = b2.frequency_hz();
     let pair = FrequencyPair::new(f1, f2).ok();
-    let (signals, label) = match (combination, c2) {
+    let (signals, label) = match (combination, &c2) {
         (Combination::IonoFree, Some((n2, _))) => {
             (Signals::pair(b1, b2), format!("{}+{}", c1.0, n2))
         }
         (Combination::IonoFree, None) => return None,
-        (Combination::DivergenceFree, _) => {
-            p2?;
-            (Signals::single(b1), c1.0.to_string())
+        (_, Some(_)) => return None,
+        (Combination::DivergenceFree, None) => {
+            p2.as_ref()?;
+            (Signals::single(b1), c1.0.clone())
         }
-        (Combination::Single, _) => (Signals::single(b1), c1.0.to_string()),
+        (Combination::Single, None) => (Signals::single(b1), c1.0.clone()),
     };
     Some(SignalPlan {
         system,
@@ -425,6 +478,8 @@ pub struct LosReport {
     pub sat_pos_ecef_m: [f64; 3],
     /// Whether the filter restarted at this epoch.
     pub reset: bool,
+    /// The broadcast message whose ephemeris served (`None` for precise orbits).
+    pub message: Option<obs::nav::NavMessage>,
 }
 
 /// The result of one epoch. Built by the [`Engine`]: read its fields.
@@ -441,6 +496,10 @@ pub struct EpochResult {
     pub lines: Vec<LosReport>,
     /// Satellites of the selected systems without a usable ephemeris at this epoch.
     pub no_ephemeris: Vec<Sat>,
+    /// Why, for each satellite of `no_ephemeris` (same order).
+    pub missing_reasons: Vec<MissingReason>,
+    /// Satellites seen whose only usable ephemerides say they are unhealthy (not used).
+    pub unhealthy: Vec<Sat>,
 }
 
 struct LosState {
@@ -560,6 +619,8 @@ impl<'a> Engine<'a> {
         let mut lines = Vec::new();
         let mut reports = Vec::new();
         let mut no_ephemeris = Vec::new();
+        let mut missing_reasons = Vec::new();
+        let mut unhealthy = Vec::new();
         let mut klob: Vec<Option<f64>> = Vec::new();
         let mask_rad = self.config.elevation_mask_deg.to_radians();
         let converge_s = 3.0 * self.config.smoothing_s;
@@ -576,11 +637,19 @@ impl<'a> Engine<'a> {
             let Some(ob) = extract(plan, so.obs) else {
                 continue;
             };
-            let Some(state) = self.sat_state(so.sat, t, ob.code1_m, plan.signals) else {
-                no_ephemeris.push(so.sat);
-                continue;
+            let state = match self.sat_state(so.sat, t, ob.code1_m, plan.signals) {
+                Ok(state) => state,
+                Err(e) => {
+                    no_ephemeris.push(so.sat);
+                    missing_reasons.push(match e {
+                        crate::Error::UnsupportedSignal { .. } => MissingReason::NoGroupDelay,
+                        _ => self.store.why_missing(so.sat, t),
+                    });
+                    continue;
+                }
             };
             if !state.healthy {
+                unhealthy.push(so.sat);
                 continue;
             }
             let (az, el) = match &frame {
@@ -613,7 +682,12 @@ impl<'a> Engine<'a> {
             let Ok(s) = los.filter.update(t_ns, &ob, el, model) else {
                 continue;
             };
-            let sis = self.config.sis.get(so.sat.system);
+            // Signal in space: the constellation's σ and what the group delay approximates.
+            let sis = self
+                .config
+                .sis
+                .get(so.sat.system)
+                .hypot(C_M_PER_S * state.group_delay_sigma_s);
             let tropo_sigma = self.config.tropo_zenith_sigma_m * tropo_mapping(el);
             let direct = calibrated.sigma_smoothed_m_at(el);
             let iono_sigma = match (plan.combination, self.config.klobuchar, &frame) {
@@ -651,6 +725,7 @@ impl<'a> Engine<'a> {
                 range_m,
                 sat_pos_ecef_m: state.pos_ecef_m,
                 reset: s.reset.is_some(),
+                message: state.message,
             };
             if usable {
                 let sigma_m = weight_sigma.unwrap_or(model_sigma);
@@ -663,10 +738,10 @@ impl<'a> Engine<'a> {
                     },
                     model_sigma,
                 ));
-                // L1 and E1 share a frequency: the Klobuchar L1 delay applies unscaled.
+                // Klobuchar gives the L1 delay; another band's is (f_L1 / f)² times it.
                 klob.push(match plan.combination {
                     Combination::IonoFree => None,
-                    _ => Some(1.0),
+                    _ => Some((F_L1_HZ / plan.signals.first.frequency_hz()).powi(2)),
                 });
                 reports.insert(lines.len() - 1, report);
             } else {
@@ -724,16 +799,24 @@ impl<'a> Engine<'a> {
             solution,
             lines: reports,
             no_ephemeris,
+            missing_reasons,
+            unhealthy,
         })
     }
 
     /// Satellite state at transmit time for a receive time `t` and a pseudorange.
-    fn sat_state(&self, sat: Sat, t: Epoch, code_m: f64, signals: Signals) -> Option<SatState> {
+    fn sat_state(
+        &self,
+        sat: Sat,
+        t: Epoch,
+        code_m: f64,
+        signals: Signals,
+    ) -> Result<SatState, crate::Error> {
         let sel = Selection {
             signals: Some(signals),
             allow_unhealthy: true,
         };
-        self.store.state_at_transmit(sat, t, code_m, sel).ok()
+        self.store.state_at_transmit(sat, t, code_m, sel)
     }
 
     /// A first position from raw codes (equal weights), when there is no prior.
@@ -751,7 +834,7 @@ impl<'a> Engine<'a> {
                 (Combination::IonoFree, Some(pair), Some(c2)) => pair.iono_free(ob.code1_m, c2),
                 _ => ob.code1_m,
             };
-            let Some(state) = self.sat_state(so.sat, t, ob.code1_m, plan.signals) else {
+            let Ok(state) = self.sat_state(so.sat, t, ob.code1_m, plan.signals) else {
                 continue;
             };
             if !state.healthy {

@@ -80,9 +80,13 @@ pub use lsq::{
 pub use orbit::glonass::{glonass_state, MAX_STEP_S as GLONASS_MAX_STEP_S};
 pub use orbit::kepler::{eccentric_anomaly_rad, kepler_state};
 pub use orbit::precise::{PreciseOrbits, DEFAULT_NODES as PRECISE_DEFAULT_NODES};
-pub use orbit::signals::{group_delay_s, Band, Signals};
+pub use orbit::signals::{
+    band_of, group_delay_s, group_delay_sigma_s, parse_request, valid_codes_text, Band,
+    SignalRequestError, Signals, GALILEO_BGD_E5B_SIGMA_S, GPS_L5_ISC_SIGMA_S,
+};
 pub use orbit::store::{
-    ephemeris_state, is_healthy, max_age_s, EphemerisStore, Selection, BEIDOU_MAX_AGE_S,
-    GALILEO_MAX_AGE_S, GLONASS_MAX_AGE_S, NAVIC_MAX_AGE_S,
+    ephemeris_state, implausibility, is_healthy, max_age_s, EphemerisRule, EphemerisStore,
+    MissingReason, Selection, BEIDOU_MAX_AGE_S, GALILEO_MAX_AGE_S, GLONASS_MAX_AGE_S,
+    MAX_CLOCK_OFFSET_S, NAVIC_MAX_AGE_S, ORBIT_RADIUS_RANGE_M,
 };
 pub use orbit::{distance_m, relativistic_from_state_s, SatState};

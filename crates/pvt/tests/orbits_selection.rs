@@ -285,7 +285,63 @@ fn galileo_message_follows_signals() {
         signals: Some(Signals::pair(Band::E1, Band::E5a)),
         allow_unhealthy: false,
     };
-    assert!(s.select(e11, early, fnav).is_err());
+    // Post-processing (transmitted-first): the F/NAV record, though not yet transmitted, is
+    // within its validity and of the matching message.
+    let pick_at = |s: &EphemerisStore| s.select(e11, early, fnav).expect("usable").message();
+    assert_eq!(pick_at(&s), NavMessage::GalFnav);
+    // Real time: F/NAV is not out yet, so E1/E5a falls back to I/NAV (issue 16), whose
+    // BGD(E1,E5a) and BGD(E1,E5b) refer its clock to E1/E5a exactly.
+    let mut real_time = s.clone();
+    real_time.set_rule(pvt::EphemerisRule::Transmitted);
+    assert_eq!(pick_at(&real_time), NavMessage::GalInav);
+    // Before any transmission, nothing under the real-time rule; the reason says so.
+    let before = gpst("2023-01-01T00:10:00");
+    assert!(real_time.select(e11, before, fnav).is_err());
+    assert_eq!(
+        real_time.why_missing(e11, before),
+        pvt::MissingReason::NotYetTransmitted
+    );
+}
+
+#[test]
+fn issue_16_galileo_e1_e5a_from_inav_equals_fnav_clock() {
+    // The same satellite and time: E1/E5a from the F/NAV record (exact, its own pair) and from
+    // the I/NAV record through BGD(E1,E5a) - BGD(E1,E5b). The two messages' clocks are separate
+    // estimates, so they agree to the clock difference between the two uploads (< 1 ns here),
+    // and the group-delay term of I/NAV is exactly BGD_a - BGD_b.
+    let s = store(GAL);
+    let e11 = sat("E11");
+    let t = gpst("2023-01-01T00:20:00");
+    let list = s.ephemerides(e11);
+    let inav = list
+        .iter()
+        .find(|e| e.message() == NavMessage::GalInav)
+        .expect("I/NAV");
+    let k = kepler(inav);
+    let pair = Signals::pair(Band::E1, Band::E5a);
+    let d = group_delay_s(k, pair).expect("I/NAV carries both BGDs");
+    let bgd_b = k.tgd2_s.expect("I/NAV BGD(E1,E5b)");
+    assert!(
+        (d - (k.tgd_s - bgd_b)).abs() < 1e-20,
+        "{d} vs {}",
+        k.tgd_s - bgd_b
+    );
+    assert_eq!(pvt::group_delay_sigma_s(k, pair), 0.0);
+    let fnav = list
+        .iter()
+        .find(|e| e.message() == NavMessage::GalFnav)
+        .expect("F/NAV");
+    let clock = |e: &obs::nav::Ephemeris| {
+        pvt::ephemeris_state(e, t).clock_s + group_delay_s(kepler(e), pair).expect("delay")
+    };
+    let diff_m = (clock(inav) - clock(fnav)).abs() * 299_792_458.0;
+    assert!(
+        diff_m < 0.5,
+        "I/NAV and F/NAV E1/E5a clocks differ by {diff_m} m"
+    );
+    // E1/E5b from F/NAV is the documented approximation, with its σ.
+    let e5b = Signals::pair(Band::E1, Band::E5b);
+    assert!(pvt::group_delay_sigma_s(kepler(fnav), e5b) > 0.0);
 }
 
 #[test]

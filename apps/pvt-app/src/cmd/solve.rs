@@ -183,8 +183,7 @@ fn solve_into(
     let mut compact: Vec<Compact> = Vec::new();
     let mut t0: Option<obs::Epoch> = None;
     let mut started = false;
-    let mut missing: std::collections::BTreeMap<obs::Sat, (obs::Epoch, obs::Epoch)> =
-        Default::default();
+    let mut missing = crate::run::MissingReport::default();
     let format = args.format.clone();
     let result = drive(&mut |meta, row| {
         let with_truth = meta.truth_ecef_m.is_some();
@@ -198,12 +197,7 @@ fn solve_into(
             sink.write(&file_header(&format, meta))?;
         }
         sink.write(&format_row(&format, &row, with_truth)?)?;
-        for sat in &row.result.no_ephemeris {
-            let span = missing
-                .entry(*sat)
-                .or_insert((row.result.time, row.result.time));
-            span.1 = row.result.time;
-        }
+        missing.add(&row.result);
         let t0 = *t0.get_or_insert(row.result.time);
         compact.push(Compact {
             t_s: row.result.time.seconds_since(t0),
@@ -227,30 +221,41 @@ fn solve_into(
     if !started {
         sink.write(&file_header(&format, &meta))?;
     }
-    let missing_text = |m: &std::collections::BTreeMap<obs::Sat, (obs::Epoch, obs::Epoch)>| {
-        let sats: Vec<String> = m.keys().map(|s| s.to_string()).collect();
-        let from = m.values().map(|v| v.0).min();
-        let to = m.values().map(|v| v.1).max();
-        match (from, to) {
-            (Some(a), Some(b)) => {
-                format!("{} from {} to {}", sats.join(" "), a.iso8601(), b.iso8601())
-            }
-            _ => String::new(),
-        }
-    };
     if !compact.is_empty() && compact.iter().all(|r| r.status == "no-ephemeris") {
         sink.abandon();
         bail!(
-            "{navs}: no usable ephemeris for the observations (wrong day?): {}",
-            missing_text(&missing)
+            "{}: no usable ephemeris for the observations: {}",
+            missing.source_name(navs, args.run.sp3.as_deref()),
+            missing.text()
+        );
+    }
+    if !compact.is_empty()
+        && compact.iter().all(|r| r.solution.is_none())
+        && missing.all_unhealthy()
+    {
+        sink.abandon();
+        bail!(
+            "{navs}: no epoch solved: the satellites in view are flagged unhealthy by their \
+             ephemerides: {}",
+            missing.unhealthy_text()
         );
     }
     let mut notes = meta.notes.clone();
-    if !missing.is_empty() {
+    if missing.has_missing() {
         notes.push(format!(
-            "{navs}: no usable ephemeris for {}",
-            missing_text(&missing)
+            "{}: no usable ephemeris for {}",
+            missing.source_name(navs, args.run.sp3.as_deref()),
+            missing.text()
         ));
+    }
+    if missing.has_unhealthy() {
+        notes.push(format!(
+            "{navs}: unhealthy, not used: {}",
+            missing.unhealthy_text()
+        ));
+    }
+    if let Some(served) = missing.served_text() {
+        notes.push(served);
     }
     sink.finish()?;
     Ok(Outcome {

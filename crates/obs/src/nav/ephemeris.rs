@@ -200,6 +200,11 @@ impl Ephemeris {
     }
 }
 
+/// Largest |af0| of a plausible broadcast clock (s): real clocks are steered within 1 ms.
+pub const MAX_AF0_S: f64 = 1.0;
+/// Largest |af1| of a plausible broadcast clock (s/s): real drifts are below 1e-9.
+pub const MAX_AF1_S_PER_S: f64 = 1.0e-6;
+
 /// Why a record's values do not make an ephemeris.
 pub(crate) type DecodeResult<T> = Result<T, String>;
 
@@ -268,7 +273,20 @@ pub(crate) fn decode_kepler(
         return Err(format!("eccentricity {e} out of range"));
     }
     let toe_sow = need(v, 11, "toe")?;
+    if !(0.0..604_800.0).contains(&toe_sow) {
+        return Err(format!("toe {toe_sow} s outside the week [0, 604800)"));
+    }
     let toe = resolve_sow(toc, toe_sow)?;
+    let af0_s = get(v, 0);
+    if !(af0_s.abs() <= MAX_AF0_S) {
+        return Err(format!("clock bias af0 {af0_s:e} s beyond ±{MAX_AF0_S} s"));
+    }
+    let af1_s_per_s = get(v, 1);
+    if !(af1_s_per_s.abs() <= MAX_AF1_S_PER_S) {
+        return Err(format!(
+            "clock drift af1 {af1_s_per_s:e} s/s beyond ±{MAX_AF1_S_PER_S:e} s/s"
+        ));
+    }
     let week = int(v, 21, "week")?;
     let health = int(v, 24, "health")?;
     let system = sat.system;
@@ -317,8 +335,8 @@ pub(crate) fn decode_kepler(
         message,
         toc,
         toe,
-        af0_s: get(v, 0),
-        af1_s_per_s: get(v, 1),
+        af0_s,
+        af1_s_per_s,
         af2_s_per_s2: get(v, 2),
         iode: int(v, 3, "IODE")?.max(0) as u32,
         crs_m: get(v, 4),

@@ -720,7 +720,11 @@ fn parse_version_line(line: &str, number: u64) -> Result<NavHeader, Error> {
     let kind = cols(line, 20, 1).chars().next().unwrap_or(' ');
     let system = if version_x100 < 300 {
         match kind {
-            'N' => Some(Constellation::Gps),
+            // RINEX 2.12 (QZSS draft): `N` with the system letter in column 41.
+            'N' => match cols(line, 40, 1).chars().next() {
+                Some('J') => Some(Constellation::Qzss),
+                _ => Some(Constellation::Gps),
+            },
             'G' => Some(Constellation::Glonass),
             'H' => Some(Constellation::Sbas),
             'E' => Some(Constellation::Galileo),

@@ -1,4 +1,5 @@
-//! RINEX 2.10/2.11 navigation records (GPS `N` and GLONASS `G` files) and header lines.
+//! RINEX 2.10/2.11/2.12 navigation records (GPS `N`, QZSS `N`+`J` of 2.12, GLONASS `G` files)
+//! and header lines.
 
 use super::ephemeris::{decode_glonass, decode_kepler, record_time_system, NavMessage};
 use super::{
@@ -16,16 +17,20 @@ pub(super) fn decode_record(
 ) -> Result<Option<Ephemeris>, String> {
     let system = system.unwrap_or(Constellation::Gps);
     let first = &lines[0];
-    let prn: u8 = cols(first, 0, 2)
+    // RINEX 2.12 QZSS files write the satellite as `J 1` (letter + I2) and shift every field
+    // one column right (values from column 24, continuation lines 4X,4D19.12).
+    let lettered = first.starts_with(|c: char| c.is_ascii_alphabetic());
+    let shift = usize::from(lettered);
+    let prn: u8 = cols(first, shift, 2)
         .trim()
         .parse()
-        .map_err(|_| format!("satellite number {:?}", cols(first, 0, 2)))?;
+        .map_err(|_| format!("satellite number {:?}", cols(first, 0, 2 + shift)))?;
     if prn == 0 {
         return Err("satellite number 0".into());
     }
     let sat = Sat::new(system, prn);
     let needed = match system {
-        Constellation::Gps | Constellation::Galileo => 8,
+        Constellation::Gps | Constellation::Galileo | Constellation::Qzss => 8,
         _ => 4,
     };
     if lines.len() < needed {
@@ -34,10 +39,13 @@ pub(super) fn decode_record(
             lines.len()
         ));
     }
-    let toc = epoch_from_tokens(cols(first, 2, 20), record_time_system(system))?;
-    let values = record_values(lines, 22, 3)?;
+    let toc = epoch_from_tokens(cols(first, 2 + shift, 20), record_time_system(system))?;
+    let values = record_values(lines, 22 + shift, 3 + shift)?;
     match system {
         Constellation::Gps => decode_kepler(sat, NavMessage::GpsLnav, toc, &values)
+            .map(|k| Some(Ephemeris::Kepler(k)))
+            .map_err(|e| format!("{sat}: {e}")),
+        Constellation::Qzss => decode_kepler(sat, NavMessage::QzssLnav, toc, &values)
             .map(|k| Some(Ephemeris::Kepler(k)))
             .map_err(|e| format!("{sat}: {e}")),
         Constellation::Glonass => decode_glonass(sat, toc, &values)

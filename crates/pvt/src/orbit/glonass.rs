@@ -76,6 +76,8 @@ pub fn glonass_state(eph: &GlonassEphemeris, t: Epoch) -> SatState {
         clock_drift_s_per_s: eph.gamma_n,
         relativistic_s: 0.0,
         group_delay_s: 0.0,
+        group_delay_sigma_s: 0.0,
+        message: None,
         healthy: eph.health == 0,
     }
 }

@@ -129,6 +129,8 @@ pub fn kepler_state(eph: &KeplerEphemeris, t: Epoch) -> SatState {
         clock_drift_s_per_s: eph.af1_s_per_s + 2.0 * eph.af2_s_per_s2 * dt + rel_rate,
         relativistic_s: rel,
         group_delay_s: 0.0,
+        group_delay_sigma_s: 0.0,
+        message: None,
         healthy: true,
     }
 }

@@ -25,6 +25,11 @@ pub struct SatState {
     pub group_delay_s: f64,
     /// Whether the ephemeris used says the satellite is healthy (SP3: always true).
     pub healthy: bool,
+    /// 1-σ of what the group delay approximates (s; 0 where the broadcast terms are exact, see
+    /// [`crate::group_delay_sigma_s`]).
+    pub group_delay_sigma_s: f64,
+    /// The broadcast message the state came from (`None` for precise orbits).
+    pub message: Option<obs::nav::NavMessage>,
 }
 
 /// Distance between two ECEF points (m).

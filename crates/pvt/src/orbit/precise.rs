@@ -106,6 +106,8 @@ impl PreciseOrbits {
             clock_drift_s_per_s: drift,
             relativistic_s: rel,
             group_delay_s: 0.0,
+            group_delay_sigma_s: 0.0,
+            message: None,
             healthy: true,
         })
     }

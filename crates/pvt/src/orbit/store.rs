@@ -7,7 +7,7 @@ use obs::{Constellation, Epoch, Sat};
 
 use crate::orbit::glonass::glonass_state;
 use crate::orbit::kepler::kepler_state;
-use crate::orbit::signals::{group_delay_s, Signals};
+use crate::orbit::signals::{group_delay_s, group_delay_sigma_s, Signals};
 use crate::orbit::SatState;
 use crate::Error;
 
@@ -42,6 +42,38 @@ pub struct EphemerisStore {
     /// Per satellite, parallel to `by_sat`: the selection keys in integer GPST nanoseconds, so
     /// that selection, run for every line of sight at every epoch, does no time conversion.
     keys: BTreeMap<Sat, SatKeys>,
+    /// Which ephemerides may serve before their transmission time.
+    rule: EphemerisRule,
+}
+
+/// How the transmission time of an ephemeris counts in its selection.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum EphemerisRule {
+    /// Post-processing (default): the nearest healthy ephemeris within its fit interval among
+    /// those already transmitted at the time asked for; when there is none, the nearest one not
+    /// yet transmitted (the start of a day, a station file that begins late).
+    #[default]
+    TransmittedFirst,
+    /// Post-processing, nearest only: the nearest healthy ephemeris within its fit interval,
+    /// transmitted or not.
+    Nearest,
+    /// Real time: only ephemerides already transmitted at the time asked for, where the file
+    /// says when.
+    Transmitted,
+}
+
+impl std::str::FromStr for EphemerisRule {
+    type Err = String;
+    fn from_str(s: &str) -> Result<EphemerisRule, String> {
+        match s {
+            "transmitted-first" => Ok(EphemerisRule::TransmittedFirst),
+            "nearest" => Ok(EphemerisRule::Nearest),
+            "transmitted" => Ok(EphemerisRule::Transmitted),
+            _ => Err(format!(
+                "unknown ephemeris rule {s:?}: transmitted-first, nearest or transmitted"
+            )),
+        }
+    }
 }
 
 /// The selection keys of one satellite, by reference time, and the largest validity among them
@@ -62,6 +94,8 @@ struct SelectionKey {
     /// Largest |t - reference| (ns) at which it is used.
     max_age_ns: i64,
     healthy: bool,
+    /// Whether the orbit at its reference time is where satellites are ([`implausibility`]).
+    plausible: bool,
     message: NavMessage,
 }
 
@@ -72,7 +106,90 @@ impl SelectionKey {
             transmission_ns: e.transmission().map_or(i64::MIN, |x| x.gpst_ns()),
             max_age_ns: (max_age_s(e) * 1e9) as i64,
             healthy: is_healthy(e),
+            plausible: implausibility(e).is_none(),
             message: e.message(),
+        }
+    }
+}
+
+/// Smallest and largest orbit radius of a navigation satellite (m): MEO (GLONASS 25 500 km) to
+/// GEO (42 164 km), with margin. A broadcast orbit outside is a damaged record.
+pub const ORBIT_RADIUS_RANGE_M: (f64, f64) = (15.0e6, 50.0e6);
+
+/// Largest |clock offset| a broadcast clock can state (s); real ones are below 1 ms.
+pub const MAX_CLOCK_OFFSET_S: f64 = 1.0;
+
+/// Why an ephemeris is not physically plausible, or `None`: its orbit radius at the reference
+/// time is outside [`ORBIT_RADIUS_RANGE_M`], or its clock offset there beyond
+/// [`MAX_CLOCK_OFFSET_S`]. Such a record is never selected, and reported.
+pub fn implausibility(eph: &Ephemeris) -> Option<String> {
+    let state = ephemeris_state(eph, eph.reference_time());
+    let r = state.pos_ecef_m.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let (lo, hi) = ORBIT_RADIUS_RANGE_M;
+    if !(r >= lo && r <= hi) {
+        return Some(format!(
+            "orbit radius {:.0} km at the reference time, outside {:.0}-{:.0} km",
+            r / 1e3,
+            lo / 1e3,
+            hi / 1e3
+        ));
+    }
+    if !(state.clock_s.abs() <= MAX_CLOCK_OFFSET_S) {
+        return Some(format!(
+            "clock offset {:e} s beyond {MAX_CLOCK_OFFSET_S} s",
+            state.clock_s
+        ));
+    }
+    None
+}
+
+/// Why no ephemeris of a satellite could be used at a time (see [`EphemerisStore::why_missing`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub enum MissingReason {
+    /// The navigation files have no ephemeris of the satellite.
+    NoneInFiles,
+    /// Ephemerides exist but none within its fit interval; the nearest reference time is
+    /// `nearest_s` away.
+    OutsideFit {
+        /// |t - reference time| of the nearest ephemeris (s).
+        nearest_s: f64,
+    },
+    /// Within the fit interval only ephemerides not yet transmitted (real-time rule).
+    NotYetTransmitted,
+    /// Every ephemeris within its fit interval says the satellite is unhealthy.
+    Unhealthy,
+    /// Every ephemeris within its fit interval failed the plausibility checks.
+    Implausible,
+    /// The ephemeris has no broadcast group delay for the signals.
+    NoGroupDelay,
+    /// The precise orbit (SP3) does not cover the satellite at that time.
+    OutsidePrecise,
+}
+
+impl std::fmt::Display for MissingReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            MissingReason::NoneInFiles => f.write_str("none in the navigation files"),
+            MissingReason::OutsideFit { nearest_s } => {
+                let h = nearest_s / 3600.0;
+                if h >= 48.0 {
+                    write!(
+                        f,
+                        "none within its fit interval, the nearest {:.1} days away (wrong day?)",
+                        h / 24.0
+                    )
+                } else {
+                    write!(f, "none within its fit interval, the nearest {h:.1} h away")
+                }
+            }
+            MissingReason::NotYetTransmitted => {
+                f.write_str("only ephemerides not yet transmitted (--ephemeris transmitted)")
+            }
+            MissingReason::Unhealthy => f.write_str("unhealthy"),
+            MissingReason::Implausible => f.write_str("only implausible ephemerides"),
+            MissingReason::NoGroupDelay => f.write_str("no broadcast group delay for the signals"),
+            MissingReason::OutsidePrecise => f.write_str("not covered by the precise orbits"),
         }
     }
 }
@@ -143,6 +260,67 @@ impl EphemerisStore {
         }
     }
 
+    /// Sets the selection rule ([`EphemerisRule`]; default transmitted-first).
+    pub fn set_rule(&mut self, rule: EphemerisRule) {
+        self.rule = rule;
+    }
+
+    /// The selection rule in force.
+    pub fn rule(&self) -> EphemerisRule {
+        self.rule
+    }
+
+    /// The ephemerides that fail the plausibility checks ([`implausibility`]), with why: they are
+    /// never selected.
+    pub fn implausible(&self) -> Vec<(&Ephemeris, String)> {
+        let mut out = Vec::new();
+        for (sat, keys) in &self.keys {
+            for (k, e) in keys.keys.iter().zip(self.ephemerides(*sat)) {
+                if !k.plausible {
+                    out.push((e, implausibility(e).unwrap_or_default()));
+                }
+            }
+        }
+        out
+    }
+
+    /// Why [`EphemerisStore::select`] finds nothing for `sat` at `t`: the first of none in the
+    /// files, none within fit interval, only future ones, only implausible ones, only unhealthy
+    /// ones that applies.
+    pub fn why_missing(&self, sat: Sat, t: Epoch) -> MissingReason {
+        let Some(sat_keys) = self.keys.get(&sat).filter(|k| !k.keys.is_empty()) else {
+            return MissingReason::NoneInFiles;
+        };
+        let t_ns = t.gpst_ns();
+        let within: Vec<&SelectionKey> = sat_keys
+            .keys
+            .iter()
+            .filter(|k| t_ns.abs_diff(k.reference_ns) <= k.max_age_ns.unsigned_abs())
+            .collect();
+        if within.is_empty() {
+            let nearest_ns = sat_keys
+                .keys
+                .iter()
+                .map(|k| t_ns.abs_diff(k.reference_ns))
+                .min()
+                .unwrap_or(0);
+            return MissingReason::OutsideFit {
+                nearest_s: nearest_ns as f64 * 1e-9,
+            };
+        }
+        let sent: Vec<&&SelectionKey> = within
+            .iter()
+            .filter(|k| self.rule != EphemerisRule::Transmitted || k.transmission_ns <= t_ns)
+            .collect();
+        if sent.is_empty() {
+            return MissingReason::NotYetTransmitted;
+        }
+        if sent.iter().all(|k| !k.plausible) {
+            return MissingReason::Implausible;
+        }
+        MissingReason::Unhealthy
+    }
+
     /// Satellites with at least one ephemeris.
     pub fn satellites(&self) -> impl Iterator<Item = Sat> + '_ {
         self.by_sat.keys().copied()
@@ -153,19 +331,25 @@ impl EphemerisStore {
         self.by_sat.get(&sat).map(Vec::as_slice).unwrap_or(&[])
     }
 
-    /// The ephemeris to use for `sat` at `t`: of the message the signals need (Galileo), within
-    /// its validity (|t - toe| ≤ [`max_age_s`]), already transmitted at `t` when the file says
-    /// when it was, healthy (unless allowed), nearest in reference time (ties: latest
-    /// transmission, which drops stale repeats of merged files).
+    /// The ephemeris to use for `sat` at `t`: within its validity (|t - toe| ≤ [`max_age_s`]),
+    /// plausible, healthy (unless allowed), already transmitted at `t` under the real-time rule
+    /// only ([`EphemerisStore::set_transmitted_only`]); for Galileo of the message whose clock
+    /// matches the signals, and of the other message when none of that one is usable (its group
+    /// delays then refer the clock to the signals, [`crate::group_delay_s`]); nearest in
+    /// reference time (ties: latest transmission, which drops stale repeats of merged files).
     pub fn select(&self, sat: Sat, t: Epoch, sel: Selection) -> Result<&Ephemeris, Error> {
         let list = self.ephemerides(sat);
         let Some(sat_keys) = self.keys.get(&sat) else {
             return Err(Error::NoEphemeris { sat, t });
         };
-        let wanted = match (sat.system, sel.signals) {
+        // The message preferred: the one the signals' clock refers to, I/NAV when no signal
+        // is named; the other one ranks after it.
+        let preferred = match (sat.system, sel.signals) {
             (Constellation::Galileo, Some(s)) => Some(s.galileo_message()),
+            (Constellation::Galileo, None) => Some(NavMessage::GalInav),
             _ => None,
         };
+        let rule = self.rule;
         let t_ns = t.gpst_ns();
         // Only reference times within the largest validity of t can be usable: a binary search
         // on the sorted keys finds that window (a day of Galileo repeats is ~300 per satellite).
@@ -177,20 +361,24 @@ impl EphemerisStore {
         let keys = &all[from..to.max(from)];
         let list = &list[from..to.max(from)];
         let usable = |k: &SelectionKey| {
-            if wanted.is_some_and(|m| k.message != m) {
+            if !k.plausible || t_ns.abs_diff(k.reference_ns) > k.max_age_ns.unsigned_abs() {
                 return false;
             }
-            if t_ns.abs_diff(k.reference_ns) > k.max_age_ns.unsigned_abs() {
-                return false;
-            }
-            // Not from the future: transmitted at or before t.
-            k.transmission_ns <= t_ns
+            // Real time: not from the future, transmitted at or before t.
+            rule != EphemerisRule::Transmitted || k.transmission_ns <= t_ns
         };
         let score = |k: &SelectionKey| {
             let age_ns = t_ns.abs_diff(k.reference_ns);
-            // Prefer I/NAV when no signal is named (Galileo), then nearest, then newest.
-            let msg_rank = u8::from(wanted.is_none() && k.message == NavMessage::GalFnav);
-            (msg_rank, age_ns, std::cmp::Reverse(k.transmission_ns))
+            // The preferred message first, then (transmitted-first) one already transmitted,
+            // then nearest, then newest.
+            let msg_rank = u8::from(preferred.is_some_and(|m| k.message != m));
+            let future_rank =
+                u8::from(rule == EphemerisRule::TransmittedFirst && k.transmission_ns > t_ns);
+            (
+                2 * msg_rank + future_rank,
+                age_ns,
+                std::cmp::Reverse(k.transmission_ns),
+            )
         };
         // The minimum of (score, index) over the usable keys, visited nearest reference time
         // first (outward from t on both sides): once an I/NAV-ranked best is found, keys further
@@ -251,6 +439,7 @@ impl EphemerisStore {
         if let (Some(signals), Ephemeris::Kepler(k)) = (sel.signals, eph) {
             let d = group_delay_s(k, signals)?;
             state.group_delay_s = d;
+            state.group_delay_sigma_s = group_delay_sigma_s(k, signals);
             state.clock_s += d;
         }
         Ok(state)
@@ -264,5 +453,6 @@ pub fn ephemeris_state(eph: &Ephemeris, t: Epoch) -> SatState {
         Ephemeris::Glonass(g) => glonass_state(g, t),
     };
     s.healthy = is_healthy(eph);
+    s.message = Some(eph.message());
     s
 }
