@@ -34,9 +34,12 @@ pub struct RunArgs {
     /// Code/phase combination.
     #[arg(long, default_value = "iono-free", value_parser = ["iono-free", "divergence-free", "single"])]
     pub combination: String,
-    /// Constellations, by RINEX letter.
+    /// Constellations, by RINEX letter (G, R, E, C, J) or `all`.
     #[arg(long, default_value = "G,E", value_delimiter = ',')]
     pub systems: Vec<String>,
+    /// Use BeiDou geostationary satellites (C01-C05, C59-C63); off by default.
+    #[arg(long)]
+    pub beidou_geo: bool,
     /// Hatch filter time constant T (s).
     #[arg(long, default_value_t = 100.0)]
     pub smoothing_s: f64,
@@ -115,18 +118,42 @@ impl RunArgs {
     }
 }
 
+/// The constellations the engine positions with (`--systems all`).
+pub const POSITIONED: [Constellation; 5] = [
+    Constellation::Gps,
+    Constellation::Glonass,
+    Constellation::Galileo,
+    Constellation::BeiDou,
+    Constellation::Qzss,
+];
+
 /// Parses `G,E` into constellations.
 pub fn parse_systems(list: &[String]) -> anyhow::Result<Vec<Constellation>> {
     let mut out = Vec::new();
     for s in list {
         let s = s.trim();
         let mut chars = s.chars();
+        if s.eq_ignore_ascii_case("all") {
+            for sys in POSITIONED {
+                if !out.contains(&sys) {
+                    out.push(sys);
+                }
+            }
+            continue;
+        }
         let (Some(c), None) = (chars.next(), chars.next()) else {
-            bail!("unknown constellation {s:?}: use RINEX letters G, E (R, C, J are not positioned yet)");
+            bail!("unknown constellation {s:?}: use RINEX letters G, R, E, C, J or all");
         };
         match Constellation::from_letter(c) {
-            Some(sys @ (Constellation::Gps | Constellation::Galileo)) => out.push(sys),
-            _ => bail!("constellation {s:?} is not positioned by this engine yet: use G and/or E"),
+            Some(sys) if POSITIONED.contains(&sys) => {
+                if out.contains(&sys) {
+                    bail!("--systems: {sys} given twice");
+                }
+                out.push(sys)
+            }
+            _ => bail!(
+                "constellation {s:?} is not positioned by this engine: use G, R, E, C, J or all"
+            ),
         }
     }
     if out.is_empty() {
@@ -460,6 +487,7 @@ pub fn engine_config(
     config.solver = solver;
     config.signal_override = signal_override;
     config.klobuchar = klobuchar;
+    config.beidou_geo = args.beidou_geo;
     Ok(config)
 }
 

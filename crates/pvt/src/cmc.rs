@@ -166,6 +166,15 @@ impl<'a> CmcArcs<'a> {
         let mut plans = BTreeMap::new();
         let mut smoother = BTreeMap::new();
         for &system in &config.systems {
+            if system == Constellation::Glonass {
+                // FDMA: each satellite's wavelengths differ; the arcs here use one plan per
+                // constellation.
+                return Err(EngineError::Invalid(
+                    "GLONASS (FDMA) code-minus-carrier calibration is not supported yet; \
+                     calibrate G, E, C, J and let GLONASS take the built-in model"
+                        .to_string(),
+                ));
+            }
             let wanted = config.signal_override.get(&system).map(String::as_str);
             let plan = plan_signals(header, system, config.combination, wanted).ok_or(
                 EngineError::NoSignals {

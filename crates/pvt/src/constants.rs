@@ -53,6 +53,11 @@ pub const F_G1_HZ: f64 = 1_602.0e6;
 /// GLONASS G2 centre frequency for channel 0 (Hz).
 pub const F_G2_HZ: f64 = 1_246.0e6;
 
+/// GLONASS G1 channel spacing (Hz): f = 1602 MHz + k · 562.5 kHz.
+pub const F_G1_STEP_HZ: f64 = 562.5e3;
+/// GLONASS G2 channel spacing (Hz): f = 1246 MHz + k · 437.5 kHz.
+pub const F_G2_STEP_HZ: f64 = 437.5e3;
+
 /// μ of a constellation's broadcast orbits.
 pub fn gm_m3_per_s2(system: Constellation) -> f64 {
     match system {

@@ -48,6 +48,11 @@ pub trait OrbitSource {
         self.state(sat, t_tx.add_ns(-seconds_to_ns(first.clock_s)), sel)
     }
 
+    /// The FDMA frequency channel of a GLONASS satellite, when the source knows it.
+    fn glonass_channel(&self, _sat: Sat) -> Option<i8> {
+        None
+    }
+
     /// Why `state` has nothing for `sat` at `t` (for the run's report); a source that cannot
     /// tell says it has nothing for the satellite.
     fn why_missing(&self, _sat: Sat, _t: Epoch) -> MissingReason {
@@ -108,6 +113,13 @@ impl OrbitSource for EphemerisStore {
 
     fn why_missing(&self, sat: Sat, t: Epoch) -> MissingReason {
         EphemerisStore::why_missing(self, sat, t)
+    }
+
+    fn glonass_channel(&self, sat: Sat) -> Option<i8> {
+        self.ephemerides(sat).iter().find_map(|e| match e {
+            obs::nav::Ephemeris::Glonass(g) => Some(g.frequency_channel),
+            _ => None,
+        })
     }
 }
 
@@ -204,6 +216,8 @@ pub struct EngineConfig {
     pub signal_override: BTreeMap<Constellation, String>,
     /// Klobuchar α, β coefficients for single-frequency ionosphere.
     pub klobuchar: Option<([f64; 4], [f64; 4])>,
+    /// Whether BeiDou geostationary satellites (C01-C05, C59-C63) are used.
+    pub beidou_geo: bool,
 }
 
 impl EngineConfig {
@@ -228,6 +242,7 @@ impl EngineConfig {
             solver: SolverConfig::default(),
             signal_override: BTreeMap::new(),
             klobuchar: None,
+            beidou_geo: false,
         }
     }
 }
@@ -250,6 +265,8 @@ pub struct SignalPlan {
     lambda1_m: f64,
     lambda2_m: f64,
     pair: Option<FrequencyPair>,
+    /// The second band (of the pair, or of the divergence-free phase).
+    second_band: Band,
 }
 
 impl SignalPlan {
@@ -269,9 +286,26 @@ impl SignalPlan {
         (self.lambda1_m, self.lambda2_m)
     }
 
-    /// Frequencies of the two bands, for the dual-frequency combinations and slip tests.
+    /// Frequencies of the two bands, for the dual-frequency combinations and slip tests
+    /// (GLONASS: channel 0; see [`SignalPlan::on_channel`]).
     pub fn frequency_pair(&self) -> Option<FrequencyPair> {
         self.pair
+    }
+
+    /// The plan of one GLONASS FDMA satellite on frequency channel `k`: its own wavelengths
+    /// and frequency pair. Other constellations: the plan itself.
+    pub fn on_channel(&self, k: i8) -> SignalPlan {
+        if self.system != Constellation::Glonass {
+            return self.clone();
+        }
+        let f1 = self.signals.first.frequency_on_channel_hz(k);
+        let f2 = self.second_band.frequency_on_channel_hz(k);
+        SignalPlan {
+            lambda1_m: C_M_PER_S / f1,
+            lambda2_m: C_M_PER_S / f2,
+            pair: FrequencyPair::new(f1, f2).ok(),
+            ..self.clone()
+        }
     }
 }
 
@@ -280,6 +314,12 @@ impl SignalPlan {
 /// the LNAV clock refers; otherwise the civil code leads.
 fn code_preference(band: Band) -> &'static [&'static str] {
     match band {
+        // BeiDou B1I: band 2 since RINEX 3.03, band 1 in 3.02 files.
+        Band::G1 => &["C1C", "C1P"],
+        Band::G2 => &["C2P", "C2C"],
+        Band::B1I => &["C2I", "C2Q", "C2X", "C1I", "C1Q"],
+        Band::B2I => &["C7I", "C7Q", "C7X"],
+        Band::B3I => &["C6I", "C6Q", "C6X"],
         Band::L1 => &["C1W", "C1C", "C1X", "C1L", "C1S"],
         Band::L2 => &["C2W", "C2L", "C2X", "C2S", "C2P", "C2C", "C2D"],
         Band::L5 => &["C5Q", "C5X", "C5I"],
@@ -293,6 +333,11 @@ fn code_preference(band: Band) -> &'static [&'static str] {
 /// The carrier phases tried for a band, in order.
 fn phase_preference(band: Band) -> &'static [&'static str] {
     match band {
+        Band::G1 => &["L1C", "L1P"],
+        Band::G2 => &["L2P", "L2C"],
+        Band::B1I => &["L2I", "L2Q", "L2X", "L1I", "L1Q"],
+        Band::B2I => &["L7I", "L7Q", "L7X"],
+        Band::B3I => &["L6I", "L6Q", "L6X"],
         Band::L1 => &["L1C", "L1W", "L1X", "L1L", "L1S"],
         Band::L2 => &["L2W", "L2L", "L2X", "L2S", "L2P", "L2C", "L2D"],
         Band::L5 | Band::E5a => &["L5Q", "L5X", "L5I"],
@@ -303,12 +348,16 @@ fn phase_preference(band: Band) -> &'static [&'static str] {
 }
 
 /// The default pairs of a constellation, in the order they are tried: GPS/QZSS L1/L2 then L1/L5,
-/// Galileo E1/E5a (F/NAV clock) then E1/E5b (I/NAV clock). The first band of each is also the
-/// single-frequency band.
+/// Galileo E1/E5a (F/NAV clock) then E1/E5b (I/NAV clock), BeiDou B1I/B3I then B1I/B2I. The
+/// first band of each is also the single-frequency band.
 fn default_pairs(system: Constellation) -> &'static [(Band, Band)] {
     match system {
         Constellation::Gps | Constellation::Qzss => &[(Band::L1, Band::L2), (Band::L1, Band::L5)],
         Constellation::Galileo => &[(Band::E1, Band::E5a), (Band::E1, Band::E5b)],
+        // GLONASS FDMA G1/G2, each satellite on its own channel's frequencies.
+        Constellation::Glonass => &[(Band::G1, Band::G2)],
+        // BeiDou D1/D2 clocks refer to B3I: B1I/B3I first, then B1I/B2I (BDS-2).
+        Constellation::BeiDou => &[(Band::B1I, Band::B3I), (Band::B1I, Band::B2I)],
         _ => &[],
     }
 }
@@ -419,6 +468,7 @@ pub fn plan_signals(
         lambda1_m: C_M_PER_S / f1,
         lambda2_m: C_M_PER_S / f2,
         pair,
+        second_band: b2,
     })
 }
 
@@ -515,6 +565,8 @@ pub struct Engine<'a> {
     los: BTreeMap<Sat, LosState>,
     prior_ecef_m: Option<[f64; 3]>,
     nominal_dt_s: f64,
+    /// GLONASS slot → frequency channel, from the observation header.
+    glonass_slots: BTreeMap<u8, i8>,
 }
 
 /// Why an engine cannot be built.
@@ -597,6 +649,7 @@ impl<'a> Engine<'a> {
             los: BTreeMap::new(),
             prior_ecef_m,
             nominal_dt_s,
+            glonass_slots: header.glonass_slots.iter().copied().collect(),
         })
     }
 
@@ -633,6 +686,28 @@ impl<'a> Engine<'a> {
         for so in epoch.iter() {
             let Some(plan) = self.plans.get(&so.sat.system) else {
                 continue;
+            };
+            if !self.config.beidou_geo
+                && so.sat.system == Constellation::BeiDou
+                && obs::nav::is_beidou_geo(so.sat.prn)
+            {
+                continue;
+            }
+            let channel_plan;
+            let plan = if so.sat.system == Constellation::Glonass {
+                match self.glonass_channel(so.sat) {
+                    Some(k) => {
+                        channel_plan = plan.on_channel(k);
+                        &channel_plan
+                    }
+                    None => {
+                        no_ephemeris.push(so.sat);
+                        missing_reasons.push(MissingReason::NoFrequencyChannel);
+                        continue;
+                    }
+                }
+            } else {
+                plan
             };
             let Some(ob) = extract(plan, so.obs) else {
                 continue;
@@ -819,6 +894,15 @@ impl<'a> Engine<'a> {
         self.store.state_at_transmit(sat, t, code_m, sel)
     }
 
+    /// The FDMA frequency channel of a GLONASS satellite: the observation header's
+    /// `GLONASS SLOT / FRQ #`, else its navigation records.
+    fn glonass_channel(&self, sat: Sat) -> Option<i8> {
+        self.glonass_slots
+            .get(&sat.prn)
+            .copied()
+            .or_else(|| self.store.glonass_channel(sat))
+    }
+
     /// A first position from raw codes (equal weights), when there is no prior.
     fn bootstrap(&self, epoch: &ObsEpoch) -> Option<[f64; 3]> {
         let t = epoch.epoch();
@@ -826,6 +910,16 @@ impl<'a> Engine<'a> {
         for so in epoch.iter() {
             let Some(plan) = self.plans.get(&so.sat.system) else {
                 continue;
+            };
+            let channel_plan;
+            let plan = if so.sat.system == Constellation::Glonass {
+                let Some(k) = self.glonass_channel(so.sat) else {
+                    continue;
+                };
+                channel_plan = plan.on_channel(k);
+                &channel_plan
+            } else {
+                plan
             };
             let Some(ob) = extract(plan, so.obs) else {
                 continue;

@@ -9,6 +9,14 @@ const F_L1_HZ: f64 = 1_575.42e6;
 const F_L2_HZ: f64 = 1_227.60e6;
 /// GPS L5 / Galileo E5a (Hz).
 const F_L5_HZ: f64 = 1_176.45e6;
+/// GLONASS G1 at channel 0 (Hz).
+const F_G1_HZ: f64 = 1_602.0e6;
+/// GLONASS G2 at channel 0 (Hz).
+const F_G2_HZ: f64 = 1_246.0e6;
+/// BeiDou B1I (Hz).
+const F_B1I_HZ: f64 = 1_561.098e6;
+/// BeiDou B3I (Hz).
+const F_B3I_HZ: f64 = 1_268.52e6;
 
 /// Smoothing constant the built-in `sigma_smoothed_m` is computed for (s).
 pub const BUILTIN_SMOOTHING_S: f64 = 100.0;
@@ -65,7 +73,7 @@ fn model(system: char, signals: &str, combination: Combination, factor: f64) -> 
 }
 
 impl CalibrationTable {
-    /// The built-in generic table: GPS and Galileo, iono-free, divergence-free and
+    /// The built-in generic table: GPS, Galileo, QZSS, BeiDou and GLONASS, iono-free, divergence-free and
     /// single-frequency, 5° bins centred 7.5°..87.5°. **Generic, not a calibration**: use
     /// `pvt-app calibrate` for a receiver and site.
     ///
@@ -96,6 +104,8 @@ impl CalibrationTable {
     pub fn builtin_default() -> CalibrationTable {
         let gps_if = iono_free_noise_factor(F_L1_HZ, F_L2_HZ);
         let gal_if = iono_free_noise_factor(F_L1_HZ, F_L5_HZ);
+        let bds_if = iono_free_noise_factor(F_B1I_HZ, F_B3I_HZ);
+        let glo_if = iono_free_noise_factor(F_G1_HZ, F_G2_HZ);
         let models = vec![
             model('G', "C1C+C2W", Combination::IonoFree, gps_if),
             model('G', "C1C+C2W", Combination::DivergenceFree, 1.0),
@@ -103,6 +113,19 @@ impl CalibrationTable {
             model('E', "C1C+C5Q", Combination::IonoFree, gal_if),
             model('E', "C1C+C5Q", Combination::DivergenceFree, 1.0),
             model('E', "C1C", Combination::Single, 1.0),
+            // QZSS: GPS-like signals; BeiDou B1I/B3I (the D1/D2 clock's pair). Same generic
+            // single-code model, the pair's iono-free factor.
+            model('J', "C1C+C2L", Combination::IonoFree, gps_if),
+            model('J', "C1C+C2L", Combination::DivergenceFree, 1.0),
+            model('J', "C1C", Combination::Single, 1.0),
+            model('C', "C2I+C6I", Combination::IonoFree, bds_if),
+            model('C', "C2I+C6I", Combination::DivergenceFree, 1.0),
+            model('C', "C2I", Combination::Single, 1.0),
+            // GLONASS G1/G2 (the iono-free factor at channel 0; it varies by < 0.1 % over
+            // the channels).
+            model('R', "C1C+C2P", Combination::IonoFree, glo_if),
+            model('R', "C1C+C2P", Combination::DivergenceFree, 1.0),
+            model('R', "C1C", Combination::Single, 1.0),
         ];
         CalibrationTable::new(BUILTIN_SMOOTHING_S, Some(BUILTIN_INTERVAL_S), models)
             .expect("built-in models have distinct keys")
@@ -128,7 +151,17 @@ mod tests {
     #[test]
     fn builtin_table_is_plausible() {
         let t = CalibrationTable::builtin_default();
-        assert_eq!(t.models().len(), 6);
+        // Five constellations, three combinations each.
+        assert_eq!(t.models().len(), 15);
+        for system in ['G', 'R', 'E', 'C', 'J'] {
+            for c in [
+                Combination::IonoFree,
+                Combination::DivergenceFree,
+                Combination::Single,
+            ] {
+                assert!(t.model(system, None, c).is_some(), "{system} {c:?}");
+            }
+        }
         for m in t.models() {
             let low = m.params_at(7.5f64.to_radians());
             let high = m.params_at(87.5f64.to_radians());

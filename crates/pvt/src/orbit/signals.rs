@@ -82,6 +82,16 @@ impl Band {
         }
     }
 
+    /// Carrier frequency (Hz) of a GLONASS FDMA satellite on frequency channel `k` (-7..+6);
+    /// other bands ignore `k`.
+    pub fn frequency_on_channel_hz(self, k: i8) -> f64 {
+        match self {
+            Band::G1 => F_G1_HZ + f64::from(k) * F_G1_STEP_HZ,
+            Band::G2 => F_G2_HZ + f64::from(k) * F_G2_STEP_HZ,
+            other => other.frequency_hz(),
+        }
+    }
+
     /// The common name (`L1`, `E5a`, ...).
     pub fn name(self) -> &'static str {
         match self {

@@ -165,6 +165,9 @@ pub enum MissingReason {
     NoGroupDelay,
     /// The precise orbit (SP3) does not cover the satellite at that time.
     OutsidePrecise,
+    /// A GLONASS satellite whose frequency channel neither the observation header nor the
+    /// navigation records give.
+    NoFrequencyChannel,
 }
 
 impl std::fmt::Display for MissingReason {
@@ -190,6 +193,9 @@ impl std::fmt::Display for MissingReason {
             MissingReason::Implausible => f.write_str("only implausible ephemerides"),
             MissingReason::NoGroupDelay => f.write_str("no broadcast group delay for the signals"),
             MissingReason::OutsidePrecise => f.write_str("not covered by the precise orbits"),
+            MissingReason::NoFrequencyChannel => {
+                f.write_str("no GLONASS frequency channel in the header or navigation records")
+            }
         }
     }
 }

@@ -1,0 +1,175 @@
+//! Issue 18 (part): GLONASS, BeiDou and QZSS in the position solution.
+
+mod common;
+
+use common::{data, pvt_app, rinex, truth_csv};
+
+/// (H95, V95, mean HPL, misleading H + V, lines of sight per epoch) of a run's summary.
+fn run(obs: &str, nav: &str, systems: &str) -> (f64, f64, f64, usize, f64, String) {
+    let out = std::env::temp_dir().join(format!("pvt-gnss-{}-{systems}.csv", std::process::id()));
+    let o = pvt_app(&[
+        "solve",
+        "--obs",
+        obs,
+        "--nav",
+        nav,
+        "--systems",
+        systems,
+        "--truth-csv",
+        &truth_csv(),
+        "--out",
+        &out.display().to_string(),
+    ]);
+    let stderr = String::from_utf8_lossy(&o.stderr).to_string();
+    assert!(o.status.success(), "{systems}: {stderr}");
+    let summary = &stderr[stderr.find("\nepochs ").map_or(0, |i| i + 1)..];
+    let num = |key: &str| -> f64 {
+        let at = summary
+            .find(key)
+            .unwrap_or_else(|| panic!("{key} in {summary}"))
+            + key.len();
+        summary[at..]
+            .trim_start()
+            .split(|c: char| !(c.is_ascii_digit() || c == '.'))
+            .next()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or_else(|| panic!("number after {key} in {summary}"))
+    };
+    let misleading = num("misleading H") as usize + num("0, V") as usize;
+    (
+        num("H95"),
+        num("V95"),
+        num("HPL mean"),
+        misleading,
+        num("lines of sight used"),
+        stderr,
+    )
+}
+
+#[test]
+fn issue_18_every_constellation_helps_on_tlse() {
+    let obs = rinex("TLSE00FRA_R_20240011200_15M_01S_MO.crx.gz");
+    let nav = rinex("BRDC00IGS_R_20240010000_01D_MN.rnx.gz");
+    let ge = run(&obs, &nav, "G,E");
+    let all = run(&obs, &nav, "all");
+    // Each of G, R, E, C planned (TLSE has no QZSS in view: J is left out with a note).
+    for sys in [
+        "G: iono-free",
+        "R: iono-free",
+        "E: iono-free",
+        "C: iono-free C2I+C6I",
+    ] {
+        assert!(all.5.contains(sys), "{sys} in {}", all.5);
+    }
+    assert!(all.4 > ge.4 + 10.0, "lines of sight {} vs {}", all.4, ge.4);
+    assert!(
+        all.0 <= 1.05 * ge.0 && all.1 <= 1.05 * ge.1,
+        "H95/V95 {:?} vs G+E {:?}",
+        (all.0, all.1),
+        (ge.0, ge.1)
+    );
+    assert!(all.2 < ge.2, "mean HPL {} vs {}", all.2, ge.2);
+    assert_eq!(all.3, 0, "misleading epochs");
+}
+
+#[test]
+fn issue_18_glonass_needs_its_frequency_channel() {
+    // BRUX 2012: GLONASS with channels from the navigation records; the observation header
+    // (RINEX 3.01, BNC) has no GLONASS SLOT / FRQ # lines.
+    let stations = data().join("stations");
+    let obs = stations.join("brux350a00.12o").display().to_string();
+    let nav = stations.join("brdc350a.12p").display().to_string();
+    let gr = run(&obs, &nav, "G,R");
+    assert!(gr.5.contains("R: iono-free"), "{}", gr.5);
+    assert_eq!(gr.3, 0, "misleading epochs");
+    // Without GLONASS navigation no channel is known: the GLONASS satellites are reported
+    // with that reason, GPS positions alone.
+    let text = String::from_utf8(obs::read_decompressed(std::path::Path::new(&nav)).expect("nav"))
+        .expect("text");
+    let mut gps_only = String::new();
+    let mut keep = true;
+    let mut header = true;
+    for l in text.lines() {
+        if !header && !l.starts_with(' ') {
+            keep = !l.starts_with('R');
+        }
+        if header || keep {
+            gps_only.push_str(l);
+            gps_only.push('\n');
+        }
+        header &= !l.contains("END OF HEADER");
+    }
+    let path = std::env::temp_dir().join(format!("pvt-gnss-{}-gps.12p", std::process::id()));
+    std::fs::write(&path, gps_only).expect("write");
+    let g = run(&obs, &path.display().to_string(), "G,R");
+    assert!(g.5.contains("no GLONASS frequency channel"), "{}", g.5);
+}
+
+#[test]
+fn issue_18_systems_option_is_checked() {
+    let obs = rinex("TLSE00FRA_R_20240011200_15M_01S_MO.crx.gz");
+    let nav = rinex("BRDC00IGS_R_20240010000_01D_MN.rnx.gz");
+    for bad in ["G,G", "S", "X", "GE"] {
+        let o = pvt_app(&[
+            "solve",
+            "--obs",
+            &obs,
+            "--nav",
+            &nav,
+            "--systems",
+            bad,
+            "--out",
+            "/tmp/never-written.csv",
+        ]);
+        assert_eq!(o.status.code(), Some(2), "{bad}");
+        assert_eq!(
+            String::from_utf8_lossy(&o.stderr)
+                .trim_end()
+                .lines()
+                .count(),
+            1
+        );
+    }
+    // GLONASS code-minus-carrier calibration is refused, not computed with channel-0
+    // wavelengths.
+    let o = pvt_app(&[
+        "calibrate",
+        "--obs",
+        &obs,
+        "--nav",
+        &nav,
+        "--systems",
+        "R",
+        "--out",
+        "/tmp/never-written.json",
+    ]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("GLONASS"), "{stderr}");
+}
+
+#[test]
+fn issue_18_beidou_geo_is_optional() {
+    let obs = rinex("TLSE00FRA_R_20240011200_15M_01S_MO.crx.gz");
+    let nav = rinex("BRDC00IGS_R_20240010000_01D_MN.rnx.gz");
+    let out = std::env::temp_dir().join(format!("pvt-gnss-{}-geo.csv", std::process::id()));
+    let used = |extra: &[&str]| -> f64 {
+        let mut args = vec!["solve", "--obs", &obs, "--nav", &nav, "--systems", "C"];
+        let o_s = out.display().to_string();
+        args.extend_from_slice(&["--out", &o_s]);
+        args.extend_from_slice(extra);
+        let o = pvt_app(&args);
+        let stderr = String::from_utf8_lossy(&o.stderr).to_string();
+        assert!(o.status.success(), "{stderr}");
+        let at = stderr.find("lines of sight used").expect("summary") + 19;
+        stderr[at..]
+            .trim_start()
+            .split(' ')
+            .next()
+            .and_then(|v| v.parse().ok())
+            .expect("number")
+    };
+    let without = used(&[]);
+    let with = used(&["--beidou-geo"]);
+    assert!(with > without, "GEO lines {with} vs {without}");
+}
