@@ -4,7 +4,8 @@
 //! Main types: [`ObsReader`] (header, then one [`ObsEpoch`] at a time, memory flat in file
 //! length), [`ObsHeader`], [`ObsCode`] (RINEX 3 codes for every version; RINEX 2 types mapped by
 //! [`rinex2_to_3`]), [`ObsWriter`] (RINEX 3.05), [`Epoch`] and [`TimeSystem`] (integer
-//! nanoseconds), [`Sat`]. [`open`] detects gzip and CRINEX by content.
+//! nanoseconds), [`Sat`]. [`open`] detects the compression (gzip, bzip2, zip, Unix
+//! compress) and CRINEX by content.
 //!
 //! What it does not do: no orbit computation, no corrections, no positioning (see `pvt`).
 //! Nothing here touches the file system except the `open` helpers.
@@ -40,6 +41,7 @@ pub mod crinex;
 mod error;
 mod header;
 mod io;
+mod lzw;
 pub mod nav;
 mod observation;
 mod reader;
@@ -53,8 +55,9 @@ pub use error::{Error, ParseError, ParseErrorKind};
 pub use header::{Equipment, ObsHeader, PhaseShift, ScaleFactor};
 pub use io::{
     decode, decompress, open, open_decompressed, open_text, read_decompressed, TextReader,
-    READ_BUFFER_BYTES,
+    READ_BUFFER_BYTES, UNSUPPORTED,
 };
+pub use lzw::encode_unix_compress;
 pub use observation::{EpochFlag, Obs, ObsEpoch, SatObs, Skipped};
 pub use reader::ObsReader;
 pub use sat::{Constellation, Sat};
