@@ -44,7 +44,7 @@ fn file(name: &str) -> &'static [u8] {
 
 fn gunzip(bytes: &'static [u8]) -> &'static [u8] {
     let mut out = Vec::new();
-    obs::decompress(bytes)
+    obs::decompress(std::io::Cursor::new(bytes))
         .expect("gzip header")
         .read_to_end(&mut out)
         .expect("gunzips");
@@ -53,7 +53,7 @@ fn gunzip(bytes: &'static [u8]) -> &'static [u8] {
 
 fn decode_all(compressed: &'static [u8]) -> Vec<u8> {
     let mut out = Vec::new();
-    obs::decode(compressed)
+    obs::decode(std::io::Cursor::new(compressed))
         .expect("decodes")
         .read_to_end(&mut out)
         .expect("decodes to the end");
@@ -83,7 +83,7 @@ fn count_values(rinex: &[u8]) -> usize {
 
 fn nav_store(nav_gz: &'static [u8]) -> EphemerisStore {
     let nav = obs::nav::read_with(
-        obs::decompress(nav_gz).expect("gzip header"),
+        obs::decompress(std::io::Cursor::new(nav_gz)).expect("gzip header"),
         &ReadOptions::systems(&SYSTEMS),
     )
     .expect("nav reads");

@@ -155,7 +155,7 @@ fn zip_member<R: BufRead + Seek + Send + 'static>(
     for i in 0..archive.len() {
         let f = archive.by_index_raw(i).map_err(zip_error)?;
         if !f.is_dir() {
-            files.push((i, f.name().to_string()));
+            files.push((i, f.name().map_err(zip_error)?.into_owned()));
         }
     }
     let [(index, name)] = files.as_slice() else {
@@ -182,6 +182,9 @@ fn zip_member<R: BufRead + Seek + Send + 'static>(
         (f.data_start(), f.compressed_size(), f.size(), f.crc32());
     drop(f);
     drop(archive);
+    // Set by `by_index_raw`, which reads the local header.
+    let data_start =
+        data_start.ok_or_else(|| invalid(format!("zip member {name}: no local header")))?;
     reader.seek(SeekFrom::Start(data_start))?;
     let body = reader.take(compressed);
     let content = member_decoder(body, method, name)?;
@@ -190,7 +193,7 @@ fn zip_member<R: BufRead + Seek + Send + 'static>(
         crc: flate2::Crc::new(),
         expected_crc: crc,
         expected_size: size,
-        name: name.clone(),
+        name: name.to_string(),
     }))
 }
 
