@@ -246,6 +246,12 @@ pub fn read_ahead(path: &Path) -> std::io::Result<std::io::BufReader<ReadAhead>>
                 Ok(n) => filled += n,
                 Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
                 Err(e) => {
+                    // A damaged stream: what was decoded before the damage is read first
+                    // (issue 16; an empty block would say end of file).
+                    block.truncate(filled);
+                    if filled > 0 {
+                        let _ = tx.send(Ok(block));
+                    }
                     let _ = tx.send(Err(e));
                     return;
                 }
@@ -830,7 +836,8 @@ impl FileKind {
     }
 }
 
-/// The kind of a RINEX file from its first line (after gzip), `None` for anything else.
+/// The kind of a RINEX file from its first line (after any supported compression, detected by
+/// content), `None` for anything else.
 fn sniff(path: &Path) -> Option<FileKind> {
     use std::io::BufRead as _;
     use std::io::Read as _;
