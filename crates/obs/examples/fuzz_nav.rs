@@ -6,7 +6,9 @@
 //! random window of its body (so every part of a 100 000-line file is reached), then 1-8
 //! mutations: bit flips, truncation, line deletion, duplication and swap, digit changes, inserted
 //! bytes (blanks, line ends, `>`, `D`, signs, NUL, 0xff), long digit runs, multi-byte UTF-8, CRLF
-//! line ends. One input in ten is instead a gzip seed cut at a random byte, read through
+//! line ends. One input in ten is instead a gzip seed cut at a random byte, and one in ten of
+//! the rest a mutated window wrapped in gzip, bzip2, zip or Unix compress and maybe damaged
+//! (`fuzz/wrap.rs`; an undamaged wrap must decompress to the window exactly), read through
 //! `obs::decompress`. The result is checked: every skipped record names a line inside the input,
 //! and every decoded value is finite. Errors are fine; a panic is a finding: the input is saved.
 //!
@@ -35,9 +37,9 @@ fn finite(xs: &[f64]) -> bool {
 }
 
 /// Reads one input and checks what came out. Returns the ephemerides read.
-fn run(input: Vec<u8>, from_gzip: bool) -> usize {
+fn run(input: Vec<u8>, compressed: bool) -> usize {
     let lines = input.iter().filter(|&&b| b == b'\n').count() as u64 + 1;
-    let nav = if from_gzip {
+    let nav = if compressed {
         let Ok(text) = obs::decompress(Cursor::new(input)) else {
             return 0;
         };
@@ -50,7 +52,7 @@ fn run(input: Vec<u8>, from_gzip: bool) -> usize {
     };
     for s in &nav.skipped {
         assert!(s.line >= 1, "skip without a line: {s}");
-        assert!(from_gzip || s.line <= lines, "skip past the end: {s}");
+        assert!(compressed || s.line <= lines, "skip past the end: {s}");
     }
     for e in &nav.ephemerides {
         match e {

@@ -4,9 +4,11 @@
 //! Seeds are real files of `$PVT_DATA_DIR` (plain RINEX 2/3/4, CRINEX 1/3, and the bad files),
 //! cut to a random number of lines. Each input gets 1-8 mutations: bit flips, truncation, line
 //! deletion, duplication and swap, digit changes, inserted bytes (blanks, line ends, `>`, `&`,
-//! signs), long digit runs, CRLF line ends. It is then decoded (`obs::decode`: gzip/CRINEX
-//! detection), read to the end, and what was read is written back with `ObsWriter`. Errors are
-//! fine; a panic is a finding: the input is saved and counted.
+//! signs), long digit runs, CRLF line ends. One input in eight is then wrapped in a compression
+//! (gzip, bzip2, zip, Unix compress; see `fuzz/wrap.rs`) and half of those damaged (cut, bytes
+//! flipped); an undamaged wrap must decompress to the input exactly. It is then decoded
+//! (`obs::decode`: compression/CRINEX detection), read to the end, and what was read is written
+//! back with `ObsWriter`. Errors are fine; a panic is a finding: the input is saved and counted.
 //!
 //! `cargo run --release -p obs --example fuzz_obs -- [seconds] [seed] [findings-dir]`
 //! (defaults: 60 s, seed 1, `$TMPDIR/obs-fuzz-findings`).
@@ -19,6 +21,9 @@ use std::time::{Duration, Instant};
 use obs::{ObsEpoch, ObsReader, ObsWriter};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+
+#[path = "fuzz/wrap.rs"]
+mod wrap;
 
 const SEEDS: &[&str] = &[
     "rinex/tlse001b.23o",
@@ -252,8 +257,20 @@ fn main() {
         for _ in 0..rng.gen_range(1..=8) {
             mutate(&mut rng, &mut input);
         }
+        // One input in eight is then compressed (and maybe damaged): issue 16's readers.
+        let mut intact = None;
+        if rng.gen_bool(0.125) {
+            let w = wrap::wrap(&mut rng, &input);
+            intact = w.intact;
+            input = w.bytes;
+        }
         let t = Instant::now();
-        let outcome = catch_unwind(AssertUnwindSafe(|| run(input.clone())));
+        let outcome = catch_unwind(AssertUnwindSafe(|| {
+            if let Some(plain) = &intact {
+                wrap::check_roundtrip(&input, plain);
+            }
+            run(input.clone())
+        }));
         let took = t.elapsed();
         if took > slowest {
             slowest = took;

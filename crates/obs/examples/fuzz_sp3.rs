@@ -6,7 +6,9 @@
 //! part of the day), then 1-8 mutations: bit flips, truncation, line deletion, duplication and
 //! swap, digit changes, inserted bytes (blanks, line ends, `*`, `P`, `V`, signs, NUL, 0xff), long
 //! digit runs, multi-byte UTF-8, CRLF line ends. One input in ten is instead the gzip file cut at
-//! a random byte, read through `obs::decompress`. The result is checked: every skipped record
+//! a random byte, and one in ten of the rest a mutated window wrapped in gzip, bzip2, zip or
+//! Unix compress and maybe damaged (`fuzz/wrap.rs`; an undamaged wrap must decompress to the
+//! window exactly), read through `obs::decompress`. The result is checked: every skipped record
 //! names a line inside the input, every series is one point per epoch, positions and clocks are
 //! finite. Errors are fine; a panic is a finding: the input is saved.
 //!
@@ -22,9 +24,9 @@ mod fuzz;
 const SEEDS: &[&str] = &["rinex/COD0MGXFIN_20230010000_01D_05M_ORB.SP3.gz"];
 
 /// Reads one input and checks what came out. Returns the points read.
-fn run(input: Vec<u8>, from_gzip: bool) -> usize {
+fn run(input: Vec<u8>, compressed: bool) -> usize {
     let lines = input.iter().filter(|&&b| b == b'\n').count() as u64 + 1;
-    let sp3 = if from_gzip {
+    let sp3 = if compressed {
         let Ok(text) = obs::decompress(Cursor::new(input)) else {
             return 0;
         };
@@ -37,7 +39,7 @@ fn run(input: Vec<u8>, from_gzip: bool) -> usize {
     };
     for s in &sp3.skipped {
         assert!(s.line >= 1, "skip without a line: {s}");
-        assert!(from_gzip || s.line <= lines, "skip past the end: {s}");
+        assert!(compressed || s.line <= lines, "skip past the end: {s}");
     }
     assert!(sp3.interval_s.is_finite(), "interval {}", sp3.interval_s);
     let mut points = 0;

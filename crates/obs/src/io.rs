@@ -87,35 +87,52 @@ fn looks_binary(head: &[u8]) -> bool {
         .any(|&b| matches!(b, 0..=8 | 14..=31 | 127))
 }
 
-/// Refuses `text` when its first bytes are binary; `inside` names the compression it came out
-/// of, if any.
+/// Refuses `text` when its first [`SNIFF_BYTES`] are binary; `inside` names the compression it
+/// came out of, if any. The bytes looked at are read ahead (a decoder may hand out a few bytes a
+/// read) and put back in front of the stream.
 fn refuse_binary(mut text: TextReader, inside: Option<Compression>) -> io::Result<TextReader> {
-    let head = match text.fill_buf() {
-        Ok(head) => head,
-        // A stream damaged from its first bytes: the reader meets the error where it reads
-        // (a header cut short names its line).
-        Err(e) => {
-            return Ok(Box::new(BufReader::new(ThenFail {
-                inner: Box::new(io::empty()),
-                error: Some(e),
-            })))
+    let mut head = Vec::with_capacity(SNIFF_BYTES);
+    let mut failed = None;
+    while head.len() < SNIFF_BYTES {
+        let buf = match text.fill_buf() {
+            Ok(buf) => buf,
+            Err(e) if e.kind() == io::ErrorKind::Interrupted => continue,
+            // A stream damaged in its first bytes: the reader meets the error after them,
+            // where it reads (a header cut short names its line).
+            Err(e) => {
+                failed = Some(e);
+                break;
+            }
+        };
+        if buf.is_empty() {
+            break;
         }
-    };
-    if !looks_binary(head) {
-        return Ok(text);
+        let n = buf.len().min(SNIFF_BYTES - head.len());
+        head.extend_from_slice(&buf[..n]);
+        text.consume(n);
     }
-    let named = OTHER_FORMATS
-        .iter()
-        .find(|(magic, _)| head.starts_with(magic))
-        .map(|(_, name)| *name);
-    Err(invalid(match (named, inside) {
-        (Some(name), None) => format!("unsupported compression ({name})"),
-        (Some(name), Some(outer)) => {
-            format!("unsupported compression ({name} inside {})", outer.name())
-        }
-        (None, None) => UNSUPPORTED.to_string(),
-        (None, Some(outer)) => format!("{UNSUPPORTED} (inside {})", outer.name()),
-    }))
+    if looks_binary(&head) {
+        let named = OTHER_FORMATS
+            .iter()
+            .find(|(magic, _)| head.starts_with(magic))
+            .map(|(_, name)| *name);
+        return Err(invalid(match (named, inside) {
+            (Some(name), None) => format!("unsupported compression ({name})"),
+            (Some(name), Some(outer)) => {
+                format!("unsupported compression ({name} inside {})", outer.name())
+            }
+            (None, None) => UNSUPPORTED.to_string(),
+            (None, Some(outer)) => format!("{UNSUPPORTED} (inside {})", outer.name()),
+        }));
+    }
+    let rest: TextReader = match failed {
+        Some(e) => Box::new(BufReader::new(ThenFail {
+            inner: Box::new(io::empty()),
+            error: Some(e),
+        })),
+        None => text,
+    };
+    Ok(Box::new(Cursor::new(head).chain(rest)))
 }
 
 /// Unwraps `reader` when it starts with the magic bytes of gzip, bzip2, Unix compress or zip
@@ -540,6 +557,20 @@ mod tests {
         assert_eq!(e.to_string(), "unsupported compression (xz)");
         let e = read_all(gzip(b"\x89PNG\r\n\x1a\n")).expect_err("png in gzip");
         assert_eq!(e.to_string(), format!("{UNSUPPORTED} (inside gzip)"));
+        // The whole first KiB is looked at, however few bytes a decoder hands out a read
+        // (fuzz_obs finding: a NUL 500 bytes into a .Z file passed).
+        let mut t = text(100);
+        t[500] = 0;
+        for z in [
+            crate::encode_unix_compress(&t, 16, true),
+            bzip2(&t),
+            gzip(&t),
+        ] {
+            assert_eq!(
+                read_all(z).expect_err("NUL in the first KiB").kind(),
+                io::ErrorKind::InvalidData
+            );
+        }
         // Text with UTF-8 and tabs passes.
         check_same(
             "OBSERVER\t\u{e9}\n".as_bytes().to_vec(),

@@ -1,7 +1,7 @@
 //! What the record-file fuzzers `fuzz_nav` and `fuzz_sp3` share: seeds split into header and
 //! body lines, the mutator, the loop that runs inputs under `catch_unwind` and saves findings,
 //! and `replay`. Each fuzzer gives its reader check (`run`), seeds, header rule and the bytes
-//! its mutator inserts.
+//! its mutator inserts. `wrap` builds the compressed inputs (also used by `fuzz_obs`).
 
 use std::io::Read;
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -10,6 +10,8 @@ use std::time::{Duration, Instant};
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+
+pub mod wrap;
 
 /// Where a seed's header ends.
 #[derive(Clone, Copy)]
@@ -33,7 +35,8 @@ pub struct Target {
     pub special: &'static [u8],
     /// What `run` counts, for the reports (`ephemerides`, `points`).
     pub noun: &'static str,
-    /// Reads one input (gzip when the flag says so), checks the result, returns the count.
+    /// Reads one input (through `obs::decompress` when the flag says so: a compressed input),
+    /// checks the result, returns the count.
     pub run: fn(Vec<u8>, bool) -> usize,
 }
 
@@ -198,13 +201,13 @@ fn mutate(rng: &mut ChaCha8Rng, b: &mut Vec<u8>, special: &[u8]) {
     }
 }
 
-/// `replay FILE...`: runs saved inputs again (gzip detected by its magic bytes); exit status 1
-/// when one still panics.
+/// `replay FILE...`: runs saved inputs again (compressed ones detected by their magic bytes);
+/// exit status 1 when one still panics.
 fn replay(target: &Target, files: impl Iterator<Item = String>) -> ! {
     let mut failed = false;
     for f in files {
         let input = std::fs::read(&f).unwrap_or_else(|e| panic!("{f}: {e}"));
-        let gz = input.starts_with(&[0x1f, 0x8b]);
+        let gz = wrap::looks_compressed(&input);
         match catch_unwind(AssertUnwindSafe(|| (target.run)(input, gz))) {
             Ok(n) => println!("{f}: ok ({n} read)"),
             Err(_) => {
@@ -273,7 +276,20 @@ pub fn main(target: Target) {
     let mut next_report = Duration::from_secs(60);
     while start.elapsed() < limit {
         let from_gzip = !gzipped.is_empty() && rng.gen_bool(0.1);
-        let input = if from_gzip {
+        // One input in ten (of the rest): a mutated window in a compression, maybe damaged.
+        let wrapped = !from_gzip && rng.gen_bool(0.1);
+        let mut intact = None;
+        let input = if wrapped {
+            let s = &plain[rng.gen_range(0..plain.len())];
+            let len = rng.gen_range(1..300);
+            let mut b = s.window(&mut rng, len);
+            for _ in 0..rng.gen_range(0..=4) {
+                mutate(&mut rng, &mut b, target.special);
+            }
+            let w = wrap::wrap(&mut rng, &b);
+            intact = w.intact;
+            w.bytes
+        } else if from_gzip {
             let g = &gzipped[rng.gen_range(0..gzipped.len())];
             let mut b = g[..rng.gen_range(0..=g.len())].to_vec();
             if rng.gen_bool(0.3) && !b.is_empty() {
@@ -291,7 +307,12 @@ pub fn main(target: Target) {
             b
         };
         let t = Instant::now();
-        let outcome = catch_unwind(AssertUnwindSafe(|| (target.run)(input.clone(), from_gzip)));
+        let outcome = catch_unwind(AssertUnwindSafe(|| {
+            if let Some(plain) = &intact {
+                wrap::check_roundtrip(&input, plain);
+            }
+            (target.run)(input.clone(), from_gzip || wrapped)
+        }));
         let took = t.elapsed();
         if took > slowest {
             slowest = took;
