@@ -14,6 +14,7 @@ use common::{pvt_app, rinex};
 
 const NAV_2023: &str = "BRDC00IGS_R_20230010000_01D_MN.rnx.gz";
 const TLSE_2023_10S: &str = "TLSE00FRA_R_20230010100_10S_01S_MO.crx.gz";
+const SP3_2023: &str = "COD0MGXFIN_20230010000_01D_05M_ORB.SP3.gz";
 
 fn temp_dir(tag: &str) -> PathBuf {
     static N: AtomicUsize = AtomicUsize::new(0);
@@ -102,9 +103,9 @@ fn inspect(path: &str) -> String {
     out.lines().skip(1).collect::<Vec<_>>().join("\n")
 }
 
-/// Acceptance (issue 16, item 4): the navigation file and the observation file in each
-/// supported compression give `solve` rows byte-identical to the plain files, and `inspect`
-/// (which reads observation files) the same report.
+/// Acceptance (issue 16, item 4): the navigation, observation and SP3 files in each supported
+/// compression give `solve` rows byte-identical to the plain files, and `inspect` (which reads
+/// observation files) the same report.
 #[test]
 fn issue_16_every_compression_solves_and_inspects_like_the_plain_file() {
     let dir = temp_dir("variants");
@@ -115,15 +116,30 @@ fn issue_16_every_compression_solves_and_inspects_like_the_plain_file() {
     let reference = ok(&solve(&obs_plain, &nav_plain), "plain files");
     assert!(reference.lines().count() > 10, "{reference}");
     let obs_report = inspect(&obs_plain);
-    for ((kind, nav), (_, obs)) in variants(&nav_text).into_iter().zip(variants(&obs_text)) {
+    let sp3_text = gunzip(SP3_2023);
+    let sp3_plain = write(&dir, "sp3-plain", &sp3_text);
+    let precise =
+        |obs: &str, sp3: &str| pvt_app(&["solve", "--obs", obs, "--nav", &nav_plain, "--sp3", sp3]);
+    let precise_reference = ok(&precise(&obs_plain, &sp3_plain), "plain SP3");
+    let all = variants(&nav_text)
+        .into_iter()
+        .zip(variants(&obs_text))
+        .zip(variants(&sp3_text));
+    for (((kind, nav), (_, obs)), (_, sp3)) in all {
         let nav = write(&dir, &format!("nav-{kind}"), &nav);
         let obs = write(&dir, &format!("obs-{kind}"), &obs);
+        let sp3 = write(&dir, &format!("sp3-{kind}"), &sp3);
         let rows = ok(&solve(&obs, &nav), kind);
         assert!(
             rows == reference,
             "{kind}: solve rows differ from the plain files'"
         );
         assert_eq!(inspect(&obs), obs_report, "{kind}: observation report");
+        let rows = ok(&precise(&obs_plain, &sp3), kind);
+        assert!(
+            rows == precise_reference,
+            "{kind}: --sp3 rows differ from the plain SP3's"
+        );
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
