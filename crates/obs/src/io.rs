@@ -168,13 +168,13 @@ fn zip_member<R: BufRead + Seek + Send + 'static>(
             return zip_member_from_local_header(reader, e.to_string());
         }
     };
-    let mut files = Vec::new();
-    for i in 0..archive.len() {
-        let f = archive.by_index_raw(i).map_err(zip_error)?;
-        if !f.is_dir() {
-            files.push((i, f.name().map_err(zip_error)?.into_owned()));
-        }
-    }
+    // The files of the directory (folders end with a slash), without reading their headers.
+    let files: Vec<(usize, String)> = archive
+        .file_names_raw()
+        .enumerate()
+        .filter(|(_, raw)| !raw.ends_with(b"/") && !raw.ends_with(b"\\"))
+        .map(|(i, raw)| (i, String::from_utf8_lossy(raw).into_owned()))
+        .collect();
     let [(index, name)] = files.as_slice() else {
         let mut names: Vec<&str> = files.iter().take(3).map(|(_, n)| n.as_str()).collect();
         if files.len() > 3 {
