@@ -299,6 +299,36 @@ pub fn run_systems(args: &RunArgs) -> anyhow::Result<Vec<Constellation>> {
     parse_systems(&args.systems)
 }
 
+/// The warning for header observation codes that are not RINEX 3/4 codes (their columns are
+/// skipped by the reader), naming each and its file; `None` when there are none.
+pub fn skipped_codes_note(path: &Path, header: &ObsHeader) -> Option<String> {
+    skipped_codes_text(header).map(|t| format!("{}: {t}", path.display()))
+}
+
+/// [`skipped_codes_note`] without the file name.
+pub fn skipped_codes_text(header: &ObsHeader) -> Option<String> {
+    if header.skipped_codes.is_empty() {
+        return None;
+    }
+    let named: Vec<String> = header
+        .skipped_codes
+        .iter()
+        .map(|c| match header.version_major {
+            2 => format!("{} (line {})", c.code, c.line),
+            _ => format!("{} {} (line {})", c.system.letter(), c.code, c.line),
+        })
+        .collect();
+    let what = if header.version_major == 2 {
+        "RINEX 2 observation types"
+    } else {
+        "RINEX 3/4 observation codes"
+    };
+    Some(format!(
+        "header codes that are not {what}, their columns skipped: {}",
+        named.join(", ")
+    ))
+}
+
 /// Says on stderr how many SP3 records the reader skipped, and the first.
 pub fn report_skipped_sp3(path: &Path, sp3: &obs::sp3::Sp3) {
     if let Some(first) = sp3.skipped.first() {
@@ -708,7 +738,7 @@ pub fn run_stream(
             wanted.is_some()
                 || pvt::engine::plan_signals(&header, sys, config.combination, None).is_some()
         });
-    let mut notes = Vec::new();
+    let mut notes: Vec<String> = skipped_codes_note(obs_path, &header).into_iter().collect();
     if !present.is_empty() && !absent.is_empty() {
         for sys in &absent {
             notes.push(format!(

@@ -53,6 +53,27 @@ impl ObsCode {
         Some(ObsCode([b[0], b[1], attr]))
     }
 
+    /// Whether this is an observation code RINEX 3.05/4.01 defines for `system`: a type `C`,
+    /// `L`, `D`, `S`, `I` (ionosphere) or `X` (channel number), a frequency band of that
+    /// system (GPS 1 2 5, GLONASS 1 2 3 4 6, Galileo 1 5 6 7 8, BeiDou 1 2 5 6 7 8, QZSS 1 2 5
+    /// 6, NavIC 1 5 9, SBAS 1 5) and an upper-case attribute letter. Codes some programs
+    /// write for their own use (BNC's `SX1`) are not.
+    pub fn is_rinex3(self, system: Constellation) -> bool {
+        let [kind, band, attribute] = self.0;
+        let bands: &[u8] = match system {
+            Constellation::Gps => b"125",
+            Constellation::Glonass => b"12346",
+            Constellation::Galileo => b"15678",
+            Constellation::BeiDou => b"125678",
+            Constellation::Qzss => b"1256",
+            Constellation::Navic => b"159",
+            Constellation::Sbas => b"15",
+        };
+        matches!(kind, b'C' | b'L' | b'D' | b'S' | b'I' | b'X')
+            && bands.contains(&band)
+            && attribute.is_ascii_uppercase()
+    }
+
     /// The three bytes.
     pub const fn bytes(self) -> [u8; 3] {
         self.0
@@ -284,6 +305,65 @@ mod tests {
         );
         for bad in ["", "c1c", "CC1", "C1CC", "C1-"] {
             assert_eq!(ObsCode::parse(bad), None, "{bad}");
+        }
+    }
+
+    #[test]
+    fn rinex3_codes_by_system() {
+        let check = |system: char, code: &str, want: bool| {
+            let sys = Constellation::from_letter(system).expect("system letter");
+            let got = ObsCode::parse(code).is_some_and(|c| c.is_rinex3(sys));
+            assert_eq!(got, want, "{system} {code}");
+        };
+        // RINEX 3.05 / 4.01 tables (section 5.1): one band of each system, and the edges.
+        for (sys, code) in [
+            ('G', "C1C"),
+            ('G', "L2W"),
+            ('G', "C5X"),
+            ('R', "C1P"),
+            ('R', "L4A"),
+            ('R', "C3Q"),
+            ('R', "L6B"),
+            ('E', "C1X"),
+            ('E', "L8Q"),
+            ('E', "C6Z"),
+            ('E', "S7I"),
+            ('C', "C2I"),
+            ('C', "C1P"),
+            ('C', "L5D"),
+            ('C', "C6I"),
+            ('C', "L7Z"),
+            ('C', "C8X"),
+            ('J', "C1Z"),
+            ('J', "L6E"),
+            ('J', "C5Q"),
+            ('I', "C5A"),
+            ('I', "L9C"),
+            ('I', "C1D"),
+            ('S', "C1C"),
+            ('S', "L5Q"),
+            ('G', "D1C"),
+            ('E', "X1X"),
+            ('G', "I2W"),
+        ] {
+            check(sys, code, true);
+        }
+        // BNC's private signal-strength codes, a band the system does not have, a lower-case
+        // or digit attribute, an unknown type.
+        for (sys, code) in [
+            ('E', "SX1"),
+            ('E', "SX5"),
+            ('G', "C6C"),
+            ('E', "C2X"),
+            ('R', "C5X"),
+            ('S', "C2C"),
+            ('J', "C7X"),
+            ('G', "C1c"),
+            ('G', "C11"),
+            ('G', "P1C"),
+            ('G', "T1C"),
+        ] {
+            check(sys, code, false);
         }
     }
 }

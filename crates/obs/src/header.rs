@@ -43,6 +43,21 @@ pub struct ScaleFactor {
     pub codes: Vec<ObsCode>,
 }
 
+/// An observation code of the header that is not a RINEX 3/4 code for its system (`SX1` as
+/// BNC writes, a band the system does not have): its column is read past in every record and
+/// never returned, so [`ObsHeader::codes`] holds only codes the format defines.
+#[derive(Debug, Clone, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct SkippedCode {
+    /// The system whose list named it (RINEX 2: the code's column is skipped for every
+    /// system, and this is GPS).
+    pub system: Constellation,
+    /// The code as written.
+    pub code: String,
+    /// The header line.
+    pub line: u64,
+}
+
 /// The header of a RINEX 2/3/4 observation file.
 ///
 /// Observation codes are RINEX 3 codes for every version (RINEX 2 types are mapped with
@@ -78,6 +93,11 @@ pub struct ObsHeader {
     pub antenna_delta_hen_m: Option<[f64; 3]>,
     /// Observation codes per system, indexed by [`Constellation::index`].
     codes: [Vec<ObsCode>; 7],
+    /// Per system: the record columns (0-based, in file order) of [`ObsHeader::skipped_codes`].
+    skipped_columns: [Vec<usize>; 7],
+    /// Codes of the header that are not RINEX 3/4 observation codes, in header order: their
+    /// columns are skipped (the caller warns).
+    pub skipped_codes: Vec<SkippedCode>,
     /// RINEX 2 only: the two-character types in file order (same order as [`ObsHeader::codes`]).
     pub rinex2_types: Vec<String>,
     /// `INTERVAL` (s).
@@ -131,6 +151,8 @@ impl ObsHeader {
             approx_position_m: None,
             antenna_delta_hen_m: None,
             codes: Default::default(),
+            skipped_columns: Default::default(),
+            skipped_codes: Vec::new(),
             rinex2_types: Vec::new(),
             interval_s: None,
             time_of_first_obs: None,
@@ -157,6 +179,26 @@ impl ObsHeader {
     /// Sets the observation codes of `system` (for building a header to write).
     pub fn set_codes(&mut self, system: Constellation, codes: Vec<ObsCode>) {
         self.codes[system.index()] = codes;
+        self.skipped_columns[system.index()].clear();
+        self.skipped_codes.retain(|c| c.system != system);
+    }
+
+    /// Columns of a satellite record of `system` in the file: [`ObsHeader::codes`] and the
+    /// skipped ones.
+    pub fn column_count(&self, system: Constellation) -> usize {
+        self.codes[system.index()].len() + self.skipped_columns[system.index()].len()
+    }
+
+    /// Per record column of `system` (file order): whether its value is returned (its code is
+    /// in [`ObsHeader::codes`]) or skipped.
+    pub(crate) fn kept_columns(&self, system: Constellation) -> Vec<bool> {
+        let mut kept = vec![true; self.column_count(system)];
+        for &c in &self.skipped_columns[system.index()] {
+            if let Some(k) = kept.get_mut(c) {
+                *k = false;
+            }
+        }
+        kept
     }
 
     /// Systems that have observation codes, in [`Constellation::ALL`] order.
@@ -245,6 +287,8 @@ pub(crate) struct HeaderParser {
     seen_version: bool,
     seen_pgm: bool,
     rinex2_codes: Vec<String>,
+    /// RINEX 2: columns of types that are not RINEX 2 types.
+    rinex2_skipped: Vec<usize>,
 }
 
 /// The outcome of feeding one line.
@@ -367,6 +411,7 @@ impl HeaderParser {
             seen_version: false,
             seen_pgm: false,
             rinex2_codes: Vec::new(),
+            rinex2_skipped: Vec::new(),
         }
     }
 
@@ -532,6 +577,8 @@ impl HeaderParser {
                     return Err(bad(line_no, label, format!("{n} observation types")));
                 }
                 self.h.codes[system.index()].clear();
+                self.h.skipped_columns[system.index()].clear();
+                self.h.skipped_codes.retain(|c| c.system != system);
                 (system, n as usize)
             }
         };
@@ -550,10 +597,19 @@ impl HeaderParser {
             if text.is_empty() {
                 break;
             }
-            let code = ObsCode::parse(text)
-                .filter(|c| c.as_str().len() == 3)
-                .ok_or_else(|| bad(line_no, label, format!("bad observation code {text:?}")))?;
-            self.h.codes[system.index()].push(code);
+            let i = system.index();
+            match ObsCode::parse(text).filter(|c| text.len() == 3 && c.is_rinex3(system)) {
+                Some(code) => self.h.codes[i].push(code),
+                None => {
+                    let column = self.h.codes[i].len() + self.h.skipped_columns[i].len();
+                    self.h.skipped_columns[i].push(column);
+                    self.h.skipped_codes.push(SkippedCode {
+                        system,
+                        code: text.to_string(),
+                        line: line_no,
+                    });
+                }
+            }
             remaining -= 1;
         }
         self.set_pending(
@@ -582,6 +638,8 @@ impl HeaderParser {
                     return Err(bad(line_no, label, format!("{n} observation types")));
                 }
                 self.rinex2_codes.clear();
+                self.rinex2_skipped.clear();
+                self.h.skipped_codes.clear();
                 n as usize
             }
         };
@@ -594,7 +652,7 @@ impl HeaderParser {
                         label,
                         format!(
                             "more observation types listed than the {} announced",
-                            self.rinex2_codes.len()
+                            self.rinex2_codes.len() + self.rinex2_skipped.len()
                         ),
                     ));
                 }
@@ -604,14 +662,18 @@ impl HeaderParser {
                 break;
             }
             let b = text.as_bytes();
-            if b.len() != 2 || !b[0].is_ascii_uppercase() || !b[1].is_ascii_digit() {
-                return Err(bad(
-                    line_no,
-                    label,
-                    format!("bad observation type {text:?}"),
-                ));
+            if b.len() == 2 && b[0].is_ascii_uppercase() && b[1].is_ascii_digit() {
+                self.rinex2_codes.push(text.to_string());
+            } else {
+                // Not a RINEX 2 type: its column is skipped (for every system).
+                self.rinex2_skipped
+                    .push(self.rinex2_codes.len() + self.rinex2_skipped.len());
+                self.h.skipped_codes.push(SkippedCode {
+                    system: Constellation::Gps,
+                    code: text.to_string(),
+                    line: line_no,
+                });
             }
-            self.rinex2_codes.push(text.to_string());
             remaining -= 1;
         }
         self.set_pending(
@@ -800,12 +862,20 @@ impl HeaderParser {
                     .collect();
             }
             h.rinex2_types = std::mem::take(&mut self.rinex2_codes);
+            for sys in Constellation::ALL {
+                h.skipped_columns[sys.index()] = self.rinex2_skipped.clone();
+            }
         } else if h.codes.iter().all(Vec::is_empty) {
-            return Err(bad(
-                line_no,
-                "SYS / # / OBS TYPES",
-                "no observation types in the header",
-            ));
+            let problem = if h.skipped_codes.is_empty() {
+                "no observation types in the header".to_string()
+            } else {
+                let shown: Vec<&str> = h.skipped_codes.iter().map(|c| c.code.as_str()).collect();
+                format!(
+                    "no RINEX 3/4 observation code in the header (only {})",
+                    shown.join(" ")
+                )
+            };
+            return Err(bad(line_no, "SYS / # / OBS TYPES", problem));
         }
         // Time system: TIME OF FIRST OBS, else that of a single-system file, else GPST.
         let default_system = match h.system_letter {

@@ -384,6 +384,9 @@ pub struct ObsReader<R> {
     last_epoch: Option<Epoch>,
     /// Per system: divisors of `SYS / SCALE FACTOR` by code index (empty: none).
     divisors: [Vec<f64>; 7],
+    /// Per system and record column: whether the value is returned (false: a header code
+    /// that is not a RINEX 3/4 code, [`ObsHeader::skipped_codes`]).
+    kept: [Vec<bool>; 7],
     /// RINEX 2 satellite list of the record being read.
     sat_list: Vec<Sat>,
     done: bool,
@@ -425,7 +428,9 @@ impl<R: BufRead> ObsReader<R> {
                 }
             }
         }
+        let kept = Constellation::ALL.map(|sys| header.kept_columns(sys));
         Ok(ObsReader {
+            kept,
             lines,
             last_epoch: header.time_of_first_obs,
             header,
@@ -632,6 +637,8 @@ impl<R: BufRead> ObsReader<R> {
             return;
         };
         let codes_len = self.header.codes(sat.system).len();
+        let kept = &self.kept[sat.system.index()];
+        let columns = kept.len();
         if codes_len == 0 {
             self.skip(
                 no,
@@ -641,37 +648,39 @@ impl<R: BufRead> ObsReader<R> {
         }
         out.begin_sat(sat);
         let divisors = &self.divisors[sat.system.index()];
+        // (column in the record, index among the returned codes) of an unreadable value.
         let mut bad_at = None;
-        for j in 0..codes_len {
+        let kept_columns = kept.iter().enumerate().filter(|(_, &k)| k);
+        for (i, (j, _)) in kept_columns.enumerate() {
             match parse_field(line, 3 + 16 * j) {
                 Ok(mut o) => {
-                    if let (Some(v), Some(&d)) = (o.value, divisors.get(j)) {
+                    if let (Some(v), Some(&d)) = (o.value, divisors.get(i)) {
                         o.value = Some(v / d);
                     }
                     out.push_obs(o);
                 }
                 Err(()) => {
-                    bad_at = Some(j);
+                    bad_at = Some((j, i));
                     break;
                 }
             }
         }
-        let end = 3 + 16 * codes_len;
+        let end = 3 + 16 * columns;
         if bad_at.is_none() && line.len() > end && !is_blank(&line[end..]) {
             out.abandon_sat();
             self.skip(
                 no,
-                format!("{sat}: more values than its {codes_len} observation types; dropped"),
+                format!("{sat}: more values than its {columns} observation types; dropped"),
             );
             return;
         }
         match bad_at {
             None => out.close_sat(),
-            Some(j) => {
+            Some((j, i)) => {
                 out.abandon_sat();
                 let a = 3 + 16 * j;
                 let text = cols(line, a, a + 16).to_string();
-                let code = self.header.codes(sat.system)[j];
+                let code = self.header.codes(sat.system)[i];
                 self.skip(
                     no,
                     format!(
@@ -786,7 +795,7 @@ impl<R: BufRead> ObsReader<R> {
                 )?;
                 continue;
             }
-            let n_obs = self.header.codes(Constellation::Gps).len();
+            let n_obs = self.header.column_count(Constellation::Gps);
             let lines_per_sat = n_obs.div_ceil(5).max(1);
             let mut complete = true;
             'sats: for s in 0..self.sat_list.len() {
@@ -794,6 +803,9 @@ impl<R: BufRead> ObsReader<R> {
                 out.begin_sat(sat);
                 let mut bad: Option<(u64, String)> = None;
                 let divisors = &self.divisors[sat.system.index()];
+                let kept = &self.kept[sat.system.index()];
+                // Index among the returned codes of the next kept column.
+                let mut i = 0;
                 for l in 0..lines_per_sat {
                     if !self.lines.advance()? {
                         out.abandon_sat();
@@ -827,17 +839,21 @@ impl<R: BufRead> ObsReader<R> {
                     let first = 5 * l;
                     let last = (first + 5).min(n_obs);
                     for j in first..last {
+                        if !kept.get(j).copied().unwrap_or(true) {
+                            continue;
+                        }
                         let a = 16 * (j - first);
                         match parse_field(line, a) {
                             Ok(mut o) => {
-                                if let (Some(v), Some(&d)) = (o.value, divisors.get(j)) {
+                                if let (Some(v), Some(&d)) = (o.value, divisors.get(i)) {
                                     o.value = Some(v / d);
                                 }
                                 out.push_obs(o);
+                                i += 1;
                             }
                             Err(()) => {
                                 let code =
-                                    self.header.rinex2_types.get(j).cloned().unwrap_or_default();
+                                    self.header.rinex2_types.get(i).cloned().unwrap_or_default();
                                 bad = Some((
                                     self.lines.no,
                                     format!(
@@ -1208,9 +1224,129 @@ MORE INFO                                                   COMMENT
         assert!(r.next().is_none());
     }
 
+    /// A BNC-style header: `SX1` and `SX5` are not RINEX 3 codes.
+    const BNC_FILE: &str =
+        "     3.03           OBSERVATION DATA    M                   RINEX VERSION / TYPE
+E    6 C1X L1X SX1 C5X L5X SX5                              SYS / # / OBS TYPES
+G    2 C1C L1C                                              SYS / # / OBS TYPES
+  2015     7    13    12     0    0.0000000     GPS         TIME OF FIRST OBS
+                                                            END OF HEADER
+> 2015 07 13 12 00  0.0000000  0  2
+E11  23329946.203   122599046.445          45.375  23329949.938    95532735.493          43.375
+G05  20520514.852   107836021.757
+";
+
+    #[test]
+    fn issue_17_unknown_header_code_column_is_skipped() {
+        let (h, epochs, skipped) = read_all(BNC_FILE);
+        assert!(skipped.is_empty(), "{skipped:?}");
+        let shown: Vec<String> = h
+            .codes(Constellation::Galileo)
+            .iter()
+            .map(|c| c.to_string())
+            .collect();
+        assert_eq!(shown, ["C1X", "L1X", "C5X", "L5X"]);
+        assert_eq!(h.column_count(Constellation::Galileo), 6);
+        let names: Vec<(&str, u64)> = h
+            .skipped_codes
+            .iter()
+            .map(|c| (c.code.as_str(), c.line))
+            .collect();
+        assert_eq!(names, [("SX1", 2), ("SX5", 2)]);
+        // The values after a skipped column keep their codes: C5X is the 4th field.
+        let e = epochs[0].get(0).expect("E11");
+        let values: Vec<Option<f64>> = e.obs.iter().map(|o| o.value).collect();
+        assert_eq!(
+            values,
+            [
+                Some(23329946.203),
+                Some(122599046.445),
+                Some(23329949.938),
+                Some(95532735.493)
+            ]
+        );
+        assert_eq!(epochs[0].get(1).map(|g| g.obs.len()), Some(2));
+        // Garbage in a skipped column is not read; text past the last column still is a skip.
+        let junk = BNC_FILE.replace("         45.375", "      not-a-num");
+        let (_, epochs, skipped) = read_all(&junk);
+        assert!(skipped.is_empty(), "{skipped:?}");
+        assert_eq!(
+            epochs[0].get(0).map(|e| e.obs[2].value),
+            Some(Some(23329949.938))
+        );
+    }
+
+    #[test]
+    fn issue_17_unknown_rinex2_type_column_is_skipped() {
+        // `1X` is not a RINEX 2 type (a letter, then a digit): its column is skipped.
+        let text = V2_FILE.replace(
+            "     6    C1    L1    L2    P2    S1    S2",
+            "     6    C1    L1    L2    1X    S1    S2",
+        );
+        let mut s = text.clone();
+        for _ in 0..12 {
+            s.push_str("  20520514.852   107836021.757 8  84028127.02747  20520522.281 7        50.300\n        44.400\n");
+        }
+        let (h, epochs, skipped) = read_all(&s);
+        assert!(skipped.is_empty(), "{skipped:?}");
+        assert_eq!(h.rinex2_types, ["C1", "L1", "L2", "S1", "S2"]);
+        assert_eq!(h.skipped_codes.len(), 1);
+        assert_eq!(h.skipped_codes[0].code, "1X");
+        let g = epochs[0].get(0).expect("first");
+        let values: Vec<Option<f64>> = g.obs.iter().map(|o| o.value).collect();
+        assert_eq!(
+            values,
+            [
+                Some(20520514.852),
+                Some(107836021.757),
+                Some(84028127.027),
+                Some(50.3),
+                Some(44.4)
+            ]
+        );
+    }
+
+    #[test]
+    fn issue_17_leap_second_epochs_stay_distinct() {
+        let text =
+            "     3.04           OBSERVATION DATA    G                   RINEX VERSION / TYPE
+G    1 C1C                                                  SYS / # / OBS TYPES
+  2016    12    31    23    59   59.0000000     UTC         TIME OF FIRST OBS
+                                                            END OF HEADER
+> 2016 12 31 23 59 59.0000000  0  1
+G01  20520514.852
+> 2016 12 31 23 59 60.0000000  0  1
+G01  20520515.852
+> 2017 01 01 00 00  0.0000000  0  1
+G01  20520516.852
+> 2017 12 31 23 59 60.0000000  0  1
+G01  20520517.852
+";
+        let (h, epochs, skipped) = read_all(text);
+        assert_eq!(h.time_system, TimeSystem::Utc);
+        let shown: Vec<String> = epochs.iter().map(|e| e.epoch().iso8601()).collect();
+        assert_eq!(
+            shown,
+            [
+                "2016-12-31T23:59:59",
+                "2016-12-31T23:59:60",
+                "2017-01-01T00:00:00"
+            ]
+        );
+        let steps: Vec<i64> = epochs
+            .windows(2)
+            .map(|w| w[1].epoch().ns_since(w[0].epoch()))
+            .collect();
+        assert_eq!(steps, [1_000_000_000, 1_000_000_000]);
+        // A second 60 where none was inserted is a bad epoch, reported.
+        assert_eq!(skipped.len(), 1, "{skipped:?}");
+        assert_eq!(skipped[0].line, 11);
+        assert!(skipped[0].reason.contains("no leap second"), "{skipped:?}");
+    }
+
     #[test]
     fn truncation_anywhere_never_panics() {
-        for text in [V3_FILE.to_string(), v2_file()] {
+        for text in [V3_FILE.to_string(), v2_file(), BNC_FILE.to_string()] {
             for cut in 0..text.len() {
                 if let Ok(r) = ObsReader::new(&text.as_bytes()[..cut]) {
                     for e in r {

@@ -5,6 +5,11 @@
 //! fields map to that count without leap seconds; leap seconds only enter when converting between
 //! a continuous scale (GPST, GST, BDT, QZSST, IRNSST, TAI) and UTC or GLONASST.
 //!
+//! A UTC or GLONASST count has no room for an inserted leap second (23:59:60 UTC, 02:59:60
+//! GLONASST): such an epoch keeps the count of the second before and a flag
+//! ([`Epoch::in_leap_second`]), so that it stays a distinct, correct instant, printed as
+//! second 60 and converted to the continuous scales with the second it lasts.
+//!
 //! `i64` nanoseconds span ±292 years around 1980, which covers every GNSS file.
 
 use std::fmt;
@@ -161,6 +166,23 @@ fn leap_ns_at_utc(utc_ns: i64) -> i64 {
     leap * NS_PER_S
 }
 
+/// Whether a UTC count `utc_ns` (second 59 of a minute) is in the last second of a UTC day
+/// that ends with an inserted leap second.
+fn precedes_leap_second(utc_ns: i64) -> bool {
+    let next = utc_ns.div_euclid(NS_PER_S) * NS_PER_S + NS_PER_S;
+    LEAP_TABLE
+        .iter()
+        .any(|&((y, m, d), _)| days_since_gps_epoch(y, m, d) * NS_PER_DAY == next)
+}
+
+/// For a GPST instant inside an inserted leap second: GPST - UTC after it (ns).
+fn leap_second_at_gpst(gpst_ns: i64) -> Option<i64> {
+    LEAP_TABLE.iter().find_map(|&((y, m, d), s)| {
+        let step = days_since_gps_epoch(y, m, d) * NS_PER_DAY + s * NS_PER_S;
+        (gpst_ns >= step - NS_PER_S && gpst_ns < step).then_some(s * NS_PER_S)
+    })
+}
+
 /// GPST - UTC (ns) at a GPST instant.
 fn leap_ns_at_gpst(gpst_ns: i64) -> i64 {
     let mut leap = 0;
@@ -204,6 +226,26 @@ pub enum TimeError {
         /// Its value.
         value: i64,
     },
+    /// Second 60 where no leap second was inserted (a continuous scale has none; UTC and
+    /// GLONASST only at the end of a UTC day with one).
+    #[error(
+        "second 60 at {year:04}-{month:02}-{day:02}T{hour:02}:{minute:02} {system}: \
+         no leap second was inserted then"
+    )]
+    NoLeapSecond {
+        /// Year as written.
+        year: i32,
+        /// Month.
+        month: u32,
+        /// Day.
+        day: u32,
+        /// Hour.
+        hour: u32,
+        /// Minute.
+        minute: u32,
+        /// The time system.
+        system: TimeSystem,
+    },
 }
 
 /// An instant: nanoseconds since 1980-01-06T00:00:00 on the clock of `system`.
@@ -212,15 +254,28 @@ pub enum TimeError {
 pub struct Epoch {
     ns: i64,
     system: TimeSystem,
+    /// Inside an inserted leap second of UTC or GLONASST: `ns` is the count of the second
+    /// before (23:59:59.f for 23:59:60.f).
+    #[cfg_attr(
+        feature = "serde",
+        serde(default, skip_serializing_if = "std::ops::Not::not")
+    )]
+    leap: bool,
 }
 
 impl Epoch {
     /// From a nanosecond count since 1980-01-06 on `system`'s own clock.
     pub const fn from_ns(ns: i64, system: TimeSystem) -> Epoch {
-        Epoch { ns, system }
+        Epoch {
+            ns,
+            system,
+            leap: false,
+        }
     }
 
-    /// From calendar fields read on `system`'s clock. Validates ranges (seconds up to 60.999...).
+    /// From calendar fields read on `system`'s clock. Validates ranges; second 60 (up to
+    /// 60.999...) only inside an inserted leap second of UTC or GLONASST
+    /// ([`TimeError::NoLeapSecond`] elsewhere).
     pub fn from_calendar(cal: Calendar, system: TimeSystem) -> Result<Epoch, TimeError> {
         let check = |field, value: i64, lo: i64, hi: i64| {
             if value < lo || value > hi {
@@ -242,20 +297,37 @@ impl Epoch {
             61 * NS_PER_S - 1,
         )?;
         let days = days_since_gps_epoch(cal.year, cal.month, cal.day);
+        let leap = cal.nanos_of_minute >= 60 * NS_PER_S;
+        // A leap second keeps the count of second 59.
         let ns = days * NS_PER_DAY
             + i64::from(cal.hour) * 3600 * NS_PER_S
             + i64::from(cal.minute) * 60 * NS_PER_S
-            + cal.nanos_of_minute;
-        Ok(Epoch { ns, system })
+            + cal.nanos_of_minute
+            - if leap { NS_PER_S } else { 0 };
+        if leap {
+            let utc_ns = match system {
+                TimeSystem::Utc => Some(ns),
+                TimeSystem::Glonasst => Some(ns - GLONASST_MINUS_UTC_NS),
+                _ => None,
+            };
+            if !utc_ns.is_some_and(precedes_leap_second) {
+                return Err(TimeError::NoLeapSecond {
+                    year: cal.year,
+                    month: cal.month,
+                    day: cal.day,
+                    hour: cal.hour,
+                    minute: cal.minute,
+                    system,
+                });
+            }
+        }
+        Ok(Epoch { ns, system, leap })
     }
 
     /// From a GPS week and nanoseconds of week, on `system`'s clock (for GST/BDT weeks use
     /// [`Epoch::from_week_ns_native`]).
     pub const fn from_gps_week_ns(week: i64, ns_of_week: i64, system: TimeSystem) -> Epoch {
-        Epoch {
-            ns: week * NS_PER_WEEK + ns_of_week,
-            system,
-        }
+        Epoch::from_ns(week * NS_PER_WEEK + ns_of_week, system)
     }
 
     /// From a week and nanoseconds of week counted from the system's own week origin: GST weeks
@@ -267,15 +339,18 @@ impl Epoch {
             _ => week,
         };
         // 2006-01-01 (BDT week 0) and 1999-08-22 (GST week 0) are Sundays: whole GPS weeks.
-        Epoch {
-            ns: gps_week * NS_PER_WEEK + ns_of_week,
-            system,
-        }
+        Epoch::from_ns(gps_week * NS_PER_WEEK + ns_of_week, system)
     }
 
-    /// Nanoseconds since 1980-01-06 on this epoch's own clock.
+    /// Nanoseconds since 1980-01-06 on this epoch's own clock (inside a leap second: the count
+    /// of the second before, see [`Epoch::in_leap_second`]).
     pub const fn ns(self) -> i64 {
         self.ns
+    }
+
+    /// Whether this UTC or GLONASST epoch lies in an inserted leap second (23:59:60 UTC).
+    pub const fn in_leap_second(self) -> bool {
+        self.leap
     }
 
     /// The time system.
@@ -289,14 +364,28 @@ impl Epoch {
             return self;
         }
         let gpst = self.gpst_ns();
-        let ns = match target {
-            TimeSystem::Gpst | TimeSystem::Gst | TimeSystem::Qzsst | TimeSystem::Irnsst => gpst,
-            TimeSystem::Bdt => gpst + BDT_MINUS_GPST_NS,
-            TimeSystem::Tai => gpst + TAI_MINUS_GPST_NS,
-            TimeSystem::Utc => gpst - leap_ns_at_gpst(gpst),
-            TimeSystem::Glonasst => gpst - leap_ns_at_gpst(gpst) + GLONASST_MINUS_UTC_NS,
+        let utc = || match leap_second_at_gpst(gpst) {
+            // Second 60: the count of second 59 (GPST - UTC was one second less before it).
+            Some(after_ns) => (gpst - after_ns, true),
+            None => (gpst - leap_ns_at_gpst(gpst), false),
         };
-        Epoch { ns, system: target }
+        let (ns, leap) = match target {
+            TimeSystem::Gpst | TimeSystem::Gst | TimeSystem::Qzsst | TimeSystem::Irnsst => {
+                (gpst, false)
+            }
+            TimeSystem::Bdt => (gpst + BDT_MINUS_GPST_NS, false),
+            TimeSystem::Tai => (gpst + TAI_MINUS_GPST_NS, false),
+            TimeSystem::Utc => utc(),
+            TimeSystem::Glonasst => {
+                let (ns, leap) = utc();
+                (ns + GLONASST_MINUS_UTC_NS, leap)
+            }
+        };
+        Epoch {
+            ns,
+            system: target,
+            leap,
+        }
     }
 
     /// This instant in GPST nanoseconds since 1980-01-06.
@@ -305,10 +394,13 @@ impl Epoch {
             TimeSystem::Gpst | TimeSystem::Gst | TimeSystem::Qzsst | TimeSystem::Irnsst => self.ns,
             TimeSystem::Bdt => self.ns - BDT_MINUS_GPST_NS,
             TimeSystem::Tai => self.ns - TAI_MINUS_GPST_NS,
-            TimeSystem::Utc => self.ns + leap_ns_at_utc(self.ns),
-            TimeSystem::Glonasst => {
-                let utc = self.ns - GLONASST_MINUS_UTC_NS;
-                utc + leap_ns_at_utc(utc)
+            TimeSystem::Utc | TimeSystem::Glonasst => {
+                let utc = match self.system {
+                    TimeSystem::Glonasst => self.ns - GLONASST_MINUS_UTC_NS,
+                    _ => self.ns,
+                };
+                // Inside a leap second the count is that of second 59, one second earlier.
+                utc + leap_ns_at_utc(utc) + if self.leap { NS_PER_S } else { 0 }
             }
         }
     }
@@ -330,7 +422,7 @@ impl Epoch {
         )
     }
 
-    /// Calendar fields on this epoch's own clock.
+    /// Calendar fields on this epoch's own clock (second 60 inside a leap second).
     pub fn calendar(self) -> Calendar {
         let days = self.ns.div_euclid(NS_PER_DAY);
         let rem = self.ns.rem_euclid(NS_PER_DAY);
@@ -343,7 +435,7 @@ impl Epoch {
             day,
             hour,
             minute,
-            nanos_of_minute: rem % (60 * NS_PER_S),
+            nanos_of_minute: rem % (60 * NS_PER_S) + if self.leap { NS_PER_S } else { 0 },
         }
     }
 
@@ -363,11 +455,15 @@ impl Epoch {
         self.gpst_ns() - earlier.gpst_ns()
     }
 
-    /// This epoch moved by `ns` nanoseconds on its own clock.
-    pub const fn add_ns(self, ns: i64) -> Epoch {
-        Epoch {
-            ns: self.ns + ns,
-            system: self.system,
+    /// The instant `ns` nanoseconds later, on the same clock. On UTC and GLONASST the elapsed
+    /// time counts an inserted leap second: across one the clock reading moves by a second
+    /// less.
+    pub fn add_ns(self, ns: i64) -> Epoch {
+        match self.system {
+            TimeSystem::Utc | TimeSystem::Glonasst => {
+                Epoch::from_ns(self.gpst_ns() + ns, TimeSystem::Gpst).to_system(self.system)
+            }
+            _ => Epoch::from_ns(self.ns + ns, self.system),
         }
     }
 
@@ -574,6 +670,80 @@ mod tests {
         let e = Epoch::parse_iso8601("2024-01-01T12:00:00", TimeSystem::Gpst).unwrap();
         assert_eq!(e.iso8601(), "2024-01-01T12:00:00");
         assert_eq!(e.day_of_year(), 1);
+    }
+
+    #[test]
+    fn leap_second_is_its_own_instant() {
+        // 2016-12-31T23:59:60 UTC was inserted: GPST - UTC went from 17 to 18 s, so UTC
+        // 23:59:59, 23:59:60 and 00:00:00 are GPST 00:00:16, 00:00:17 and 00:00:18
+        // (IERS Bulletin C 52; GPST = UTC + 17 s before, + 18 s after).
+        let gps = |sec| {
+            Epoch::from_calendar(cal(2017, 1, 1, 0, 0, sec * NS_PER_S), TimeSystem::Gpst)
+                .expect("valid")
+        };
+        let s59 = Epoch::from_calendar(cal(2016, 12, 31, 23, 59, 59 * NS_PER_S), TimeSystem::Utc);
+        let s60 = Epoch::from_calendar(
+            cal(2016, 12, 31, 23, 59, 60 * NS_PER_S + 250_000_000),
+            TimeSystem::Utc,
+        );
+        let s00 = Epoch::from_calendar(cal(2017, 1, 1, 0, 0, 0), TimeSystem::Utc);
+        let (s59, s60, s00) = (s59.unwrap(), s60.unwrap(), s00.unwrap());
+        assert_eq!(s59.gpst_ns(), gps(16).ns());
+        assert_eq!(s60.gpst_ns(), gps(17).ns() + 250_000_000);
+        assert_eq!(s00.gpst_ns(), gps(18).ns());
+        assert!(s60.in_leap_second() && !s59.in_leap_second() && !s00.in_leap_second());
+        assert!(s59 < s60 && s60 < s00);
+        assert_ne!(s60, s00);
+        assert_eq!(s60.iso8601(), "2016-12-31T23:59:60.25");
+        assert_eq!(s60.calendar().nanos_of_minute, 60_250_000_000);
+        assert_eq!(s00.ns_since(s59), 2 * NS_PER_S);
+        // Back and forth through GPST, at every quarter second around the step.
+        for q in -8..12 {
+            let g = Epoch::from_ns(gps(16).ns() + q * NS_PER_S / 4, TimeSystem::Gpst);
+            for sys in [TimeSystem::Utc, TimeSystem::Glonasst] {
+                let u = g.to_system(sys);
+                assert_eq!(u.gpst_ns(), g.ns(), "{q} {sys}");
+                assert_eq!(u.in_leap_second(), (4..8).contains(&q), "{q} {sys}");
+                let again = Epoch::from_calendar(u.calendar(), sys).expect("round trip");
+                assert_eq!(again, u, "{q} {sys}");
+            }
+        }
+        // GLONASST (UTC(SU) + 3 h): the same second is 02:59:60 on 2017-01-01.
+        let r60 = Epoch::from_calendar(cal(2017, 1, 1, 2, 59, 60 * NS_PER_S), TimeSystem::Glonasst)
+            .expect("GLONASST leap second");
+        assert_eq!(r60.gpst_ns(), gps(17).ns());
+        // Elapsed time across the leap second: 2 s after 23:59:59 is 00:00:00.
+        assert_eq!(s59.add_ns(2 * NS_PER_S), s00);
+        assert_eq!(s59.add_ns(NS_PER_S).iso8601(), "2016-12-31T23:59:60");
+    }
+
+    #[test]
+    fn second_60_outside_a_leap_second_is_an_error() {
+        for (c, sys) in [
+            // A continuous scale has none.
+            (cal(2016, 12, 31, 23, 59, 60 * NS_PER_S), TimeSystem::Gpst),
+            (cal(2016, 12, 31, 23, 59, 60 * NS_PER_S), TimeSystem::Gst),
+            // No leap second at the end of 2017, nor at 22:59 UTC.
+            (cal(2017, 12, 31, 23, 59, 60 * NS_PER_S), TimeSystem::Utc),
+            (cal(2016, 12, 31, 22, 59, 60 * NS_PER_S), TimeSystem::Utc),
+            // GLONASST's leap second is at 02:59 Moscow time, not at 23:59.
+            (
+                cal(2016, 12, 31, 23, 59, 60 * NS_PER_S),
+                TimeSystem::Glonasst,
+            ),
+        ] {
+            let e = Epoch::from_calendar(c, sys).expect_err("no leap second");
+            assert!(e.to_string().contains("no leap second"), "{e}");
+        }
+        // Every leap second of the table is accepted (1981-07-01 ... 2017-01-01).
+        for &((y, m, d), _) in LEAP_TABLE {
+            let (py, pm, pd) = civil_from_days(days_from_civil(y, m, d) - 1);
+            let c = cal(py, pm, pd, 23, 59, 60 * NS_PER_S);
+            assert!(
+                Epoch::from_calendar(c, TimeSystem::Utc).is_ok(),
+                "{py}-{pm}-{pd}"
+            );
+        }
     }
 
     #[test]

@@ -447,6 +447,9 @@ fn read_arcs(
     let name = path.display();
     let mut reader = obs::open(path).with_context(|| format!("reading {name}"))?;
     let header = reader.header().clone();
+    if let Some(note) = crate::run::skipped_codes_note(path, &header) {
+        eprintln!("pvt-app: {note}");
+    }
     // Pooled files may differ in constellations (a GPS-only station next to a multi-GNSS one):
     // a system without the signals in this file is left out of it, not an error.
     let (present, absent): (Vec<obs::Constellation>, Vec<obs::Constellation>) = systems

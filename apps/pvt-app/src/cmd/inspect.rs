@@ -198,6 +198,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "cycle_slip_records": s.cycle_slip_records,
             "skipped_count": reader.skipped_count(),
             "skipped": skipped,
+            "skipped_codes": header
+                .skipped_codes
+                .iter()
+                .map(|c| serde_json::json!({
+                    "system": c.system.letter().to_string(),
+                    "code": c.code,
+                    "line": c.line,
+                }))
+                .collect::<Vec<_>>(),
         });
         serde_json::to_writer_pretty(&mut out, &v)?;
         writeln!(out)?;
@@ -267,6 +276,9 @@ fn write_summary(
         _ => "no observation epochs".to_string(),
     };
     writeln!(out, "  {span}")?;
+    if let Some(text) = crate::run::skipped_codes_text(header) {
+        writeln!(out, "  {text}")?;
+    }
     let interval = interval_s(header, s).map_or("unknown".to_string(), |i| format!("{i} s"));
     writeln!(
         out,
