@@ -13,6 +13,7 @@ mod cmd;
 mod output;
 mod plot;
 mod run;
+mod spill;
 mod stats;
 mod truth;
 

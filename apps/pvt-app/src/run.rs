@@ -81,18 +81,6 @@ pub struct Row {
     pub error_enu_m: Option<[f64; 3]>,
 }
 
-/// What a run produced.
-pub struct RunOutput {
-    /// One row per observation epoch.
-    pub rows: Vec<Row>,
-    /// The observation header.
-    pub header: ObsHeader,
-    /// Antenna reference point truth (ECEF, m) if given.
-    pub truth_ecef_m: Option<[f64; 3]>,
-    /// Signal choice per constellation (`G: C1W+C2W`).
-    pub signals: Vec<(Constellation, String)>,
-}
-
 impl RunArgs {
     /// The one observation file of a command that takes one.
     pub fn obs_path(&self) -> anyhow::Result<&Path> {
@@ -880,24 +868,6 @@ fn sniff(path: &Path) -> Option<FileKind> {
         Some(b'N' | b'G' | b'H' | b'L') => Some(FileKind::Navigation),
         _ => None,
     }
-}
-
-/// Runs one positioning pass and keeps every row (for commands that need them all).
-pub fn run(args: &RunArgs, weighting: Weighting, progress: bool) -> anyhow::Result<RunOutput> {
-    let mut rows = Vec::new();
-    let meta = run_streaming(args, weighting, progress, &mut |_, row| {
-        rows.push(row);
-        Ok(())
-    })?;
-    for note in &meta.notes {
-        eprintln!("pvt-app: {note}");
-    }
-    Ok(RunOutput {
-        rows,
-        header: meta.header,
-        truth_ecef_m: meta.truth_ecef_m,
-        signals: meta.signals,
-    })
 }
 
 /// The ENU error of `pos` against `truth` (m), in the frame of the truth.

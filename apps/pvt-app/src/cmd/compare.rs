@@ -12,7 +12,8 @@ use serde::Serialize;
 
 use crate::output::write_atomically;
 use crate::plot::{line_chart, scatter_chart, Series, Style};
-use crate::run::{run as run_mode, RunArgs, RunOutput};
+use crate::run::{run_streaming, RunArgs};
+use crate::spill::{Packer, Spill, Unpacker};
 use crate::stats::{percentile, rms};
 
 /// Options of `compare`.
@@ -83,53 +84,63 @@ pub fn parse_alert_limits(text: &str) -> anyhow::Result<(f64, f64)> {
     Ok((hal, val))
 }
 
-fn availability(out: &RunOutput, hal: f64, val: f64) -> f64 {
-    let n = out.rows.len().max(1) as f64;
+/// What the report keeps of a solved epoch.
+#[derive(Debug, Clone, Copy)]
+struct Fix {
+    hpl_m: f64,
+    vpl_m: f64,
+    used: usize,
+}
+
+/// What the report keeps of an epoch (a few numbers: the runs stream, memory stays small).
+#[derive(Debug, Clone, Copy)]
+struct EpochPoint {
+    time: obs::Epoch,
+    fix: Option<Fix>,
+    /// Horizontal and |vertical| error against the truth (m), for a solved epoch with truth.
+    error_hv_m: Option<(f64, f64)>,
+}
+
+/// One weighting mode's run, as the report needs it.
+pub struct ModeRun {
+    epochs: Vec<EpochPoint>,
+    truth: bool,
+    interval_s: Option<f64>,
+    signals: Vec<(obs::Constellation, String)>,
+}
+
+fn availability(out: &ModeRun, hal: f64, val: f64) -> f64 {
+    let n = out.epochs.len().max(1) as f64;
     let ok = out
-        .rows
+        .epochs
         .iter()
-        .filter(|r| {
-            r.result
-                .solution
-                .as_ref()
-                .is_some_and(|s| s.hpl_m < hal && s.vpl_m < val)
-        })
+        .filter(|r| r.fix.is_some_and(|s| s.hpl_m < hal && s.vpl_m < val))
         .count();
     ok as f64 / n
 }
 
 /// The figures of one run.
-pub fn mode_report(out: &RunOutput, hal: f64, val: f64) -> ModeReport {
-    let solved: Vec<&pvt::Solution> = out
-        .rows
-        .iter()
-        .filter_map(|r| r.result.solution.as_ref())
-        .collect();
-    let mean = |f: fn(&pvt::Solution) -> f64| {
+pub fn mode_report(out: &ModeRun, hal: f64, val: f64) -> ModeReport {
+    let solved: Vec<Fix> = out.epochs.iter().filter_map(|r| r.fix).collect();
+    let mean = |f: fn(&Fix) -> f64| {
         if solved.is_empty() {
             0.0
         } else {
-            solved.iter().map(|s| f(s)).sum::<f64>() / solved.len() as f64
+            solved.iter().map(f).sum::<f64>() / solved.len() as f64
         }
     };
-    let with_truth: Vec<([f64; 3], &pvt::Solution)> = out
-        .rows
+    let with_truth: Vec<((f64, f64), Fix)> = out
+        .epochs
         .iter()
-        .filter_map(|r| Some((r.error_enu_m?, r.result.solution.as_ref()?)))
+        .filter_map(|r| Some((r.error_hv_m?, r.fix?)))
         .collect();
-    let truth = out.truth_ecef_m.is_some();
-    let h: Vec<f64> = with_truth.iter().map(|(e, _)| e[0].hypot(e[1])).collect();
-    let v: Vec<f64> = with_truth.iter().map(|(e, _)| e[2].abs()).collect();
-    let mis_h = with_truth
-        .iter()
-        .filter(|(e, s)| e[0].hypot(e[1]) > s.hpl_m)
-        .count();
-    let mis_v = with_truth
-        .iter()
-        .filter(|(e, s)| e[2].abs() > s.vpl_m)
-        .count();
+    let truth = out.truth;
+    let h: Vec<f64> = with_truth.iter().map(|((h, _), _)| *h).collect();
+    let v: Vec<f64> = with_truth.iter().map(|((_, v), _)| *v).collect();
+    let mis_h = with_truth.iter().filter(|((h, _), s)| *h > s.hpl_m).count();
+    let mis_v = with_truth.iter().filter(|((_, v), s)| *v > s.vpl_m).count();
     ModeReport {
-        epochs: out.rows.len(),
+        epochs: out.epochs.len(),
         solved: solved.len(),
         h_rms_m: truth.then(|| rms(&h)),
         v_rms_m: truth.then(|| rms(&v)),
@@ -141,7 +152,7 @@ pub fn mode_report(out: &RunOutput, hal: f64, val: f64) -> ModeReport {
         availability_val35: availability(out, hal, 35.0),
         misleading_h: truth.then_some(mis_h),
         misleading_v: truth.then_some(mis_v),
-        sats_mean: mean(|s| s.used.len() as f64),
+        sats_mean: mean(|s| s.used as f64),
         availability_curve: (5..=50)
             .map(|val| (f64::from(val), availability(out, hal, f64::from(val))))
             .collect(),
@@ -194,7 +205,7 @@ struct TrueError {
 /// current elevation, `smooth::LineOfSight` with the run's T and interval) and the table's
 /// direct σ. Per elevation bin and age class: RMS of error/σ for both.
 fn normalised_table(
-    truth: &BTreeMap<Sat, Vec<TrueError>>,
+    truth: &mut TruthErrors,
     table: &stochastic::CalibrationTable,
     signals: &[(obs::Constellation, String)],
     smoothing_s: f64,
@@ -204,7 +215,10 @@ fn normalised_table(
     let mut config = smooth::SmootherConfig::default();
     config.hatch = hatch;
     let mut cells: BTreeMap<(i64, usize), (usize, f64, f64)> = BTreeMap::new();
-    for (sat, series) in truth {
+    let sats: Vec<Sat> = truth.by_sat.keys().copied().collect();
+    for sat in sats {
+        // One satellite's series in memory at a time.
+        let series = truth.series(sat)?;
         let Some(label) = signals
             .iter()
             .find(|(s, _)| *s == sat.system)
@@ -222,7 +236,7 @@ fn normalised_table(
         let mut active: Vec<smooth::LineOfSight> = Vec::new();
         let mut index_in_arc = 0usize;
         let mut prev_ns: Option<i64> = None;
-        for s in series {
+        for s in &series {
             // A gap longer than the reset limit ends the arc and its filters.
             if prev_ns.is_some_and(|p| (s.t_ns - p) as f64 * 1e-9 > config.slips.max_gap_s) {
                 active.clear();
@@ -269,17 +283,47 @@ fn normalised_table(
         .collect())
 }
 
+/// Bytes of a spilled [`TrueError`].
+const TRUE_ERROR_BYTES: usize = 24;
+
+/// The true error series of every line of sight, kept on disk: one spill per satellite.
+struct TruthErrors {
+    by_sat: BTreeMap<Sat, Spill<TRUE_ERROR_BYTES>>,
+}
+
+impl TruthErrors {
+    /// The series of `sat`, by time (a stable sort of the file's order).
+    fn series(&mut self, sat: Sat) -> anyhow::Result<Vec<TrueError>> {
+        let mut out = Vec::new();
+        if let Some(spill) = self.by_sat.get_mut(&sat) {
+            for rec in spill.read()? {
+                let rec = rec?;
+                let mut u = Unpacker::new(&rec);
+                out.push(TrueError {
+                    t_ns: u.i64(),
+                    error_m: u.f64(),
+                    elevation_rad: u.f64(),
+                });
+            }
+        }
+        out.sort_by_key(|s| s.t_ns);
+        Ok(out)
+    }
+}
+
 /// Reads `time_gpst,sat,elevation_deg,...,code_error_m` (the header names the columns), as
-/// the simulator writes it: the true error series of every line of sight, by time.
-fn read_truth_errors(path: &Path) -> anyhow::Result<BTreeMap<Sat, Vec<TrueError>>> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines
+/// the simulator writes it, line by line: the true error series of every line of sight.
+fn read_truth_errors(path: &Path) -> anyhow::Result<TruthErrors> {
+    use std::io::BufRead;
+    let reading = || format!("reading {}", path.display());
+    let file = std::fs::File::open(path).with_context(reading)?;
+    let mut lines = std::io::BufReader::new(file).lines();
+    let first = lines
         .next()
-        .with_context(|| format!("{}: empty file", path.display()))?
-        .split(',')
-        .collect();
+        .transpose()
+        .with_context(reading)?
+        .with_context(|| format!("{}: empty file", path.display()))?;
+    let header: Vec<&str> = first.split(',').collect();
     let col = |name: &str| {
         header
             .iter()
@@ -292,8 +336,11 @@ fn read_truth_errors(path: &Path) -> anyhow::Result<BTreeMap<Sat, Vec<TrueError>
         col("code_error_m")?,
         col("elevation_deg")?,
     );
-    let mut out: BTreeMap<Sat, Vec<TrueError>> = BTreeMap::new();
+    let mut out = TruthErrors {
+        by_sat: BTreeMap::new(),
+    };
     for (i, line) in lines.enumerate() {
+        let line = line.with_context(reading)?;
         let f: Vec<&str> = line.split(',').collect();
         let bad = || format!("{}: line {}: malformed row", path.display(), i + 2);
         let t = f
@@ -311,22 +358,64 @@ fn read_truth_errors(path: &Path) -> anyhow::Result<BTreeMap<Sat, Vec<TrueError>
             .and_then(|v| v.parse().ok())
             .filter(|v: &f64| v.is_finite())
             .with_context(bad)?;
-        out.entry(sat).or_default().push(TrueError {
-            t_ns: t.gpst_ns(),
-            error_m,
-            elevation_rad: el.to_radians(),
-        });
-    }
-    for series in out.values_mut() {
-        series.sort_by_key(|s| s.t_ns);
+        let spill = match out.by_sat.entry(sat) {
+            std::collections::btree_map::Entry::Occupied(e) => e.into_mut(),
+            std::collections::btree_map::Entry::Vacant(e) => e.insert(Spill::new()?),
+        };
+        let mut rec = [0u8; TRUE_ERROR_BYTES];
+        Packer::new(&mut rec)
+            .i64(t.gpst_ns())
+            .f64(error_m)
+            .f64(el.to_radians());
+        spill.push(&rec)?;
     }
     Ok(out)
+}
+
+/// One weighting mode's run, streamed: a few numbers per epoch, and with `keep_tracks` every
+/// line of sight's σ on disk.
+fn mode_run(
+    args: &RunArgs,
+    weighting: Weighting,
+    keep_tracks: bool,
+) -> anyhow::Result<(ModeRun, Option<Tracks>)> {
+    let mut epochs = Vec::new();
+    let mut tracks = if keep_tracks {
+        Some(Tracks::new()?)
+    } else {
+        None
+    };
+    let meta = run_streaming(args, weighting, true, &mut |_, row| {
+        epochs.push(EpochPoint {
+            time: row.result.time,
+            fix: row.result.solution.as_ref().map(|s| Fix {
+                hpl_m: s.hpl_m,
+                vpl_m: s.vpl_m,
+                used: s.used.len(),
+            }),
+            error_hv_m: row.error_enu_m.map(|e| (e[0].hypot(e[1]), e[2].abs())),
+        });
+        if let Some(t) = &mut tracks {
+            t.add(&row)?;
+        }
+        Ok(())
+    })?;
+    for note in &meta.notes {
+        eprintln!("pvt-app: {note}");
+    }
+    let run = ModeRun {
+        epochs,
+        truth: meta.truth_ecef_m.is_some(),
+        interval_s: meta.header.interval_s,
+        signals: meta.signals,
+    };
+    Ok((run, tracks))
 }
 
 /// Runs `compare`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let (hal, val) = parse_alert_limits(&args.alert_limits)?;
-    let truth_errors = args
+    let mut truth_errors = args
         .truth_errors
         .as_deref()
         .map(read_truth_errors)
@@ -339,16 +428,20 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         ("equal", Weighting::Equal),
     ];
     let mut outputs = Vec::new();
+    let mut tracks = None;
     for (name, w) in modes {
         eprintln!("pvt-app: compare: {name} weighting");
-        outputs.push((name, run_mode(&args.run, w, true)?));
+        // The σ tracks of the propagated run (the first) for its plot.
+        let (run, t) = mode_run(&args.run, w, outputs.is_empty())?;
+        tracks = tracks.or(t);
+        outputs.push((name, run));
     }
     let reports: BTreeMap<&str, ModeReport> = outputs
         .iter()
         .map(|(n, o)| (*n, mode_report(o, hal, val)))
         .collect();
-    let dt_s = outputs[0].1.header.interval_s.unwrap_or(1.0);
-    let normalised = match &truth_errors {
+    let dt_s = outputs[0].1.interval_s.unwrap_or(1.0);
+    let normalised = match &mut truth_errors {
         Some(t) => {
             let table = crate::run::load_table(args.run.calibration.as_deref())?;
             Some(normalised_table(
@@ -361,7 +454,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
         None => None,
     };
-    plots(&args.out, &outputs)?;
+    plots(&args.out, &outputs, tracks.as_mut())?;
     let json = serde_json::json!({
         "format": "pvt-compare/1",
         "observation_file": args.run.obs_path()?.display().to_string(),
@@ -428,7 +521,7 @@ fn report_md(
     normalised: Option<&[NormalisedCell]>,
     hal: f64,
     val: f64,
-    _propagated: &RunOutput,
+    _propagated: &ModeRun,
 ) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "# Propagated versus elevation-only weighting\n");
@@ -566,20 +659,24 @@ fn worse_note(p: &ModeReport, e: &ModeReport) -> String {
     }
 }
 
-fn plots(dir: &Path, outputs: &[(&str, RunOutput)]) -> anyhow::Result<()> {
+fn plots(
+    dir: &Path,
+    outputs: &[(&str, ModeRun)],
+    tracks: Option<&mut Tracks>,
+) -> anyhow::Result<()> {
     let mut pl_series = Vec::new();
     let mut los_series = Vec::new();
     for (name, out) in outputs {
-        let t0 = out.rows.first().map(|r| r.result.time);
-        let t = |r: &crate::run::Row| t0.map_or(0.0, |t0| r.result.time.seconds_since(t0));
-        if out.truth_ecef_m.is_some() {
+        let t0 = out.epochs.first().map(|r| r.time);
+        let t = |r: &EpochPoint| t0.map_or(0.0, |t0| r.time.seconds_since(t0));
+        if out.truth {
             let pts: Vec<(f64, f64, f64, f64)> = out
-                .rows
+                .epochs
                 .iter()
                 .filter_map(|r| {
-                    let e = r.error_enu_m?;
-                    let s = r.result.solution.as_ref()?;
-                    Some((s.hpl_m, e[0].hypot(e[1]), s.vpl_m, e[2].abs()))
+                    let (h, v) = r.error_hv_m?;
+                    let s = r.fix?;
+                    Some((s.hpl_m, h, s.vpl_m, v))
                 })
                 .collect();
             scatter_chart(
@@ -605,10 +702,10 @@ fn plots(dir: &Path, outputs: &[(&str, RunOutput)]) -> anyhow::Result<()> {
                 }],
             )?;
         }
-        let sol = |f: fn(&pvt::Solution) -> f64| -> Vec<(f64, f64)> {
-            out.rows
+        let sol = |f: fn(&Fix) -> f64| -> Vec<(f64, f64)> {
+            out.epochs
                 .iter()
-                .filter_map(|r| r.result.solution.as_ref().map(|s| (t(r), f(s))))
+                .filter_map(|r| r.fix.map(|s| (t(r), f(&s))))
                 .collect()
         };
         pl_series.push(Series {
@@ -624,17 +721,9 @@ fn plots(dir: &Path, outputs: &[(&str, RunOutput)]) -> anyhow::Result<()> {
         los_series.push(Series {
             name: (*name).to_string(),
             points: out
-                .rows
+                .epochs
                 .iter()
-                .map(|r| {
-                    (
-                        t(r),
-                        r.result
-                            .solution
-                            .as_ref()
-                            .map_or(0.0, |s| s.used.len() as f64),
-                    )
-                })
+                .map(|r| (t(r), r.fix.map_or(0.0, |s| s.used as f64)))
                 .collect(),
             style: Style::Line,
         });
@@ -653,49 +742,126 @@ fn plots(dir: &Path, outputs: &[(&str, RunOutput)]) -> anyhow::Result<()> {
         "count",
         &los_series,
     )?;
-    sigma_rising_setting(dir, &outputs[0].1)
+    match tracks {
+        Some(t) => sigma_rising_setting(dir, t),
+        None => Ok(()),
+    }
+}
+
+/// Bytes of a spilled track point ([`Tracks::add`]).
+const TRACK_BYTES: usize = 40;
+
+/// Of one satellite's track: points, first and last elevation (rad).
+#[derive(Debug, Clone, Copy)]
+struct TrackStat {
+    len: usize,
+    first_el_rad: f64,
+    last_el_rad: f64,
+}
+
+/// Every line of sight of the propagated run as (time since the first epoch, elevation, σ
+/// propagated, σ direct), kept on disk; per satellite only its length and end elevations in
+/// memory.
+pub struct Tracks {
+    spill: Spill<TRACK_BYTES>,
+    t0: Option<obs::Epoch>,
+    stats: BTreeMap<Sat, TrackStat>,
+}
+
+impl Tracks {
+    fn new() -> anyhow::Result<Tracks> {
+        Ok(Tracks {
+            spill: Spill::new()?,
+            t0: None,
+            stats: BTreeMap::new(),
+        })
+    }
+
+    fn add(&mut self, row: &crate::run::Row) -> anyhow::Result<()> {
+        let t0 = *self.t0.get_or_insert(row.result.time);
+        let t = row.result.time.seconds_since(t0);
+        for l in &row.result.lines {
+            let mut rec = [0u8; TRACK_BYTES];
+            let system = u8::try_from(l.sat.system.index()).unwrap_or(u8::MAX);
+            Packer::new(&mut rec)
+                .u8(system)
+                .u8(l.sat.prn)
+                .u8(u8::from(l.sigma_direct_m.is_some()))
+                .u8(0)
+                .u32(0)
+                .f64(t)
+                .f64(l.elevation_rad)
+                .f64(l.sigma_propagated_m)
+                .f64(l.sigma_direct_m.unwrap_or(0.0));
+            self.spill.push(&rec)?;
+            self.stats
+                .entry(l.sat)
+                .and_modify(|s| {
+                    s.len += 1;
+                    s.last_el_rad = l.elevation_rad;
+                })
+                .or_insert(TrackStat {
+                    len: 1,
+                    first_el_rad: l.elevation_rad,
+                    last_el_rad: l.elevation_rad,
+                });
+        }
+        Ok(())
+    }
 }
 
 /// σ against time for one rising and one setting satellite, propagated and elevation-only.
-fn sigma_rising_setting(dir: &Path, out: &RunOutput) -> anyhow::Result<()> {
-    let Some(t0) = out.rows.first().map(|r| r.result.time) else {
+fn sigma_rising_setting(dir: &Path, tracks: &mut Tracks) -> anyhow::Result<()> {
+    if tracks.t0.is_none() {
         return Ok(());
-    };
-    let mut tracks: BTreeMap<Sat, Vec<(f64, f64, f64, Option<f64>)>> = BTreeMap::new();
-    for r in &out.rows {
-        let t = r.result.time.seconds_since(t0);
-        for l in &r.result.lines {
-            tracks.entry(l.sat).or_default().push((
-                t,
-                l.elevation_rad,
-                l.sigma_propagated_m,
-                l.sigma_direct_m,
-            ));
-        }
     }
     // Rising: the track with the largest elevation gain that starts low; setting: the largest loss.
-    let gain = |v: &Vec<(f64, f64, f64, Option<f64>)>| {
-        v.last().map_or(0.0, |l| l.1) - v.first().map_or(0.0, |f| f.1)
-    };
+    let gain = |v: &TrackStat| v.last_el_rad - v.first_el_rad;
     let rising = tracks
+        .stats
         .iter()
-        .filter(|(_, v)| v.len() > 10)
-        .max_by(|a, b| gain(a.1).total_cmp(&gain(b.1)));
+        .filter(|(_, v)| v.len > 10)
+        .max_by(|a, b| gain(a.1).total_cmp(&gain(b.1)))
+        .map(|(s, _)| *s);
     let setting = tracks
+        .stats
         .iter()
-        .filter(|(_, v)| v.len() > 10)
-        .min_by(|a, b| gain(a.1).total_cmp(&gain(b.1)));
+        .filter(|(_, v)| v.len > 10)
+        .min_by(|a, b| gain(a.1).total_cmp(&gain(b.1)))
+        .map(|(s, _)| *s);
+    // (t, σ propagated, σ direct) of the two satellites, from the spill.
+    let mut points: BTreeMap<Sat, Vec<(f64, f64, Option<f64>)>> = BTreeMap::new();
+    for sat in [rising, setting].into_iter().flatten() {
+        points.insert(sat, Vec::new());
+    }
+    for rec in tracks.spill.read()? {
+        let rec = rec?;
+        let mut u = Unpacker::new(&rec);
+        let system = obs::Constellation::ALL[usize::from(u.u8()) % obs::Constellation::ALL.len()];
+        let sat = Sat::new(system, u.u8());
+        let Some(v) = points.get_mut(&sat) else {
+            continue;
+        };
+        let has_direct = u.u8() == 1;
+        let _ = (u.u8(), u.u32());
+        let t = u.f64();
+        let _elevation_rad = u.f64();
+        let propagated = u.f64();
+        let direct = u.f64();
+        v.push((t, propagated, has_direct.then_some(direct)));
+    }
     let mut series = Vec::new();
     for (label, track) in [("rising", rising), ("setting", setting)] {
-        let Some((sat, v)) = track else { continue };
+        let Some(sat) = track else { continue };
+        let v = points.get(&sat).map_or(&[][..], Vec::as_slice);
         series.push(Series {
             name: format!("{sat} {label}, propagated"),
-            points: v.iter().map(|p| (p.0, p.2)).collect(),
+            points: v.iter().map(|p| (p.0, p.1)).collect(),
             style: Style::Line,
         });
         series.push(Series {
             name: format!("{sat} {label}, elevation-only"),
-            points: v.iter().filter_map(|p| p.3.map(|d| (p.0, d))).collect(),
+            points: v.iter().filter_map(|p| p.2.map(|d| (p.0, d))).collect(),
             style: Style::Dashed,
         });
     }

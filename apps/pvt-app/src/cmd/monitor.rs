@@ -8,6 +8,7 @@
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
+use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
@@ -19,13 +20,13 @@ use pvt::geodesy::{azimuth_elevation, ecef_to_geodetic};
 use serde::Serialize;
 use stochastic::{Combination, ModelParams};
 
-use crate::output::write_atomically;
+use crate::output::{write_atomically, AtomicFile};
 use crate::plot::{line_chart, Series, Style};
 use crate::run::{
-    expand_inputs, load_table, parse_systems, run as run_chain, FileKind, Navigation, RunArgs,
-    RunOutput,
+    expand_inputs, load_table, parse_systems, run_streaming, FileKind, Navigation, Row, RunArgs,
+    RunMeta,
 };
-use crate::stats::percentile;
+use crate::spill::{Packer, Spill, SpillReader, Unpacker};
 
 /// Options of `monitor`.
 #[derive(clap::Args, Debug)]
@@ -241,16 +242,20 @@ struct Settings {
     klobuchar: Option<([f64; 4], [f64; 4])>,
     /// Error-model parameters per constellation at 0, 1, ..., 90° elevation.
     models: BTreeMap<Constellation, Vec<ModelParams>>,
-    /// Epoch spacing (s).
-    dt_s: f64,
 }
 
-/// Residuals of every line of sight of a run at the known position `truth_ecef_m`.
-fn residuals(out: &RunOutput, truth_ecef_m: [f64; 3], s: &Settings) -> (Vec<Residual>, Skips) {
+/// Residuals of every line of sight of one epoch at the known position `truth_ecef_m`,
+/// appended to `result`. Their `correlation_samples` are left at 1: they depend on the epoch
+/// spacing, known once the run is over ([`correlation_samples`]).
+fn row_residuals(
+    row: &Row,
+    truth_ecef_m: [f64; 3],
+    s: &Settings,
+    skips: &mut Skips,
+    result: &mut Vec<Residual>,
+) {
     let g = ecef_to_geodetic(truth_ecef_m);
-    let mut skips = Skips::default();
-    let mut result = Vec::new();
-    for row in &out.rows {
+    {
         let t = row.result.time;
         let tow_s = t.gps_week_tow_s().1;
         let mut by_system: BTreeMap<Constellation, Vec<Candidate>> = BTreeMap::new();
@@ -290,7 +295,7 @@ fn residuals(out: &RunOutput, truth_ecef_m: [f64; 3], s: &Settings) -> (Vec<Resi
                 sigma_nf_m: 0.0,
                 correlation_samples: 1.0,
             };
-            let c = with_model(c, model_at(&s.models, l.sat.system, el), s.dt_s);
+            let c = with_model(c, model_at(&s.models, l.sat.system, el));
             let v = c.variance_m2();
             if !(c.pre_clock_m.is_finite() && v.is_finite() && v > 0.0) {
                 skips.invalid += 1;
@@ -336,7 +341,6 @@ fn residuals(out: &RunOutput, truth_ecef_m: [f64; 3], s: &Settings) -> (Vec<Resi
             }
         }
     }
-    (result, skips)
 }
 
 fn model_at(
@@ -350,19 +354,29 @@ fn model_at(
     })
 }
 
-/// The noise floor and the model's correlation time of a candidate.
-fn with_model(mut c: Candidate, model: Option<ModelParams>, dt_s: f64) -> Candidate {
-    let Some(m) = model else {
-        return c;
-    };
-    c.sigma_nf_m = m.sigma_nf_m().min(c.sigma_smoothed_m);
-    let a = (-dt_s / m.tau_s()).exp();
-    let s0 = m.sigma_wn_m().powi(2) + m.sigma_gm_m().powi(2) * (1.0 + a) / (1.0 - a).max(1e-12);
-    let fast = c.sigma_smoothed_m.powi(2) - c.sigma_nf_m.powi(2);
-    if fast > 0.0 && s0.is_finite() {
-        c.correlation_samples = (s0 / fast).max(1.0);
+/// The noise floor of a candidate (its correlation time: [`correlation_samples`]).
+fn with_model(mut c: Candidate, model: Option<ModelParams>) -> Candidate {
+    if let Some(m) = model {
+        c.sigma_nf_m = m.sigma_nf_m().min(c.sigma_smoothed_m);
     }
     c
+}
+
+/// The model's integrated correlation time (samples) of a line of sight's fast error at epoch
+/// spacing `dt_s` (see [`Residual::correlation_samples`]); 1 without a model.
+fn correlation_samples(model: Option<ModelParams>, sigma_smoothed_m: f64, dt_s: f64) -> f64 {
+    let Some(m) = model else {
+        return 1.0;
+    };
+    let sigma_nf_m = m.sigma_nf_m().min(sigma_smoothed_m);
+    let a = (-dt_s / m.tau_s()).exp();
+    let s0 = m.sigma_wn_m().powi(2) + m.sigma_gm_m().powi(2) * (1.0 + a) / (1.0 - a).max(1e-12);
+    let fast = sigma_smoothed_m.powi(2) - sigma_nf_m.powi(2);
+    if fast > 0.0 && s0.is_finite() {
+        (s0 / fast).max(1.0)
+    } else {
+        1.0
+    }
 }
 
 /// count, mean, std (divisor n), rms, 99.9th percentile of |x|, alarms.
@@ -390,95 +404,227 @@ pub struct Moments {
     pub share_above_5_33: f64,
 }
 
-fn moments<'a>(rs: impl Iterator<Item = &'a Residual>) -> Moments {
-    let rs: Vec<&Residual> = rs.collect();
-    let n = rs.len();
-    if n == 0 {
-        return Moments::default();
+/// The 99.9th percentile of |normalised| in [`Moments::p999_abs`].
+const P999: f64 = 99.9;
+
+/// `f64`'s `Sum` starts from its neutral element; the running sums below start from the same,
+/// so that they are bit for bit the `iter().sum()` of the values in the same order.
+fn sum_start() -> f64 {
+    std::iter::empty::<f64>().sum()
+}
+
+/// An `f64` ordered by `total_cmp` (as [`crate::stats::percentile`] sorts).
+#[derive(Debug, Clone, Copy)]
+struct Total(f64);
+
+impl PartialEq for Total {
+    fn eq(&self, other: &Self) -> bool {
+        self.0.total_cmp(&other.0).is_eq()
     }
-    let nf = n as f64;
-    let z: Vec<f64> = rs.iter().map(|r| r.normalised()).collect();
-    let mean = z.iter().sum::<f64>() / nf;
-    let var = z.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / nf;
-    let mean_m = rs.iter().map(|r| r.residual_m).sum::<f64>() / nf;
-    let var_m = rs
-        .iter()
-        .map(|r| (r.residual_m - mean_m).powi(2))
-        .sum::<f64>()
-        / nf;
-    let abs: Vec<f64> = z.iter().map(|v| v.abs()).collect();
-    Moments {
-        count: n,
-        mean,
-        std: var.sqrt(),
-        rms: (z.iter().map(|v| v * v).sum::<f64>() / nf).sqrt(),
-        p999_abs: percentile(&abs, 99.9),
-        mean_m,
-        std_m: var_m.sqrt(),
-        mean_sigma_m: rs.iter().map(|r| r.sigma_m).sum::<f64>() / nf,
-        alarms: rs.iter().filter(|r| r.alarm).count(),
-        share_above_5_33: abs.iter().filter(|v| **v > SHARE_THRESHOLD).count() as f64 / nf,
+}
+impl Eq for Total {}
+impl PartialOrd for Total {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+impl Ord for Total {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        self.0.total_cmp(&other.0)
     }
 }
 
-/// Contiguous arcs (indices into `rs`, all of one satellite, in time order) split where two
-/// samples are more than `gap_s` apart.
-fn split_arcs(rs: &[&Residual], gap_s: f64) -> Vec<Vec<usize>> {
-    let mut arcs: Vec<Vec<usize>> = Vec::new();
-    for (i, r) in rs.iter().enumerate() {
-        let new = match i.checked_sub(1) {
-            Some(p) => r.time.seconds_since(rs[p].time) > gap_s,
-            None => true,
-        };
-        if new {
-            arcs.push(Vec::new());
-        }
-        if let Some(a) = arcs.last_mut() {
-            a.push(i);
+/// [`Moments`] of a group of residuals met one at a time, in two passes over the same
+/// sequence: [`MomentSums::add`] on all, [`MomentSums::start_second_pass`], then
+/// [`MomentSums::add_again`] on all. Memory: the largest 0.1 % of |normalised| (the 99.9th
+/// percentile, nearest rank), not the samples.
+#[derive(Debug, Clone)]
+struct MomentSums {
+    n: usize,
+    sum_z: f64,
+    sum_z2: f64,
+    sum_m: f64,
+    sum_sigma: f64,
+    alarms: usize,
+    above: usize,
+    mean: f64,
+    mean_m: f64,
+    sum_dz2: f64,
+    sum_dm2: f64,
+    /// The `keep` largest |normalised| (a min-heap).
+    top: std::collections::BinaryHeap<std::cmp::Reverse<Total>>,
+    keep: usize,
+}
+
+impl Default for MomentSums {
+    fn default() -> Self {
+        MomentSums {
+            n: 0,
+            sum_z: sum_start(),
+            sum_z2: sum_start(),
+            sum_m: sum_start(),
+            sum_sigma: sum_start(),
+            alarms: 0,
+            above: 0,
+            mean: 0.0,
+            mean_m: 0.0,
+            sum_dz2: sum_start(),
+            sum_dm2: sum_start(),
+            top: std::collections::BinaryHeap::new(),
+            keep: 0,
         }
     }
-    arcs
+}
+
+impl MomentSums {
+    fn add(&mut self, r: &Residual) {
+        let z = r.normalised();
+        self.n += 1;
+        self.sum_z += z;
+        self.sum_z2 += z * z;
+        self.sum_m += r.residual_m;
+        self.sum_sigma += r.sigma_m;
+        self.alarms += usize::from(r.alarm);
+        self.above += usize::from(z.abs() > SHARE_THRESHOLD);
+    }
+
+    fn start_second_pass(&mut self) {
+        if self.n == 0 {
+            return;
+        }
+        let nf = self.n as f64;
+        self.mean = self.sum_z / nf;
+        self.mean_m = self.sum_m / nf;
+        // Nearest rank r of n ascending values: the (n - r + 1)-th largest.
+        let rank = ((P999 / 100.0) * nf).ceil() as usize;
+        self.keep = self.n - rank.clamp(1, self.n) + 1;
+    }
+
+    fn add_again(&mut self, r: &Residual) {
+        let z = r.normalised();
+        self.sum_dz2 += (z - self.mean).powi(2);
+        self.sum_dm2 += (r.residual_m - self.mean_m).powi(2);
+        self.top.push(std::cmp::Reverse(Total(z.abs())));
+        if self.top.len() > self.keep {
+            self.top.pop();
+        }
+    }
+
+    fn moments(&self) -> Moments {
+        let n = self.n;
+        if n == 0 {
+            return Moments::default();
+        }
+        let nf = n as f64;
+        Moments {
+            count: n,
+            mean: self.mean,
+            std: (self.sum_dz2 / nf).sqrt(),
+            rms: (self.sum_z2 / nf).sqrt(),
+            p999_abs: self.top.peek().map_or(0.0, |t| t.0 .0),
+            mean_m: self.mean_m,
+            std_m: (self.sum_dm2 / nf).sqrt(),
+            mean_sigma_m: self.sum_sigma / nf,
+            alarms: self.alarms,
+            share_above_5_33: self.above as f64 / nf,
+        }
+    }
+}
+
+/// Splits a satellite's samples, met in time order, into arcs where two samples are more than
+/// `gap_s` apart: [`ArcSplitter::starts_arc`] says whether a sample opens a new one.
+#[derive(Debug, Clone, Copy)]
+struct ArcSplitter {
+    gap_s: f64,
+    last: Option<Epoch>,
+}
+
+impl ArcSplitter {
+    fn new(gap_s: f64) -> ArcSplitter {
+        ArcSplitter { gap_s, last: None }
+    }
+
+    fn starts_arc(&mut self, t: Epoch) -> bool {
+        let new = match self.last {
+            Some(p) => t.seconds_since(p) > self.gap_s,
+            None => true,
+        };
+        self.last = Some(t);
+        new
+    }
 }
 
 /// Integrated correlation time (samples) 1 + 2 Σ ρ_k of the normalised residual with each
-/// arc's mean removed (the slow, per-pass part), pooled over `arcs`; the sum stops at the first
-/// lag below [`ACF_CUTOFF`].
-fn integrated_correlation(arcs: &[Vec<f64>]) -> (f64, usize) {
-    let centred: Vec<Vec<f64>> = arcs
-        .iter()
-        .filter(|a| a.len() >= 2)
-        .map(|a| {
-            let m = a.iter().sum::<f64>() / a.len() as f64;
-            a.iter().map(|v| v - m).collect()
-        })
-        .collect();
-    let c0: f64 = centred.iter().flatten().map(|v| v * v).sum();
-    let n0: usize = centred.iter().map(Vec::len).sum();
-    if n0 == 0 || c0 <= 0.0 {
-        return (1.0, 0);
+/// arc's mean removed (the slow, per-pass part), pooled over arcs given one at a time
+/// ([`Correlation::add_arc`]); the sum stops at the first lag below [`ACF_CUTOFF`]. Each lag's
+/// sum runs over the arcs in the order given, as one loop over all of them would.
+#[derive(Debug, Clone)]
+struct Correlation {
+    c0: f64,
+    n0: usize,
+    /// Per lag 1..=ACF_MAX_LAG (index 0 unused): Σ a[i]·a[i-lag] and its count.
+    lag_sums: Vec<(f64, usize)>,
+}
+
+impl Default for Correlation {
+    fn default() -> Self {
+        Correlation {
+            c0: sum_start(),
+            n0: 0,
+            lag_sums: vec![(0.0, 0); ACF_MAX_LAG + 1],
+        }
     }
-    let var0 = c0 / n0 as f64;
-    let mut tau = 1.0;
-    let mut last = 0;
-    for lag in 1..=ACF_MAX_LAG {
-        let (mut s, mut n) = (0.0, 0usize);
-        for a in &centred {
-            for i in lag..a.len() {
-                s += a[i] * a[i - lag];
-                n += 1;
+}
+
+impl Correlation {
+    fn add_arc(&mut self, arc: &[f64]) {
+        if arc.len() < 2 {
+            return;
+        }
+        let m = arc.iter().sum::<f64>() / arc.len() as f64;
+        let centred: Vec<f64> = arc.iter().map(|v| v - m).collect();
+        for v in &centred {
+            self.c0 += v * v;
+        }
+        self.n0 += centred.len();
+        for (lag, (s, n)) in self.lag_sums.iter_mut().enumerate().skip(1) {
+            for i in lag..centred.len() {
+                *s += centred[i] * centred[i - lag];
+                *n += 1;
             }
         }
-        if n < 10 {
-            break;
-        }
-        let rho = s / n as f64 / var0;
-        if rho < ACF_CUTOFF {
-            break;
-        }
-        tau += 2.0 * rho;
-        last = lag;
     }
-    (tau, last)
+
+    fn finish(&self) -> (f64, usize) {
+        if self.n0 == 0 || self.c0 <= 0.0 {
+            return (1.0, 0);
+        }
+        let var0 = self.c0 / self.n0 as f64;
+        let mut tau = 1.0;
+        let mut last = 0;
+        for (lag, &(s, n)) in self.lag_sums.iter().enumerate().skip(1) {
+            if n < 10 {
+                break;
+            }
+            let rho = s / n as f64 / var0;
+            if rho < ACF_CUTOFF {
+                break;
+            }
+            tau += 2.0 * rho;
+            last = lag;
+        }
+        (tau, last)
+    }
+}
+
+/// [`Correlation`] of arcs given at once.
+#[cfg(test)]
+fn integrated_correlation(arcs: &[Vec<f64>]) -> (f64, usize) {
+    let mut c = Correlation::default();
+    for a in arcs {
+        c.add_arc(a);
+    }
+    c.finish()
 }
 
 /// One satellite's summary with the test against (0, 1).
@@ -547,49 +693,95 @@ pub struct BinSummary {
     pub moments: Moments,
 }
 
-/// The sampling test of one satellite, with the model's correlation time of each sample.
+/// What the sampling test of one satellite needs, gathered one residual at a time.
+#[derive(Debug, Clone)]
+struct SatSums {
+    moments: MomentSums,
+    /// Samples per pass (split at [`PASS_GAP_S`]).
+    passes: Vec<usize>,
+    split: ArcSplitter,
+    sum_slow: f64,
+    sum_tau: f64,
+}
+
+impl Default for SatSums {
+    fn default() -> Self {
+        SatSums {
+            moments: MomentSums::default(),
+            passes: Vec::new(),
+            split: ArcSplitter::new(PASS_GAP_S),
+            sum_slow: sum_start(),
+            sum_tau: sum_start(),
+        }
+    }
+}
+
+impl SatSums {
+    fn add(&mut self, r: &Residual) {
+        self.moments.add(r);
+        if self.split.starts_arc(r.time) {
+            self.passes.push(0);
+        }
+        if let Some(p) = self.passes.last_mut() {
+            *p += 1;
+        }
+        self.sum_slow += r.slow_share;
+        self.sum_tau += r.correlation_samples;
+    }
+
+    /// The sampling test of the satellite, with the model's correlation time of each sample.
+    fn summary(&self, sat: Sat) -> SatSummary {
+        let m = self.moments.moments();
+        let n = self.moments.n.max(1) as f64;
+        let slow = self.sum_slow / n;
+        // Σ_p (N_p/N)²: the weight of the per-pass constant part in the mean.
+        let pass_weight: f64 = self.passes.iter().map(|&p| (p as f64 / n).powi(2)).sum();
+        let tau = self.sum_tau / n;
+        let fast_weight = (tau / n).min(1.0);
+        let var_mean = slow * pass_weight + (1.0 - slow) * fast_weight;
+        let expected_var = (1.0 - var_mean).max(1e-6);
+        // Variance of the sample variance: fast part 2(1-s)²τ/N; slow part (the spread of the
+        // per-pass constants about their mean) 2s²(1 - Σw²)Σw², w = N_p/N, which is
+        // 2s²(P-1)/P² for P equal passes and 0 for one pass (its constant is all in the mean).
+        let var_var = 2.0 * (1.0 - slow).powi(2) * fast_weight
+            + 2.0 * slow.powi(2) * (1.0 - pass_weight) * pass_weight;
+        let expected_std = expected_var.sqrt();
+        let se_mean = var_mean.sqrt();
+        let se_std = var_var.sqrt() / (2.0 * expected_std);
+        let mut reasons = Vec::new();
+        if m.mean.abs() > FAR_Z * se_mean {
+            reasons.push("mean");
+        }
+        if m.std - expected_std > FAR_Z * se_std {
+            reasons.push("std high");
+        }
+        if expected_std - m.std > FAR_Z * se_std {
+            reasons.push("std low");
+        }
+        let far = !reasons.is_empty();
+        SatSummary {
+            sat: sat.to_string(),
+            moments: m,
+            passes: self.passes.len(),
+            correlation_samples: tau,
+            slow_share: slow,
+            se_mean,
+            expected_std,
+            se_std,
+            far,
+            far_reason: reasons.join(", "),
+        }
+    }
+}
+
+/// The sampling test of one satellite from its residuals in time order.
+#[cfg(test)]
 fn sat_summary(sat: Sat, rs: &[&Residual]) -> SatSummary {
-    let m = moments(rs.iter().copied());
-    let n = rs.len().max(1) as f64;
-    let passes = split_arcs(rs, PASS_GAP_S);
-    let slow = rs.iter().map(|r| r.slow_share).sum::<f64>() / n;
-    // Σ_p (N_p/N)²: the weight of the per-pass constant part in the mean.
-    let pass_weight: f64 = passes.iter().map(|p| (p.len() as f64 / n).powi(2)).sum();
-    let tau = rs.iter().map(|r| r.correlation_samples).sum::<f64>() / n;
-    let fast_weight = (tau / n).min(1.0);
-    let var_mean = slow * pass_weight + (1.0 - slow) * fast_weight;
-    let expected_var = (1.0 - var_mean).max(1e-6);
-    // Variance of the sample variance: fast part 2(1-s)²τ/N; slow part (the spread of the
-    // per-pass constants about their mean) 2s²(1 - Σw²)Σw², w = N_p/N, which is
-    // 2s²(P-1)/P² for P equal passes and 0 for one pass (its constant is all in the mean).
-    let var_var = 2.0 * (1.0 - slow).powi(2) * fast_weight
-        + 2.0 * slow.powi(2) * (1.0 - pass_weight) * pass_weight;
-    let expected_std = expected_var.sqrt();
-    let se_mean = var_mean.sqrt();
-    let se_std = var_var.sqrt() / (2.0 * expected_std);
-    let mut reasons = Vec::new();
-    if m.mean.abs() > FAR_Z * se_mean {
-        reasons.push("mean");
-    }
-    if m.std - expected_std > FAR_Z * se_std {
-        reasons.push("std high");
-    }
-    if expected_std - m.std > FAR_Z * se_std {
-        reasons.push("std low");
-    }
-    let far = !reasons.is_empty();
-    SatSummary {
-        sat: sat.to_string(),
-        moments: m,
-        passes: passes.len(),
-        correlation_samples: tau,
-        slow_share: slow,
-        se_mean,
-        expected_std,
-        se_std,
-        far,
-        far_reason: reasons.join(", "),
-    }
+    let mut s = SatSums::default();
+    rs.iter().for_each(|r| s.add(r));
+    s.moments.start_second_pass();
+    rs.iter().for_each(|r| s.moments.add_again(r));
+    s.summary(sat)
 }
 
 /// Everything the summary holds.
@@ -607,33 +799,247 @@ pub struct Summary {
     pub far_from_model: Vec<String>,
 }
 
-fn summarise(rs: &[Residual], dt_s: f64) -> Summary {
-    let mut by_sat: BTreeMap<Sat, Vec<&Residual>> = BTreeMap::new();
-    for r in rs {
-        by_sat.entry(r.sat).or_default().push(r);
+/// Bytes of one spilled residual ([`pack`]).
+const RECORD_BYTES: usize = 72;
+
+/// One residual as a spill record, numbered `seq` in the order computed. Only what the summary
+/// and the plots read is kept (the CSV is written as the residuals are computed).
+fn pack(seq: u64, r: &Residual) -> [u8; RECORD_BYTES] {
+    let mut b = [0u8; RECORD_BYTES];
+    let system = u8::try_from(r.sat.system.index()).unwrap_or(u8::MAX);
+    Packer::new(&mut b)
+        .u64(seq)
+        .i64(r.time.gpst_ns())
+        .u8(system)
+        .u8(r.sat.prn)
+        .u8(u8::from(r.alarm))
+        .u8(0)
+        .u32(r.k)
+        .f64(r.elevation_rad)
+        .f64(r.azimuth_rad)
+        .f64(r.residual_m)
+        .f64(r.sigma_m)
+        .f64(r.slow_share)
+        .f64(r.sigma_smoothed_m);
+    b
+}
+
+/// The residual of a [`pack`]ed record (time in GPST), with its model correlation time at
+/// epoch spacing `dt_s`.
+fn unpack(
+    b: &[u8; RECORD_BYTES],
+    models: &BTreeMap<Constellation, Vec<ModelParams>>,
+    dt_s: f64,
+) -> (u64, Residual) {
+    let mut u = Unpacker::new(b);
+    let seq = u.u64();
+    let time = Epoch::from_ns(u.i64(), TimeSystem::Gpst);
+    let system = Constellation::ALL[usize::from(u.u8()) % Constellation::ALL.len()];
+    let sat = Sat::new(system, u.u8());
+    let alarm = u.u8() == 1;
+    let _ = u.u8();
+    let k = u.u32();
+    let elevation_rad = u.f64();
+    let azimuth_rad = u.f64();
+    let residual_m = u.f64();
+    let sigma_m = u.f64();
+    let slow_share = u.f64();
+    let sigma_smoothed_m = u.f64();
+    let model = model_at(models, system, elevation_rad);
+    let r = Residual {
+        time,
+        sat,
+        elevation_rad,
+        azimuth_rad,
+        k,
+        residual_m,
+        sigma_m,
+        sigma_smoothed_m,
+        sigma_sis_m: 0.0,
+        sigma_tropo_m: 0.0,
+        sigma_iono_m: 0.0,
+        sigma_clock_m: 0.0,
+        clock_lines: 0,
+        slow_share,
+        correlation_samples: correlation_samples(model, sigma_smoothed_m, dt_s),
+        alarm,
+    };
+    (seq, r)
+}
+
+/// The residuals of a run, kept on disk: one spill per satellite, records in time order and
+/// numbered in the order computed. Memory: one buffer per satellite.
+#[derive(Default)]
+struct Spilled {
+    by_sat: BTreeMap<Sat, Spill<RECORD_BYTES>>,
+    count: u64,
+    /// The earliest residual time.
+    t0: Option<Epoch>,
+}
+
+impl Spilled {
+    fn push(&mut self, r: &Residual) -> anyhow::Result<()> {
+        let spill = match self.by_sat.entry(r.sat) {
+            std::collections::btree_map::Entry::Occupied(e) => e.into_mut(),
+            std::collections::btree_map::Entry::Vacant(e) => e.insert(Spill::new()?),
+        };
+        spill.push(&pack(self.count, r))?;
+        self.count += 1;
+        self.t0 = Some(self.t0.map_or(r.time, |t| t.min(r.time)));
+        Ok(())
     }
-    // Correlation of the fast part per constellation: arcs of consecutive epochs.
-    let mut arcs_by_sys: BTreeMap<Constellation, Vec<Vec<f64>>> = BTreeMap::new();
-    for (sat, v) in &by_sat {
-        for arc in split_arcs(v, 1.5 * dt_s) {
-            arcs_by_sys
-                .entry(sat.system)
-                .or_default()
-                .push(arc.iter().map(|&i| v[i].normalised()).collect());
+
+    /// Every residual in the order computed (time, then constellation, then line of sight).
+    fn for_each(
+        &mut self,
+        models: &BTreeMap<Constellation, Vec<ModelParams>>,
+        dt_s: f64,
+        f: &mut dyn FnMut(&Residual),
+    ) -> anyhow::Result<()> {
+        use std::cmp::Reverse;
+        let mut readers: Vec<SpillReader<RECORD_BYTES>> = self
+            .by_sat
+            .values_mut()
+            .map(Spill::read)
+            .collect::<anyhow::Result<_>>()?;
+        let mut current: Vec<Option<Residual>> = vec![None; readers.len()];
+        let mut next = std::collections::BinaryHeap::new();
+        for (i, reader) in readers.iter_mut().enumerate() {
+            if let Some(rec) = reader.next() {
+                let (seq, r) = unpack(&rec?, models, dt_s);
+                current[i] = Some(r);
+                next.push(Reverse((seq, i)));
+            }
+        }
+        while let Some(Reverse((_, i))) = next.pop() {
+            if let Some(r) = current[i].take() {
+                f(&r);
+            }
+            if let Some(rec) = readers[i].next() {
+                let (seq, r) = unpack(&rec?, models, dt_s);
+                current[i] = Some(r);
+                next.push(Reverse((seq, i)));
+            }
+        }
+        Ok(())
+    }
+
+    /// The residuals of `sat`, in time order.
+    fn of_sat(
+        &mut self,
+        sat: Sat,
+        models: &BTreeMap<Constellation, Vec<ModelParams>>,
+        dt_s: f64,
+        f: &mut dyn FnMut(&Residual),
+    ) -> anyhow::Result<()> {
+        if let Some(spill) = self.by_sat.get_mut(&sat) {
+            for rec in spill.read()? {
+                f(&unpack(&rec?, models, dt_s).1);
+            }
+        }
+        Ok(())
+    }
+
+    fn sats(&self) -> Vec<Sat> {
+        self.by_sat.keys().copied().collect()
+    }
+}
+
+/// Per constellation, gathered one residual at a time.
+#[derive(Debug, Clone)]
+struct SystemSums {
+    moments: MomentSums,
+    sum_tau: f64,
+    sum_slow_var: f64,
+    correlation: Correlation,
+}
+
+impl Default for SystemSums {
+    fn default() -> Self {
+        SystemSums {
+            moments: MomentSums::default(),
+            sum_tau: sum_start(),
+            sum_slow_var: sum_start(),
+            correlation: Correlation::default(),
         }
     }
-    let tau: BTreeMap<Constellation, f64> = arcs_by_sys
+}
+
+fn elevation_bin(r: &Residual) -> i64 {
+    (r.elevation_rad.to_degrees() / ELEVATION_BIN_DEG).floor() as i64
+}
+
+fn age_class(k: u32) -> Option<usize> {
+    AGE_CLASSES
         .iter()
-        .map(|(s, a)| (*s, integrated_correlation(a).0))
-        .collect();
-    let per_satellite: Vec<SatSummary> =
-        by_sat.iter().map(|(sat, v)| sat_summary(*sat, v)).collect();
-    let mut systems: Vec<Constellation> = by_sat.keys().map(|s| s.system).collect();
-    systems.dedup();
+        .position(|(_, lo, hi)| (*lo..=*hi).contains(&k))
+}
+
+/// The summary of the spilled residuals: two passes in the order computed (moments of every
+/// group), one satellite after the other (the correlation of the fast part per constellation,
+/// over arcs of consecutive epochs).
+fn summarise(
+    spilled: &mut Spilled,
+    models: &BTreeMap<Constellation, Vec<ModelParams>>,
+    dt_s: f64,
+) -> anyhow::Result<Summary> {
+    let mut sats: BTreeMap<Sat, SatSums> = BTreeMap::new();
+    let mut systems: BTreeMap<Constellation, SystemSums> = BTreeMap::new();
+    let mut bins: BTreeMap<i64, MomentSums> = BTreeMap::new();
+    let mut ages: Vec<MomentSums> = vec![MomentSums::default(); AGE_CLASSES.len()];
+    spilled.for_each(models, dt_s, &mut |r| {
+        sats.entry(r.sat).or_default().add(r);
+        let s = systems.entry(r.sat.system).or_default();
+        s.moments.add(r);
+        s.sum_tau += r.correlation_samples;
+        s.sum_slow_var += r.slow_share * r.sigma_m * r.sigma_m;
+        bins.entry(elevation_bin(r)).or_default().add(r);
+        if let Some(a) = age_class(r.k) {
+            ages[a].add(r);
+        }
+    })?;
+    let all_moments = sats
+        .values_mut()
+        .map(|s| &mut s.moments)
+        .chain(systems.values_mut().map(|s| &mut s.moments))
+        .chain(bins.values_mut())
+        .chain(ages.iter_mut());
+    all_moments.for_each(MomentSums::start_second_pass);
+    spilled.for_each(models, dt_s, &mut |r| {
+        if let Some(s) = sats.get_mut(&r.sat) {
+            s.moments.add_again(r);
+        }
+        if let Some(s) = systems.get_mut(&r.sat.system) {
+            s.moments.add_again(r);
+        }
+        if let Some(b) = bins.get_mut(&elevation_bin(r)) {
+            b.add_again(r);
+        }
+        if let Some(a) = age_class(r.k) {
+            ages[a].add_again(r);
+        }
+    })?;
+    // Correlation of the fast part per constellation: arcs of consecutive epochs.
+    for sat in spilled.sats() {
+        let mut split = ArcSplitter::new(1.5 * dt_s);
+        let mut arc: Vec<f64> = Vec::new();
+        let Some(sys) = systems.get_mut(&sat.system) else {
+            continue;
+        };
+        spilled.of_sat(sat, models, dt_s, &mut |r| {
+            if split.starts_arc(r.time) && !arc.is_empty() {
+                sys.correlation.add_arc(&arc);
+                arc.clear();
+            }
+            arc.push(r.normalised());
+        })?;
+        sys.correlation.add_arc(&arc);
+    }
+    let per_satellite: Vec<SatSummary> = sats.iter().map(|(sat, s)| s.summary(*sat)).collect();
     let per_constellation = systems
         .iter()
-        .map(|sys| {
-            let t = tau.get(sys).copied().unwrap_or(1.0);
+        .map(|(sys, s)| {
+            let t = s.correlation.finish().0;
             let sats: Vec<&SatSummary> = per_satellite
                 .iter()
                 .filter(|p| p.sat.starts_with(sys.letter()))
@@ -645,21 +1051,16 @@ fn summarise(rs: &[Residual], dt_s: f64) -> Summary {
                 .map(|p| (p.moments.mean / p.se_mean).powi(2))
                 .sum();
             let limit = pvt::chi_square_quantile(1.0 - FAR_P, dof.max(1));
-            let mine = || rs.iter().filter(|r| r.sat.system == *sys);
-            let n = mine().count().max(1) as f64;
+            let n = s.moments.n.max(1) as f64;
             SystemSummary {
                 system: sys.letter().to_string(),
-                moments: moments(mine()),
-                correlation_model_s: mine().map(|r| r.correlation_samples).sum::<f64>() / n * dt_s,
+                moments: s.moments.moments(),
+                correlation_model_s: s.sum_tau / n * dt_s,
                 correlation_measured_s: t * dt_s,
                 rms_sat_mean_m: (sats.iter().map(|p| p.moments.mean_m.powi(2)).sum::<f64>()
                     / dof.max(1) as f64)
                     .sqrt(),
-                model_slow_sigma_m: (mine()
-                    .map(|r| r.slow_share * r.sigma_m * r.sigma_m)
-                    .sum::<f64>()
-                    / n)
-                    .sqrt(),
+                model_slow_sigma_m: (s.sum_slow_var / n).sqrt(),
                 sat_mean_chi2: chi2,
                 sat_mean_dof: dof,
                 sat_mean_chi2_limit: limit,
@@ -667,26 +1068,23 @@ fn summarise(rs: &[Residual], dt_s: f64) -> Summary {
             }
         })
         .collect();
-    let bin_of = |r: &Residual| (r.elevation_rad.to_degrees() / ELEVATION_BIN_DEG).floor() as i64;
-    let mut bins: Vec<i64> = rs.iter().map(bin_of).collect();
-    bins.sort_unstable();
-    bins.dedup();
     let per_elevation_bin = bins
         .iter()
-        .map(|b| BinSummary {
+        .map(|(b, m)| BinSummary {
             bin: format!(
                 "{}-{}",
                 *b as f64 * ELEVATION_BIN_DEG,
                 (*b + 1) as f64 * ELEVATION_BIN_DEG
             ),
-            moments: moments(rs.iter().filter(|r| bin_of(r) == *b)),
+            moments: m.moments(),
         })
         .collect();
     let per_filter_age = AGE_CLASSES
         .iter()
-        .map(|(name, lo, hi)| BinSummary {
+        .zip(&ages)
+        .map(|((name, _, _), m)| BinSummary {
             bin: (*name).to_string(),
-            moments: moments(rs.iter().filter(|r| (*lo..=*hi).contains(&r.k))),
+            moments: m.moments(),
         })
         .filter(|b| b.moments.count > 0)
         .collect();
@@ -695,43 +1093,41 @@ fn summarise(rs: &[Residual], dt_s: f64) -> Summary {
         .filter(|s| s.far)
         .map(|s| s.sat.clone())
         .collect();
-    Summary {
+    Ok(Summary {
         per_constellation,
         per_satellite,
         per_elevation_bin,
         per_filter_age,
         far_from_model,
-    }
+    })
 }
 
-/// The CSV of every residual.
-fn residuals_csv(rs: &[Residual]) -> String {
-    let mut s = String::from(
-        "time_gpst,sat,elevation_deg,azimuth_deg,k,residual_m,sigma_m,normalised,alarm,\
-         sigma_smoothed_m,sigma_sis_m,sigma_tropo_m,sigma_iono_m,sigma_clock_m,clock_lines\n",
-    );
-    for r in rs {
-        let _ = writeln!(
-            s,
-            "{},{},{:.3},{:.3},{},{:.4},{:.4},{:.3},{},{:.4},{:.4},{:.4},{:.4},{:.4},{}",
-            r.time.to_system(TimeSystem::Gpst).iso8601(),
-            r.sat,
-            r.elevation_rad.to_degrees(),
-            r.azimuth_rad.to_degrees(),
-            r.k,
-            r.residual_m,
-            r.sigma_m,
-            r.normalised(),
-            u8::from(r.alarm),
-            r.sigma_smoothed_m,
-            r.sigma_sis_m,
-            r.sigma_tropo_m,
-            r.sigma_iono_m,
-            r.sigma_clock_m,
-            r.clock_lines
-        );
-    }
-    s
+/// The header of residuals.csv.
+const CSV_HEADER: &str =
+    "time_gpst,sat,elevation_deg,azimuth_deg,k,residual_m,sigma_m,normalised,alarm,\
+     sigma_smoothed_m,sigma_sis_m,sigma_tropo_m,sigma_iono_m,sigma_clock_m,clock_lines\n";
+
+/// One row of residuals.csv.
+fn write_csv_row(w: &mut impl std::io::Write, r: &Residual) -> std::io::Result<()> {
+    writeln!(
+        w,
+        "{},{},{:.3},{:.3},{},{:.4},{:.4},{:.3},{},{:.4},{:.4},{:.4},{:.4},{:.4},{}",
+        r.time.to_system(TimeSystem::Gpst).iso8601(),
+        r.sat,
+        r.elevation_rad.to_degrees(),
+        r.azimuth_rad.to_degrees(),
+        r.k,
+        r.residual_m,
+        r.sigma_m,
+        r.normalised(),
+        u8::from(r.alarm),
+        r.sigma_smoothed_m,
+        r.sigma_sis_m,
+        r.sigma_tropo_m,
+        r.sigma_iono_m,
+        r.sigma_clock_m,
+        r.clock_lines
+    )
 }
 
 /// The per-satellite table printed on stdout.
@@ -865,8 +1261,103 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     for dir in [&args.out, &args.plots].into_iter().flatten() {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
-    let out = run_chain(&args.run, Weighting::Propagated, true)?;
-    let Some(truth) = out.truth_ecef_m else {
+    // The residuals stream to residuals.csv and to the spill as the epochs are computed: memory
+    // stays flat in file length (the summary takes its passes over the spill).
+    let mut csv = match &args.out {
+        Some(dir) => {
+            let mut f = AtomicFile::create(&dir.join("residuals.csv"))?;
+            f.write_all(CSV_HEADER.as_bytes())
+                .context("writing residuals.csv")?;
+            Some(f)
+        }
+        None => None,
+    };
+    let mut settings: Option<(Settings, [f64; 3])> = None;
+    let mut spilled = Spilled::default();
+    let mut skips = Skips::default();
+    let mut epoch_times_gpst_ns: Vec<i64> = Vec::new();
+    let mut of_epoch: Vec<Residual> = Vec::new();
+    let meta = run_streaming(&args.run, Weighting::Propagated, true, &mut |meta, row| {
+        epoch_times_gpst_ns.push(row.result.time.gpst_ns());
+        if settings.is_none() {
+            settings = Some(monitor_settings(&args, meta)?);
+        }
+        let Some((s, truth)) = &settings else {
+            return Ok(());
+        };
+        of_epoch.clear();
+        row_residuals(&row, *truth, s, &mut skips, &mut of_epoch);
+        for r in &of_epoch {
+            if let Some(f) = &mut csv {
+                write_csv_row(f, r).context("writing residuals.csv")?;
+            }
+            spilled.push(r)?;
+        }
+        Ok(())
+    })?;
+    for note in &meta.notes {
+        eprintln!("pvt-app: {note}");
+    }
+    let Some(truth) = meta.truth_ecef_m else {
+        bail!("monitor needs the station position: give --truth X,Y,Z or --truth-csv FILE");
+    };
+    let dt_s = nominal_interval_s(meta.header.interval_s, &epoch_times_gpst_ns);
+    for (sys, label) in &meta.signals {
+        eprintln!("pvt-app: {sys}: {} {label}", args.run.combination);
+    }
+    eprintln!(
+        "pvt-app: monitor: {} residuals over {} epochs; lines without a residual: {} below the \
+         mask, {} without a clock from {MIN_CLOCK_LINES} other lines, {} invalid",
+        spilled.count,
+        epoch_times_gpst_ns.len(),
+        skips.below_mask,
+        skips.no_clock,
+        skips.invalid
+    );
+    let models = match &settings {
+        Some((s, _)) if spilled.count > 0 => &s.models,
+        _ => bail!(
+            "{}: no line of sight could be monitored ({} below the mask, {} without a clock \
+             from at least {MIN_CLOCK_LINES} other lines)",
+            args.run.obs_path()?.display(),
+            skips.below_mask,
+            skips.no_clock
+        ),
+    };
+    let summary = summarise(&mut spilled, models, dt_s)?;
+    if let (Some(dir), Some(f)) = (&args.out, csv.take()) {
+        f.commit()?;
+        let json = serde_json::json!({
+            "format": "pvt-monitor/1",
+            "observation_file": args.run.obs_path()?.display().to_string(),
+            "marker": meta.header.marker_name.trim(),
+            "truth_arp_ecef_m": truth,
+            "signals": meta.signals.iter().map(|(s, l)| format!("{}: {l}", s.letter())).collect::<Vec<_>>(),
+            "combination": args.run.combination,
+            "k_alarm": args.k_alarm,
+            "interval_s": dt_s,
+            "epochs": epoch_times_gpst_ns.len(),
+            "residuals": spilled.count,
+            "skipped_lines": skips,
+            "normalised_percentile_of": "|normalised|",
+            "far_rule": format!(
+                "|mean| > {FAR_Z} se_mean or |std - expected_std| > {FAR_Z} se_std (docs/monitor.md)"
+            ),
+            "summary": summary,
+        });
+        let text = serde_json::to_string_pretty(&json).context("serialising the summary")?;
+        write_atomically(&dir.join("summary.json"), text.as_bytes())?;
+    }
+    if let Some(dir) = &args.plots {
+        plots(dir, &mut spilled, models, dt_s, args.k_alarm)?;
+    }
+    print!("{}", table(&summary, args.k_alarm));
+    Ok(())
+}
+
+/// The residual settings, from the first epoch's run metadata, and the station position.
+fn monitor_settings(args: &Args, meta: &RunMeta) -> anyhow::Result<(Settings, [f64; 3])> {
+    let Some(truth) = meta.truth_ecef_m else {
         bail!("monitor needs the station position: give --truth X,Y,Z or --truth-csv FILE");
     };
     let combination: Combination = args
@@ -880,7 +1371,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             &expand_inputs(&args.run.nav, FileKind::Navigation)?,
             &parse_systems(&args.run.systems)?,
         )?
-        .klobuchar_at(out.header.time_of_first_obs),
+        .klobuchar_at(meta.header.time_of_first_obs),
     };
     let settings = Settings {
         k_alarm: args.k_alarm,
@@ -888,72 +1379,20 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         tropo_zenith_sigma_m: args.run.tropo_zenith_sigma_m,
         iono_residual_share: args.run.iono_residual_share,
         klobuchar,
-        models: error_models(&args.run, &out.signals)?,
-        dt_s: nominal_interval_s(&out),
+        models: error_models(&args.run, &meta.signals)?,
     };
-    for (sys, label) in &out.signals {
-        eprintln!("pvt-app: {sys}: {} {label}", args.run.combination);
-    }
-    let (rs, skips) = residuals(&out, truth, &settings);
-    eprintln!(
-        "pvt-app: monitor: {} residuals over {} epochs; lines without a residual: {} below the \
-         mask, {} without a clock from {MIN_CLOCK_LINES} other lines, {} invalid",
-        rs.len(),
-        out.rows.len(),
-        skips.below_mask,
-        skips.no_clock,
-        skips.invalid
-    );
-    if rs.is_empty() {
-        bail!(
-            "{}: no line of sight could be monitored ({} below the mask, {} without a clock \
-             from at least {MIN_CLOCK_LINES} other lines)",
-            args.run.obs_path()?.display(),
-            skips.below_mask,
-            skips.no_clock
-        );
-    }
-    let dt_s = settings.dt_s;
-    let summary = summarise(&rs, dt_s);
-    if let Some(dir) = &args.out {
-        write_atomically(&dir.join("residuals.csv"), residuals_csv(&rs).as_bytes())?;
-        let json = serde_json::json!({
-            "format": "pvt-monitor/1",
-            "observation_file": args.run.obs_path()?.display().to_string(),
-            "marker": out.header.marker_name.trim(),
-            "truth_arp_ecef_m": truth,
-            "signals": out.signals.iter().map(|(s, l)| format!("{}: {l}", s.letter())).collect::<Vec<_>>(),
-            "combination": args.run.combination,
-            "k_alarm": args.k_alarm,
-            "interval_s": dt_s,
-            "epochs": out.rows.len(),
-            "residuals": rs.len(),
-            "skipped_lines": skips,
-            "normalised_percentile_of": "|normalised|",
-            "far_rule": format!(
-                "|mean| > {FAR_Z} se_mean or |std - expected_std| > {FAR_Z} se_std (docs/monitor.md)"
-            ),
-            "summary": summary,
-        });
-        let text = serde_json::to_string_pretty(&json).context("serialising the summary")?;
-        write_atomically(&dir.join("summary.json"), text.as_bytes())?;
-    }
-    if let Some(dir) = &args.plots {
-        plots(dir, &rs, args.k_alarm)?;
-    }
-    print!("{}", table(&summary, args.k_alarm));
-    Ok(())
+    Ok((settings, truth))
 }
 
-/// The header interval, else the median spacing of the epochs, else 1 s.
-fn nominal_interval_s(out: &RunOutput) -> f64 {
-    if let Some(dt) = out.header.interval_s.filter(|v| v.is_finite() && *v > 0.0) {
+/// The header interval, else the median spacing of the epochs (GPST ns, in file order), else
+/// 1 s.
+fn nominal_interval_s(header_interval_s: Option<f64>, epochs_gpst_ns: &[i64]) -> f64 {
+    if let Some(dt) = header_interval_s.filter(|v| v.is_finite() && *v > 0.0) {
         return dt;
     }
-    let mut d: Vec<f64> = out
-        .rows
+    let mut d: Vec<f64> = epochs_gpst_ns
         .windows(2)
-        .map(|w| w[1].result.time.seconds_since(w[0].result.time))
+        .map(|w| (w[1] - w[0]) as f64 / obs::time::NS_PER_S as f64)
         .filter(|v| *v > 0.0)
         .collect();
     d.sort_by(f64::total_cmp);
@@ -962,22 +1401,31 @@ fn nominal_interval_s(out: &RunOutput) -> f64 {
 
 /// Normalised residual against time (five satellites a chart), histogram against the
 /// unit normal, sky plot by class of |normalised|.
-fn plots(dir: &Path, rs: &[Residual], k_alarm: f64) -> anyhow::Result<()> {
-    let Some(t0) = rs.iter().map(|r| r.time).min() else {
+fn plots(
+    dir: &Path,
+    spilled: &mut Spilled,
+    models: &BTreeMap<Constellation, Vec<ModelParams>>,
+    dt_s: f64,
+    k_alarm: f64,
+) -> anyhow::Result<()> {
+    let Some(t0) = spilled.t0 else {
         return Ok(());
     };
-    let mut by_sys: BTreeMap<Constellation, BTreeMap<Sat, Vec<(f64, f64)>>> = BTreeMap::new();
-    for r in rs {
-        by_sys
-            .entry(r.sat.system)
-            .or_default()
-            .entry(r.sat)
-            .or_default()
-            .push((r.time.seconds_since(t0) / 3600.0, r.normalised()));
+    let mut by_sys: BTreeMap<Constellation, Vec<Sat>> = BTreeMap::new();
+    for sat in spilled.sats() {
+        by_sys.entry(sat.system).or_default().push(sat);
     }
     for (sys, sats) in &by_sys {
-        let sats: Vec<(&Sat, &Vec<(f64, f64)>)> = sats.iter().collect();
-        for (part, chunk) in sats.chunks(SATS_PER_CHART).enumerate() {
+        for (part, chunk_sats) in sats.chunks(SATS_PER_CHART).enumerate() {
+            // Five satellites' points at a time.
+            let mut chunk: Vec<(Sat, Vec<(f64, f64)>)> = Vec::new();
+            for &sat in chunk_sats {
+                let mut pts = Vec::new();
+                spilled.of_sat(sat, models, dt_s, &mut |r| {
+                    pts.push((r.time.seconds_since(t0) / 3600.0, r.normalised()));
+                })?;
+                chunk.push((sat, pts));
+            }
             let (x0, x1) = chunk
                 .iter()
                 .flat_map(|(_, p)| p.iter().map(|q| q.0))
@@ -986,7 +1434,7 @@ fn plots(dir: &Path, rs: &[Residual], k_alarm: f64) -> anyhow::Result<()> {
                 .iter()
                 .map(|(sat, pts)| Series {
                     name: sat.to_string(),
-                    points: (*pts).clone(),
+                    points: pts.clone(),
                     style: Style::Points,
                 })
                 .collect();
@@ -1015,17 +1463,38 @@ fn plots(dir: &Path, rs: &[Residual], k_alarm: f64) -> anyhow::Result<()> {
             )?;
         }
     }
+    // Sky plot classes: x = (90 - el) sin az, y = (90 - el) cos az; north up.
+    let classes: [(&str, f64, f64); 4] = [
+        ("|n| < 1", 0.0, 1.0),
+        ("|n| > K", k_alarm, f64::INFINITY),
+        ("1 ≤ |n| < 3", 1.0, 3.0),
+        ("3 ≤ |n| ≤ K", 3.0, k_alarm),
+    ];
+    let mut sky: Vec<Vec<(f64, f64)>> = vec![Vec::new(); classes.len()];
     // Histogram as a density, against N(0, 1).
     let bins = (2.0 * HISTOGRAM_HALF_RANGE / HISTOGRAM_BIN).round() as usize;
     let mut counts = vec![0usize; bins];
-    for r in rs {
+    spilled.for_each(models, dt_s, &mut |r| {
         let z = r.normalised();
         let i = ((z + HISTOGRAM_HALF_RANGE) / HISTOGRAM_BIN).floor();
         if i >= 0.0 && (i as usize) < bins {
             counts[i as usize] += 1;
         }
-    }
-    let total = rs.len() as f64 * HISTOGRAM_BIN;
+        let a = z.abs();
+        for ((_, lo, hi), pts) in classes.iter().zip(sky.iter_mut()) {
+            let inside = if *hi == f64::INFINITY {
+                a > *lo
+            } else {
+                a >= *lo && a < *hi
+            };
+            if inside {
+                let z = 90.0 - r.elevation_rad.to_degrees();
+                pts.push((z * r.azimuth_rad.sin(), z * r.azimuth_rad.cos()));
+            }
+        }
+    })?;
+    let n_residuals = spilled.count as usize;
+    let total = n_residuals as f64 * HISTOGRAM_BIN;
     let mut step = Vec::with_capacity(2 * bins);
     for (i, c) in counts.iter().enumerate() {
         let lo = -HISTOGRAM_HALF_RANGE + i as f64 * HISTOGRAM_BIN;
@@ -1049,7 +1518,7 @@ fn plots(dir: &Path, rs: &[Residual], k_alarm: f64) -> anyhow::Result<()> {
         "density",
         &[
             Series {
-                name: format!("residuals (n = {})", rs.len()),
+                name: format!("residuals (n = {n_residuals})"),
                 points: step,
                 style: Style::Line,
             },
@@ -1060,32 +1529,12 @@ fn plots(dir: &Path, rs: &[Residual], k_alarm: f64) -> anyhow::Result<()> {
             },
         ],
     )?;
-    // Sky plot: x = (90 - el) sin az, y = (90 - el) cos az; north up.
-    let classes: [(&str, f64, f64); 4] = [
-        ("|n| < 1", 0.0, 1.0),
-        ("|n| > K", k_alarm, f64::INFINITY),
-        ("1 ≤ |n| < 3", 1.0, 3.0),
-        ("3 ≤ |n| ≤ K", 3.0, k_alarm),
-    ];
     let mut series: Vec<Series> = classes
         .iter()
-        .map(|(name, lo, hi)| Series {
+        .zip(sky)
+        .map(|((name, _, _), points)| Series {
             name: (*name).to_string(),
-            points: rs
-                .iter()
-                .filter(|r| {
-                    let a = r.normalised().abs();
-                    if *hi == f64::INFINITY {
-                        a > *lo
-                    } else {
-                        a >= *lo && a < *hi
-                    }
-                })
-                .map(|r| {
-                    let z = 90.0 - r.elevation_rad.to_degrees();
-                    (z * r.azimuth_rad.sin(), z * r.azimuth_rad.cos())
-                })
-                .collect(),
+            points,
             style: Style::Points,
         })
         .collect();
