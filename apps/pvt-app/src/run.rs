@@ -92,18 +92,6 @@ pub struct Row {
     pub error_enu_m: Option<[f64; 3]>,
 }
 
-/// What a run produced.
-pub struct RunOutput {
-    /// One row per observation epoch.
-    pub rows: Vec<Row>,
-    /// The observation header.
-    pub header: ObsHeader,
-    /// Antenna reference point truth (ECEF, m) if given.
-    pub truth_ecef_m: Option<[f64; 3]>,
-    /// Signal choice per constellation (`G: C1W+C2W`).
-    pub signals: Vec<(Constellation, String)>,
-}
-
 impl RunArgs {
     /// The one observation file of a command that takes one.
     pub fn obs_path(&self) -> anyhow::Result<&Path> {
@@ -352,6 +340,36 @@ impl std::io::Read for ReadAhead {
 /// The constellations a run positions with (their ephemerides are the ones decoded).
 pub fn run_systems(args: &RunArgs) -> anyhow::Result<Vec<Constellation>> {
     parse_systems(&args.systems)
+}
+
+/// The warning for header observation codes that are not RINEX 3/4 codes (their columns are
+/// skipped by the reader), naming each and its file; `None` when there are none.
+pub fn skipped_codes_note(path: &Path, header: &ObsHeader) -> Option<String> {
+    skipped_codes_text(header).map(|t| format!("{}: {t}", path.display()))
+}
+
+/// [`skipped_codes_note`] without the file name.
+pub fn skipped_codes_text(header: &ObsHeader) -> Option<String> {
+    if header.skipped_codes.is_empty() {
+        return None;
+    }
+    let named: Vec<String> = header
+        .skipped_codes
+        .iter()
+        .map(|c| match header.version_major {
+            2 => format!("{} (line {})", c.code, c.line),
+            _ => format!("{} {} (line {})", c.system.letter(), c.code, c.line),
+        })
+        .collect();
+    let what = if header.version_major == 2 {
+        "RINEX 2 observation types"
+    } else {
+        "RINEX 3/4 observation codes"
+    };
+    Some(format!(
+        "header codes that are not {what}, their columns skipped: {}",
+        named.join(", ")
+    ))
 }
 
 /// Says on stderr how many SP3 records the reader skipped, and the first.
@@ -803,7 +821,7 @@ pub fn run_stream(
             wanted.is_some()
                 || pvt::engine::plan_signals(&header, sys, config.combination, None).is_some()
         });
-    let mut notes = Vec::new();
+    let mut notes: Vec<String> = skipped_codes_note(obs_path, &header).into_iter().collect();
     if !present.is_empty() && !absent.is_empty() {
         for sys in &absent {
             notes.push(format!(
@@ -975,24 +993,6 @@ fn sniff(path: &Path) -> Option<FileKind> {
         Some(b'N' | b'G' | b'H' | b'L') => Some(FileKind::Navigation),
         _ => None,
     }
-}
-
-/// Runs one positioning pass and keeps every row (for commands that need them all).
-pub fn run(args: &RunArgs, weighting: Weighting, progress: bool) -> anyhow::Result<RunOutput> {
-    let mut rows = Vec::new();
-    let meta = run_streaming(args, weighting, progress, &mut |_, row| {
-        rows.push(row);
-        Ok(())
-    })?;
-    for note in &meta.notes {
-        eprintln!("pvt-app: {note}");
-    }
-    Ok(RunOutput {
-        rows,
-        header: meta.header,
-        truth_ecef_m: meta.truth_ecef_m,
-        signals: meta.signals,
-    })
 }
 
 /// The ENU error of `pos` against `truth` (m), in the frame of the truth.
