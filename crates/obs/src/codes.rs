@@ -53,24 +53,18 @@ impl ObsCode {
         Some(ObsCode([b[0], b[1], attr]))
     }
 
-    /// Whether this is an observation code RINEX 3.05/4.01 defines for `system`: a type `C`,
+    /// Whether this is an observation code RINEX 3.05/4.01 could mean for `system`: a type `C`,
     /// `L`, `D`, `S`, `I` (ionosphere) or `X` (channel number), a frequency band of that
-    /// system (GPS 1 2 5, GLONASS 1 2 3 4 6, Galileo 1 5 6 7 8, BeiDou 1 2 5 6 7 8, QZSS 1 2 5
-    /// 6, NavIC 1 5 9, SBAS 1 5) and an upper-case attribute letter. Codes some programs
+    /// system ([`bands`]: GPS 1 2 5, GLONASS 1 2 3 4 6, Galileo 1 5 6 7 8, BeiDou 1 2 5 6 7 8,
+    /// QZSS 1 2 5 6, NavIC 1 5 9, SBAS 1 5) and an upper-case attribute letter (the strict
+    /// per-band attribute check is [`is_valid`]). Codes some programs
     /// write for their own use (BNC's `SX1`) are not.
     pub fn is_rinex3(self, system: Constellation) -> bool {
         let [kind, band, attribute] = self.0;
-        let bands: &[u8] = match system {
-            Constellation::Gps => b"125",
-            Constellation::Glonass => b"12346",
-            Constellation::Galileo => b"15678",
-            Constellation::BeiDou => b"125678",
-            Constellation::Qzss => b"1256",
-            Constellation::Navic => b"159",
-            Constellation::Sbas => b"15",
-        };
+        // The bands are those of the RINEX tables ([`bands`]); the attribute letter is not held
+        // to the band's list here (a reader keeps a column a receiver labels loosely).
         matches!(kind, b'C' | b'L' | b'D' | b'S' | b'I' | b'X')
-            && bands.contains(&band)
+            && bands(system).contains(&band.wrapping_sub(b'0'))
             && attribute.is_ascii_uppercase()
     }
 
