@@ -8,8 +8,8 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
 
-/// The error of a batch that ran to the end with failed jobs (exit status 1: the summary has
-/// been written; usage and input errors that stop everything stay exit status 2).
+/// The error of a batch that ran to the end with failed jobs (exit status 2, as any error:
+/// the summary has been written and lists each failure).
 #[derive(Debug)]
 pub struct JobsFailed {
     /// Failed jobs.
@@ -61,13 +61,34 @@ pub fn output_stem(path: &Path) -> String {
     name
 }
 
+/// Stem of the batch summary in the output folder (`summary.csv`).
+pub const SUMMARY_STEM: &str = "summary";
+/// Stem of the wall times of the jobs (`timings.csv`).
+pub const TIMINGS_STEM: &str = "timings";
+/// Names a job's outputs must not take: the batch's own files in the output and plot folders.
+const RESERVED: [&str; 3] = [SUMMARY_STEM, TIMINGS_STEM, "batch_summary.svg"];
+/// Appended to the stem of an input named like one of the batch's own files.
+const RESERVED_SUFFIX: &str = "_input";
+
+/// The output name of an input: its [`output_stem`], with [`RESERVED_SUFFIX`] when the stem
+/// is one of the batch's own files (an input `summary.rnx` writes `summary_input.csv`, never
+/// over `summary.csv`; compared without case, for case-insensitive file systems).
+fn job_name(path: &Path) -> String {
+    let stem = output_stem(path);
+    if RESERVED.iter().any(|r| r.eq_ignore_ascii_case(&stem)) {
+        format!("{stem}{RESERVED_SUFFIX}")
+    } else {
+        stem
+    }
+}
+
 /// The jobs of `inputs`, refusing two inputs that would write the same output.
 pub fn jobs(inputs: &[PathBuf]) -> anyhow::Result<Vec<Job>> {
     let mut seen: std::collections::BTreeMap<String, &Path> = Default::default();
     let mut out = Vec::with_capacity(inputs.len());
     for p in inputs {
-        let name = output_stem(p);
-        if let Some(other) = seen.insert(name.clone(), p) {
+        let name = job_name(p);
+        if let Some(other) = seen.insert(name.to_ascii_lowercase(), p) {
             bail!(
                 "{} and {} would both write {name}.*: give them to separate runs",
                 other.display(),
@@ -205,9 +226,31 @@ pub struct Table {
     pub rows: Vec<Vec<String>>,
 }
 
+/// Columns that change from one run of the same inputs to the next (wall time): kept out of
+/// `summary.csv`, which is byte-identical across runs, and written to `timings.csv`.
+const VOLATILE: [&str; 1] = ["seconds"];
+
+/// The cell of a statistic that has nothing to be computed from (no solved epoch, no truth).
+pub const NOT_AVAILABLE: &str = "n/a";
+
 impl Table {
-    /// The CSV text (cells with commas or quotes quoted).
+    /// The CSV text (cells with commas or quotes quoted) of every column but the volatile ones.
     pub fn csv(&self) -> String {
+        self.csv_of(|c| !VOLATILE.contains(&c))
+    }
+
+    /// `input` and the volatile columns (wall time), `None` when the table has none.
+    pub fn timings_csv(&self) -> Option<String> {
+        self.columns
+            .iter()
+            .any(|c| VOLATILE.contains(c))
+            .then(|| self.csv_of(|c| c == "input" || VOLATILE.contains(&c)))
+    }
+
+    fn csv_of(&self, keep: impl Fn(&str) -> bool) -> String {
+        let kept: Vec<usize> = (0..self.columns.len())
+            .filter(|&i| keep(self.columns[i]))
+            .collect();
         let quote = |c: &str| {
             if c.contains([',', '"', '\n']) {
                 format!("\"{}\"", c.replace('"', "\"\"").replace('\n', " "))
@@ -215,10 +258,14 @@ impl Table {
                 c.to_string()
             }
         };
-        let mut s = self.columns.join(",");
+        let names: Vec<&str> = kept.iter().map(|&i| self.columns[i]).collect();
+        let mut s = names.join(",");
         s.push('\n');
         for row in &self.rows {
-            let cells: Vec<String> = row.iter().map(|c| quote(c)).collect();
+            let cells: Vec<String> = kept
+                .iter()
+                .map(|&i| quote(row.get(i).map_or("", String::as_str)))
+                .collect();
             s.push_str(&cells.join(","));
             s.push('\n');
         }
@@ -288,8 +335,9 @@ pub fn day_of_year(t: obs::Epoch) -> String {
     format!("{:04}-{doy:03}", c.year)
 }
 
-/// Ends a batch: `summary.csv` in `dir`, the table and each failure on screen, a closing count
-/// (`done` names what the good jobs made), and [`JobsFailed`] when any job failed.
+/// Ends a batch: `summary.csv` (and `timings.csv`, the wall time of each job) in `dir`, the
+/// table and each failure on screen, a closing count (`done` names what the good jobs made),
+/// and [`JobsFailed`] when any job failed.
 pub fn finish<T>(
     dir: &Path,
     jobs: &[Job],
@@ -297,8 +345,14 @@ pub fn finish<T>(
     table: &Table,
     done: &str,
 ) -> anyhow::Result<()> {
-    let summary = dir.join("summary.csv");
+    let summary = dir.join(format!("{SUMMARY_STEM}.csv"));
     crate::output::write_atomically(&summary, table.csv().as_bytes())?;
+    if let Some(timings) = table.timings_csv() {
+        crate::output::write_atomically(
+            &dir.join(format!("{TIMINGS_STEM}.csv")),
+            timings.as_bytes(),
+        )?;
+    }
     print!("{}", table.text());
     let mut failed = 0;
     for (job, report) in jobs.iter().zip(reports) {
@@ -362,6 +416,39 @@ mod tests {
                 .ok(),
             Some(2)
         );
+    }
+
+    #[test]
+    fn issue_17_inputs_named_like_the_batch_files_are_renamed() {
+        let names = |ps: &[&str]| -> Vec<String> {
+            jobs(&ps.iter().map(PathBuf::from).collect::<Vec<_>>())
+                .expect("no clash")
+                .into_iter()
+                .map(|j| j.name)
+                .collect()
+        };
+        assert_eq!(
+            names(&["a/summary.rnx", "b/TIMINGS.crx.gz", "c/x.rnx"]),
+            ["summary_input", "TIMINGS_input", "x"]
+        );
+        // Renaming cannot make two jobs share an output: that is refused.
+        assert!(jobs(&[
+            PathBuf::from("a/summary.rnx"),
+            PathBuf::from("b/summary_input.rnx")
+        ])
+        .is_err());
+        assert!(jobs(&[PathBuf::from("a/X.rnx"), PathBuf::from("b/x.rnx")]).is_err());
+    }
+
+    #[test]
+    fn summary_csv_leaves_the_wall_times_to_timings_csv() {
+        let t = Table {
+            columns: vec!["input", "seconds", "result"],
+            screen: vec!["input"],
+            rows: vec![vec!["a".into(), "1.25".into(), "ok".into()]],
+        };
+        assert_eq!(t.csv(), "input,result\na,ok\n");
+        assert_eq!(t.timings_csv().as_deref(), Some("input,seconds\na,1.25\n"));
     }
 
     #[test]

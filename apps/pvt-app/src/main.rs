@@ -1,7 +1,7 @@
 //! `pvt-app`: carrier-smoothed GNSS positioning with propagated error bounds.
 //!
 //! The only place in the workspace with files, stdout, `anyhow` and progress bars. Exit status:
-//! 0 on success, 2 on bad input or usage (one line on stderr), 1 when a batch ran to its end
+//! 0 on success, 2 on bad input or usage (one line on stderr) and when a batch ran to its end
 //! with failed jobs (each in its summary), never a panic on input.
 
 use std::process::ExitCode;
@@ -67,12 +67,8 @@ fn main() -> ExitCode {
         Err(e) => {
             // One line: the context chain joined by ": ".
             eprintln!("pvt-app: {e:#}");
-            if e.downcast_ref::<batch::JobsFailed>().is_some() {
-                // A batch that ran to its end with failed jobs (listed in its summary).
-                ExitCode::from(1)
-            } else {
-                ExitCode::from(2)
-            }
+            // Also a batch that ran to its end with failed jobs (listed in its summary).
+            ExitCode::from(2)
         }
     }
 }

@@ -91,6 +91,8 @@ pub struct RunOutput {
     pub truth_ecef_m: Option<[f64; 3]>,
     /// Signal choice per constellation (`G: C1W+C2W`).
     pub signals: Vec<(Constellation, String)>,
+    /// The epoch interval of the run (s), learnt from the epochs ([`obs::interval`]).
+    pub interval_s: Option<f64>,
 }
 
 impl RunArgs {
@@ -436,6 +438,26 @@ pub fn resolve_truth(
     Ok(marker.map(|m| truth::add_antenna_delta(m, header.antenna_delta_hen_m.unwrap_or([0.0; 3]))))
 }
 
+/// What to say when a calibration table was made at another interval than the data's: its
+/// white/Gauss-Markov split holds for its own sampling, and the elevation-only σ is then the
+/// model's at the run's interval ([`pvt::engine::direct_calibration_applies`]).
+pub fn table_interval_note(
+    table: &CalibrationTable,
+    run_interval_s: Option<f64>,
+) -> Option<String> {
+    let (Some(table_s), Some(run_s)) = (table.interval_s(), run_interval_s) else {
+        return None;
+    };
+    if pvt::engine::direct_calibration_applies(table, run_s, table.smoothing_s()) {
+        return None;
+    }
+    Some(format!(
+        "the table was calibrated at {table_s} s, the data are at {run_s} s: its model is used as \
+         it is and the elevation-only σ is the model's at {run_s} s (calibrate at {run_s} s for \
+         a table of this sampling)"
+    ))
+}
+
 /// Epochs decoded ahead of the engine (bounded: memory stays flat in file length; large enough
 /// that decoding runs on while the navigation files are read).
 const EPOCHS_IN_FLIGHT: usize = 512;
@@ -588,6 +610,191 @@ impl EpochStream {
     }
 }
 
+/// The observation epochs of a stream in time order, the first ones held back until the
+/// interval is learnt from them ([`obs::interval`]; at most [`obs::interval::LEARN_SPACINGS`]
+/// epochs, so memory stays flat).
+///
+/// An observation epoch that is not after the previous one is dropped and counted (issue 17):
+/// one epoch is held until the next arrives, so that an epoch that jumped ahead (a later
+/// minute typed in) is the one dropped rather than every epoch after it. Event records (flags
+/// 2-5) pass as they come.
+pub struct Epochs {
+    stream: EpochStream,
+    held: Option<ObsEpoch>,
+    previous: Option<obs::Epoch>,
+    failure: Option<anyhow::Error>,
+    ahead: std::collections::VecDeque<anyhow::Result<ObsEpoch>>,
+    /// The first dropped epochs and the epoch each was found next to.
+    dropped: Vec<(obs::Epoch, obs::Epoch)>,
+    dropped_count: usize,
+    observation_epochs: u64,
+    interval: obs::interval::NominalInterval,
+}
+
+/// Dropped epochs named in the note (the rest are counted).
+const DROPPED_SHOWN: usize = 3;
+
+impl Epochs {
+    /// Reads the first epochs of `stream` and learns the interval from them.
+    pub fn new(stream: EpochStream) -> Epochs {
+        let header_s = stream.header().interval_s;
+        let mut e = Epochs {
+            stream,
+            held: None,
+            previous: None,
+            failure: None,
+            ahead: Default::default(),
+            dropped: Vec::new(),
+            dropped_count: 0,
+            observation_epochs: 0,
+            interval: obs::interval::nominal_interval(header_s, None),
+        };
+        let mut learner = obs::interval::IntervalLearner::new();
+        while !learner.is_settled() {
+            let Some(next) = e.ordered() else { break };
+            if let Ok(epoch) = &next {
+                if epoch.flag().is_observation() {
+                    learner.push(epoch.epoch());
+                }
+            }
+            let failed = next.is_err();
+            e.ahead.push_back(next);
+            if failed {
+                break;
+            }
+        }
+        e.interval = obs::interval::nominal_interval(header_s, learner.interval_ns());
+        e
+    }
+
+    /// The observation header.
+    pub fn header(&self) -> &ObsHeader {
+        self.stream.header()
+    }
+
+    /// The interval of the run and, when the header disagrees, the warning.
+    pub fn interval(&self) -> &obs::interval::NominalInterval {
+        &self.interval
+    }
+
+    /// The next epoch in time order, `None` at the end of the file.
+    pub fn next(&mut self) -> Option<anyhow::Result<ObsEpoch>> {
+        let next = match self.ahead.pop_front() {
+            Some(n) => Some(n),
+            None => self.ordered(),
+        };
+        if let Some(Ok(e)) = &next {
+            if e.flag().is_observation() {
+                self.observation_epochs += 1;
+            }
+        }
+        next
+    }
+
+    /// Gives a processed epoch's buffers back to the reader.
+    pub fn give_back(&mut self, epoch: ObsEpoch) {
+        self.stream.give_back(epoch);
+    }
+
+    /// Observation epochs handed out so far.
+    pub fn observation_epochs(&self) -> u64 {
+        self.observation_epochs
+    }
+
+    /// Records the reader reported and skipped (final once `next` has returned `None`).
+    pub fn skipped(&mut self) -> usize {
+        self.stream.skipped()
+    }
+
+    /// What to tell about epochs dropped for their time order (`None` when none was).
+    pub fn disorder_note(&self) -> Option<String> {
+        if self.dropped_count == 0 {
+            return None;
+        }
+        let shown: Vec<String> = self
+            .dropped
+            .iter()
+            .map(|(t, next_to)| format!("{} (next to {})", t.iso8601(), next_to.iso8601()))
+            .collect();
+        let more = self.dropped_count - self.dropped.len();
+        Some(format!(
+            "{} epoch(s) out of time order dropped: {}{}",
+            self.dropped_count,
+            shown.join(", "),
+            if more > 0 {
+                format!(" and {more} more")
+            } else {
+                String::new()
+            }
+        ))
+    }
+
+    fn drop_epoch(&mut self, epoch: ObsEpoch, next_to: obs::Epoch) {
+        self.dropped_count += 1;
+        if self.dropped.len() < DROPPED_SHOWN {
+            self.dropped.push((epoch.epoch(), next_to));
+        }
+        self.stream.give_back(epoch);
+    }
+
+    /// The stream's next epoch, observation epochs in strictly increasing time.
+    fn ordered(&mut self) -> Option<anyhow::Result<ObsEpoch>> {
+        if let Some(e) = self.failure.take() {
+            return Some(Err(e));
+        }
+        loop {
+            let epoch = match self.stream.next() {
+                None => return self.release_held().map(Ok),
+                Some(Err(e)) => {
+                    // What came before the failure first.
+                    return match self.release_held() {
+                        Some(h) => {
+                            self.failure = Some(e);
+                            Some(Ok(h))
+                        }
+                        None => Some(Err(e)),
+                    };
+                }
+                Some(Ok(epoch)) => epoch,
+            };
+            if !epoch.flag().is_observation() {
+                return Some(Ok(epoch));
+            }
+            let t = epoch.epoch();
+            let after_previous = self.previous.map_or(true, |p| t.ns_since(p) > 0);
+            match self.held.take() {
+                None if after_previous => self.held = Some(epoch),
+                None => {
+                    let p = self.previous.unwrap_or(t);
+                    self.drop_epoch(epoch, p);
+                }
+                Some(h) if t.ns_since(h.epoch()) > 0 => {
+                    self.previous = Some(h.epoch());
+                    self.held = Some(epoch);
+                    return Some(Ok(h));
+                }
+                // Not after the held epoch but after the one before: the held epoch is the
+                // one out of place (it jumped ahead).
+                Some(h) if after_previous => {
+                    self.drop_epoch(h, t);
+                    self.held = Some(epoch);
+                }
+                Some(h) => {
+                    let after = h.epoch();
+                    self.held = Some(h);
+                    self.drop_epoch(epoch, after);
+                }
+            }
+        }
+    }
+
+    fn release_held(&mut self) -> Option<ObsEpoch> {
+        let h = self.held.take()?;
+        self.previous = Some(h.epoch());
+        Some(h)
+    }
+}
+
 /// What a run knows besides its rows.
 #[derive(Debug, Clone)]
 pub struct RunMeta {
@@ -599,8 +806,10 @@ pub struct RunMeta {
     pub signals: Vec<(Constellation, String)>,
     /// Records the reader skipped (final after the run).
     pub skipped: usize,
-    /// Warnings of the run (constellations left out).
+    /// Warnings of the run (constellations left out, the header's interval, epochs dropped).
     pub notes: Vec<String>,
+    /// The epoch interval of the run (s), learnt from the epochs ([`obs::interval`]).
+    pub interval_s: Option<f64>,
 }
 
 /// What every job of a run shares: navigation, calibration table, precise orbits.
@@ -689,7 +898,7 @@ pub fn run_streaming(
 pub fn run_stream(
     args: &RunArgs,
     obs_path: &Path,
-    mut stream: EpochStream,
+    stream: EpochStream,
     inputs: &Inputs,
     weighting: Weighting,
     progress: Progress<'_>,
@@ -699,6 +908,12 @@ pub fn run_stream(
     let truth_ecef_m = resolve_truth(args, &header, inputs.truth_rows.as_deref())?;
     let klobuchar = inputs.nav.klobuchar_at(header.time_of_first_obs);
     let mut config = engine_config(args, weighting, klobuchar)?;
+    let mut stream = Epochs::new(stream);
+    let mut notes = Vec::new();
+    if let Some(w) = &stream.interval().warning {
+        notes.push(format!("{}: {w}", obs_path.display()));
+    }
+    config.interval_s = stream.interval().interval_s;
     // A constellation the file has no signals for (a GPS-only station in a batch with the
     // default G,E) is left out with a note, as long as another one remains; signals named
     // with --signals that are not in the file stay an error.
@@ -708,7 +923,6 @@ pub fn run_stream(
             wanted.is_some()
                 || pvt::engine::plan_signals(&header, sys, config.combination, None).is_some()
         });
-    let mut notes = Vec::new();
     if !present.is_empty() && !absent.is_empty() {
         for sys in &absent {
             notes.push(format!(
@@ -725,6 +939,12 @@ pub fn run_stream(
         .map_or("the built-in table".to_string(), |p| {
             p.display().to_string()
         });
+    let config_interval = config.interval_s;
+    if let Some(p) = &args.calibration {
+        if let Some(note) = table_interval_note(&inputs.table, config_interval) {
+            notes.push(format!("{}: {note}", p.display()));
+        }
+    }
     let mut engine = Engine::new(&header, inputs.orbits(), &inputs.table, config)
         .with_context(|| format!("{} with {table_name}", obs_path.display()))?;
     let signals: Vec<(Constellation, String)> = engine
@@ -737,6 +957,7 @@ pub fn run_stream(
         signals,
         skipped: 0,
         notes,
+        interval_s: config_interval,
     };
     let own_bar = match progress {
         Progress::Own => progress_bar(true, &meta.header),
@@ -770,6 +991,16 @@ pub fn run_stream(
         b.finish_and_clear();
     }
     meta.skipped = stream.skipped();
+    if stream.observation_epochs() == 0 {
+        bail!(
+            "reading {}: no observation epoch could be read ({} record(s) skipped by the reader)",
+            obs_path.display(),
+            meta.skipped
+        );
+    }
+    if let Some(note) = stream.disorder_note() {
+        meta.notes.push(format!("{}: {note}", obs_path.display()));
+    }
     Ok(meta)
 }
 
@@ -867,6 +1098,7 @@ pub fn run(args: &RunArgs, weighting: Weighting, progress: bool) -> anyhow::Resu
         header: meta.header,
         truth_ecef_m: meta.truth_ecef_m,
         signals: meta.signals,
+        interval_s: meta.interval_s,
     })
 }
 

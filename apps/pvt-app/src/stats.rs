@@ -38,13 +38,17 @@ pub fn rms(values: &[f64]) -> f64 {
     (values.iter().map(|v| v * v).sum::<f64>() / values.len() as f64).sqrt()
 }
 
-/// Statistics from per-epoch ENU errors and protection levels (HPL, VPL).
-pub fn accuracy(errors_enu_m: &[[f64; 3]], pls_m: &[(f64, f64)]) -> Accuracy {
+/// Statistics from per-epoch ENU errors and protection levels (HPL, VPL); `None` without any
+/// epoch (an empty statistic is "n/a", never 0).
+pub fn accuracy(errors_enu_m: &[[f64; 3]], pls_m: &[(f64, f64)]) -> Option<Accuracy> {
+    if errors_enu_m.is_empty() {
+        return None;
+    }
     let h: Vec<f64> = errors_enu_m.iter().map(|e| e[0].hypot(e[1])).collect();
     let v: Vec<f64> = errors_enu_m.iter().map(|e| e[2].abs()).collect();
     let misleading_h = h.iter().zip(pls_m).filter(|(h, pl)| **h > pl.0).count();
     let misleading_v = v.iter().zip(pls_m).filter(|(v, pl)| **v > pl.1).count();
-    Accuracy {
+    Some(Accuracy {
         n: h.len(),
         h_rms_m: rms(&h),
         v_rms_m: rms(&v),
@@ -52,7 +56,7 @@ pub fn accuracy(errors_enu_m: &[[f64; 3]], pls_m: &[(f64, f64)]) -> Accuracy {
         v95_m: percentile(&v, 95.0),
         misleading_h,
         misleading_v,
-    }
+    })
 }
 
 #[cfg(test)]
@@ -73,7 +77,9 @@ mod tests {
         let a = accuracy(
             &[[3.0, 4.0, 1.0], [0.0, 0.0, -7.0]],
             &[(4.0, 2.0), (10.0, 6.0)],
-        );
+        )
+        .expect("two epochs");
+        assert_eq!(accuracy(&[], &[]), None);
         assert_eq!((a.misleading_h, a.misleading_v), (1, 1));
         assert!((a.h_rms_m - (12.5f64).sqrt()).abs() < 1e-12);
     }

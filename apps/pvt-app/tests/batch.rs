@@ -109,8 +109,8 @@ fn solve_batch_over_the_shared_data_equals_single_runs() {
     ]);
     let stdout = String::from_utf8_lossy(&run.stdout);
     let stderr = String::from_utf8_lossy(&run.stderr);
-    // Two files have no navigation for their day: the batch ends, with status 1.
-    assert_eq!(run.status.code(), Some(1), "{stdout}\n{stderr}");
+    // Two files have no navigation for their day: the batch ends, with status 2 (issue 17).
+    assert_eq!(run.status.code(), Some(2), "{stdout}\n{stderr}");
     assert!(stderr.contains("2 of 9 jobs failed"), "{stderr}");
     let rows = read_summary(&out.join("summary.csv"));
     let files = matching_nav();
@@ -207,7 +207,7 @@ fn jobs_count_and_globs_change_nothing() {
         // KMS3 2022 and the two 2024-190 files have no BRDC of their day.
         assert_eq!(
             run.status.code(),
-            Some(1),
+            Some(2),
             "{}",
             String::from_utf8_lossy(&run.stderr)
         );
@@ -259,7 +259,7 @@ fn calibrate_batch_writes_one_table_per_file_equal_to_single_calibrations() {
     ]);
     let stdout = String::from_utf8_lossy(&run.stdout);
     // 15 min of TLSE has no arc of the default 900 s minimum: that job fails, alone.
-    assert_eq!(run.status.code(), Some(1), "{stdout}");
+    assert_eq!(run.status.code(), Some(2), "{stdout}");
     let rows = read_summary(&out.join("summary.csv"));
     assert_eq!(rows.len(), 3);
     for (file, nav, ok) in [

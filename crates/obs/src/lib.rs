@@ -39,6 +39,7 @@ mod codes;
 pub mod crinex;
 mod error;
 mod header;
+pub mod interval;
 mod io;
 pub mod nav;
 mod observation;

@@ -55,6 +55,9 @@ pub struct CmcConfig {
     pub signal_override: BTreeMap<Constellation, String>,
     /// Reset thresholds: the same as the positioning filter's ([`SlipConfig::default`]).
     pub slips: SlipConfig,
+    /// The nominal epoch interval (s) learnt from the epochs ([`obs::interval`]); `None` takes
+    /// the header's INTERVAL (and without one, each filter's smallest spacing).
+    pub interval_s: Option<f64>,
 }
 
 impl CmcConfig {
@@ -65,6 +68,7 @@ impl CmcConfig {
             combination,
             signal_override: BTreeMap::new(),
             slips: SlipConfig::default(),
+            interval_s: None,
         }
     }
 }
@@ -160,7 +164,10 @@ impl<'a> CmcArcs<'a> {
             .slips
             .validate()
             .map_err(|e| EngineError::Invalid(e.to_string()))?;
-        let nominal_dt_s = header.interval_s.filter(|v| v.is_finite() && *v > 0.0);
+        let nominal_dt_s = config
+            .interval_s
+            .filter(|v| v.is_finite() && *v > 0.0)
+            .or(obs::interval::nominal_interval(header.interval_s, None).interval_s);
         let hatch = smooth::HatchConfig::new(smooth::DEFAULT_SMOOTHING_S, nominal_dt_s)
             .map_err(|e| EngineError::Invalid(e.to_string()))?;
         let mut plans = BTreeMap::new();

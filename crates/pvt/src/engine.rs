@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 
 use obs::{Constellation, Epoch, ObsCode, ObsEpoch, ObsHeader, Sat};
 use smooth::{FrequencyPair, LineOfSight, Observation, SmootherConfig, Variant};
-use stochastic::{CalibrationTable, Combination, ElevationModel};
+use stochastic::{CalibrationTable, Combination, ElevationModel, ErrorModel as _};
 
 use crate::constants::C_M_PER_S;
 use crate::corrections::{
@@ -113,7 +113,9 @@ pub enum Weighting {
     /// signal-in-space + troposphere (+ ionosphere for single frequency) residual variances.
     Propagated,
     /// Conventional: σ of the converged smoothed error from the table's direct calibration by
-    /// elevation; a line of sight enters only once its filter has converged (k·dt ≥ 3T).
+    /// elevation (when the table was calibrated at the run's interval and T; else the model's
+    /// converged σ at the run's dt and T); a line of sight enters only once its filter has
+    /// converged (k·dt ≥ 3T).
     Elevation,
     /// Equal weights (the protection levels still use the propagated σ, through the sandwich
     /// covariance).
@@ -187,6 +189,9 @@ pub struct EngineConfig {
     pub signal_override: BTreeMap<Constellation, String>,
     /// Klobuchar α, β coefficients for single-frequency ionosphere.
     pub klobuchar: Option<([f64; 4], [f64; 4])>,
+    /// The nominal epoch interval (s), as [`obs::interval`] learnt it from the epochs; `None`
+    /// takes the header's INTERVAL (and without one, each filter's smallest spacing).
+    pub interval_s: Option<f64>,
 }
 
 impl EngineConfig {
@@ -211,6 +216,7 @@ impl EngineConfig {
             solver: SolverConfig::default(),
             signal_override: BTreeMap::new(),
             klobuchar: None,
+            interval_s: None,
         }
     }
 }
@@ -447,6 +453,22 @@ struct LosState {
     filter: LineOfSight,
 }
 
+/// Relative tolerance within which a run's interval and time constant are those of a table.
+const SAME_SAMPLING_REL: f64 = 1e-3;
+
+/// Whether the table's direct calibration (σ of the converged smoothed range) was made at the
+/// interval `interval_s` and time constant `smoothing_s` of a run (a table without an interval
+/// is taken at its word).
+pub fn direct_calibration_applies(
+    table: &CalibrationTable,
+    interval_s: f64,
+    smoothing_s: f64,
+) -> bool {
+    let same = |a: f64, b: f64| (a - b).abs() <= SAME_SAMPLING_REL * a.abs().max(b.abs());
+    same(table.smoothing_s(), smoothing_s)
+        && table.interval_s().map_or(true, |dt| same(dt, interval_s))
+}
+
 /// The positioning chain of one receiver.
 pub struct Engine<'a> {
     config: EngineConfig,
@@ -455,7 +477,11 @@ pub struct Engine<'a> {
     models: BTreeMap<Constellation, (ElevationModel, stochastic::CalibratedModel)>,
     los: BTreeMap<Sat, LosState>,
     prior_ecef_m: Option<[f64; 3]>,
-    nominal_dt_s: f64,
+    nominal_dt_s: Option<f64>,
+    /// `Some((dt, T))` when the table's direct calibration is for another interval or time
+    /// constant than the run's: the elevation-only σ is then the model's converged σ at the
+    /// run's dt and T.
+    direct_from_model: Option<(f64, f64)>,
 }
 
 /// Why an engine cannot be built.
@@ -526,7 +552,13 @@ impl<'a> Engine<'a> {
             models.insert(system, (model.error_model().clone(), model.clone()));
             plans.insert(system, plan);
         }
-        let nominal_dt_s = header.interval_s.filter(|v| *v > 0.0).unwrap_or(1.0);
+        let nominal_dt_s = config
+            .interval_s
+            .filter(|v| v.is_finite() && *v > 0.0)
+            .or(obs::interval::nominal_interval(header.interval_s, None).interval_s);
+        let direct_from_model = nominal_dt_s
+            .filter(|&dt| !direct_calibration_applies(table, dt, config.smoothing_s))
+            .map(|dt| (dt, config.smoothing_s));
         let prior_ecef_m = header
             .approx_position_m
             .filter(|p| p.iter().map(|v| v * v).sum::<f64>() > 1e12);
@@ -538,6 +570,7 @@ impl<'a> Engine<'a> {
             los: BTreeMap::new(),
             prior_ecef_m,
             nominal_dt_s,
+            direct_from_model,
         })
     }
 
@@ -602,7 +635,7 @@ impl<'a> Engine<'a> {
                     };
                     cfg.pair = plan.pair;
                     cfg.hatch =
-                        smooth::HatchConfig::new(self.config.smoothing_s, Some(self.nominal_dt_s))
+                        smooth::HatchConfig::new(self.config.smoothing_s, self.nominal_dt_s)
                             .unwrap_or_default();
                     let Ok(filter) = LineOfSight::new(cfg) else {
                         continue;
@@ -615,7 +648,10 @@ impl<'a> Engine<'a> {
             };
             let sis = self.config.sis.get(so.sat.system);
             let tropo_sigma = self.config.tropo_zenith_sigma_m * tropo_mapping(el);
-            let direct = calibrated.sigma_smoothed_m_at(el);
+            let direct = match self.direct_from_model {
+                None => calibrated.sigma_smoothed_m_at(el),
+                Some((dt_s, t_s)) => model.params_at(el).converged_smoothed_sigma_m(dt_s, t_s),
+            };
             let iono_sigma = match (plan.combination, self.config.klobuchar, &frame) {
                 (Combination::IonoFree, _, _) | (_, None, _) | (_, _, None) => 0.0,
                 (_, Some((a, b)), Some((_, g, _))) => {
@@ -627,7 +663,8 @@ impl<'a> Engine<'a> {
             let weight_sigma = match self.config.weighting {
                 Weighting::Propagated | Weighting::Equal => Some(model_sigma),
                 Weighting::Elevation => {
-                    let converged = s.since_reset_s + self.nominal_dt_s >= converge_s - 1e-6;
+                    let converged =
+                        s.since_reset_s + self.nominal_dt_s.unwrap_or(0.0) >= converge_s - 1e-6;
                     match (converged, direct) {
                         (true, Some(d)) => Some((d * d + base2).sqrt()),
                         _ => None,

@@ -8,7 +8,6 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
-use obs::ObsEpoch;
 use pvt::cmc::{CmcArc, CmcArcs, CmcConfig, CmcStats};
 use pvt::{OrbitSource, PreciseOrbits};
 use smooth::{Form, Propagator};
@@ -445,8 +444,9 @@ fn read_arcs(
     combination: Combination,
 ) -> anyhow::Result<FileArcs> {
     let name = path.display();
-    let mut reader = obs::open(path).with_context(|| format!("reading {name}"))?;
-    let header = reader.header().clone();
+    // The epochs in time order, the interval learnt from the first ones (obs::interval).
+    let mut epochs = crate::run::Epochs::new(crate::run::EpochStream::open_inline(path)?);
+    let header = epochs.header().clone();
     // Pooled files may differ in constellations (a GPS-only station next to a multi-GNSS one):
     // a system without the signals in this file is left out of it, not an error.
     let (present, absent): (Vec<obs::Constellation>, Vec<obs::Constellation>) = systems
@@ -462,21 +462,23 @@ fn read_arcs(
                 .join(", ")
         );
     }
-    let config = CmcConfig::new(present, combination);
+    let mut config = CmcConfig::new(present, combination);
+    config.interval_s = epochs.interval().interval_s;
     let mut builder =
         CmcArcs::new(&header, orbits, None, config).with_context(|| format!("{name}"))?;
     let plans: Vec<String> = builder
         .plans()
         .map(|p| format!("{} {}", p.system.letter(), p.label))
         .collect();
-    let mut epoch = ObsEpoch::default();
-    while reader
-        .next_epoch(&mut epoch)
-        .with_context(|| format!("reading {name}"))?
-    {
+    while let Some(epoch) = epochs.next() {
+        let epoch = epoch?;
         builder.push(&epoch);
+        epochs.give_back(epoch);
     }
-    let skipped = reader.skipped().len();
+    let skipped = epochs.skipped();
+    if epochs.observation_epochs() == 0 {
+        bail!("reading {name}: no observation epoch could be read ({skipped} record(s) skipped by the reader)");
+    }
     let out = builder.finish();
     if out.station_ecef_m.is_none() {
         bail!(
@@ -484,12 +486,9 @@ fn read_arcs(
              POSITION XYZ and no epoch gave a raw-code solution (check --nav covers the day)"
         );
     }
-    let interval_s = match header.interval_s.filter(|v| v.is_finite() && *v > 0.0) {
-        Some(dt) => dt,
-        None => data_interval_s(&out.arcs).with_context(|| {
-            format!("{name}: no INTERVAL in the header and too few samples to measure it")
-        })?,
-    };
+    let interval_s = epochs.interval().interval_s.with_context(|| {
+        format!("{name}: no INTERVAL in the header and a single epoch to measure it from")
+    })?;
     if out.stats.samples == 0 {
         bail!(
             "{name}: no code-minus-carrier sample ({} epochs; {} records without the codes, \
@@ -507,6 +506,14 @@ fn read_arcs(
         out.arcs.len(),
         skipped,
     );
+    for note in epochs
+        .interval()
+        .warning
+        .iter()
+        .chain(&epochs.disorder_note())
+    {
+        let _ = writeln!(summary, "  warning: {note}");
+    }
     for sys in absent {
         let _ = writeln!(
             summary,
@@ -522,20 +529,6 @@ fn read_arcs(
         samples: out.stats.samples,
         header,
     })
-}
-
-/// The most frequent spacing between consecutive samples (s).
-fn data_interval_s(arcs: &[CmcArc]) -> Option<f64> {
-    let mut counts: BTreeMap<i64, u64> = BTreeMap::new();
-    for a in arcs {
-        for w in a.samples.windows(2) {
-            *counts.entry(w[1].t_ns - w[0].t_ns).or_default() += 1;
-        }
-    }
-    counts
-        .into_iter()
-        .max_by_key(|&(dt, n)| (n, -dt))
-        .map(|(dt, _)| dt as f64 * 1e-9)
 }
 
 fn file_summary(

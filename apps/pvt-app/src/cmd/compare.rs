@@ -131,10 +131,11 @@ pub fn mode_report(out: &RunOutput, hal: f64, val: f64) -> ModeReport {
     ModeReport {
         epochs: out.rows.len(),
         solved: solved.len(),
-        h_rms_m: truth.then(|| rms(&h)),
-        v_rms_m: truth.then(|| rms(&v)),
-        h95_m: truth.then(|| percentile(&h, 95.0)),
-        v95_m: truth.then(|| percentile(&v, 95.0)),
+        // No solved epoch against the truth: n/a, not 0 (issue 17).
+        h_rms_m: (truth && !h.is_empty()).then(|| rms(&h)),
+        v_rms_m: (truth && !v.is_empty()).then(|| rms(&v)),
+        h95_m: (truth && !h.is_empty()).then(|| percentile(&h, 95.0)),
+        v95_m: (truth && !v.is_empty()).then(|| percentile(&v, 95.0)),
         hpl_mean_m: mean(|s| s.hpl_m),
         vpl_mean_m: mean(|s| s.vpl_m),
         availability: availability(out, hal, val),
@@ -347,7 +348,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .iter()
         .map(|(n, o)| (*n, mode_report(o, hal, val)))
         .collect();
-    let dt_s = outputs[0].1.header.interval_s.unwrap_or(1.0);
+    // The run's interval, learnt from the epochs (obs::interval); one epoch: any value.
+    let dt_s = outputs[0].1.interval_s.unwrap_or(1.0);
     let normalised = match &truth_errors {
         Some(t) => {
             let table = crate::run::load_table(args.run.calibration.as_deref())?;

@@ -945,19 +945,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// The header interval, else the median spacing of the epochs, else 1 s.
+/// The run's interval, learnt from the epochs ([`obs::interval`]); a file of one epoch has no
+/// spacing, and any value does.
 fn nominal_interval_s(out: &RunOutput) -> f64 {
-    if let Some(dt) = out.header.interval_s.filter(|v| v.is_finite() && *v > 0.0) {
-        return dt;
-    }
-    let mut d: Vec<f64> = out
-        .rows
-        .windows(2)
-        .map(|w| w[1].result.time.seconds_since(w[0].result.time))
-        .filter(|v| *v > 0.0)
-        .collect();
-    d.sort_by(f64::total_cmp);
-    d.get(d.len() / 2).copied().unwrap_or(1.0)
+    out.interval_s.unwrap_or(1.0)
 }
 
 /// Normalised residual against time (five satellites a chart), histogram against the

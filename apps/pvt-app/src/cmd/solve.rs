@@ -399,6 +399,23 @@ const SUMMARY_COLUMNS: [&str; 24] = [
     "notes",
 ];
 
+/// The columns of the batch summary that are statistics over the epochs: "n/a" when they have
+/// nothing to be computed from.
+const STATISTICS: [&str; 12] = [
+    "sats_mean",
+    "h_rms_m",
+    "v_rms_m",
+    "h95_m",
+    "v95_m",
+    "misleading_h",
+    "misleading_v",
+    "hpl_mean_m",
+    "hpl_max_m",
+    "vpl_mean_m",
+    "vpl_max_m",
+    "exclusions",
+];
+
 /// The batch summary: one row a job, failed ones with their error.
 fn summary_table(jobs: &[batch::Job], reports: &[anyhow::Result<JobReport>]) -> batch::Table {
     let mut rows = Vec::with_capacity(jobs.len());
@@ -465,8 +482,7 @@ fn summary_table(jobs: &[batch::Job], reports: &[anyhow::Result<JobReport>]) -> 
                 }
                 if o.meta.truth_ecef_m.is_some() {
                     let (errors, pls) = errors_and_pls(&o.compact);
-                    if !errors.is_empty() {
-                        let a = accuracy(&errors, &pls);
+                    if let Some(a) = accuracy(&errors, &pls) {
                         set("h_rms_m", batch::cell(Some(a.h_rms_m), 3));
                         set("v_rms_m", batch::cell(Some(a.v_rms_m), 3));
                         set("h95_m", batch::cell(Some(a.h95_m), 3));
@@ -486,6 +502,14 @@ fn summary_table(jobs: &[batch::Job], reports: &[anyhow::Result<JobReport>]) -> 
                 set("seconds", batch::cell(Some(r.seconds), 2));
                 set("result", "ok".into());
                 set("notes", o.notes.join("; "));
+                // A statistic with nothing to be computed from (no solved epoch, no truth).
+                for col in STATISTICS {
+                    if let Some(i) = SUMMARY_COLUMNS.iter().position(|c| *c == col) {
+                        if row[i].is_empty() {
+                            row[i] = batch::NOT_AVAILABLE.into();
+                        }
+                    }
+                }
             }
         }
         rows.push(row);
@@ -543,8 +567,10 @@ fn batch_plot(
                 .push((x, solved.iter().map(|s| s.1).sum::<f64>() / k));
         }
         let (errors, pls) = errors_and_pls(c);
-        if r.outcome.meta.truth_ecef_m.is_some() && !errors.is_empty() {
-            let a = accuracy(&errors, &pls);
+        if let (true, Some(a)) = (
+            r.outcome.meta.truth_ecef_m.is_some(),
+            accuracy(&errors, &pls),
+        ) {
             series[0].points.push((x, a.h95_m));
             series[1].points.push((x, a.v95_m));
         }
@@ -766,14 +792,26 @@ pub fn summary(rows: &[Compact], meta: &RunMeta) -> String {
             solved.iter().map(|x| x.1).fold(0.0, f64::max),
         );
     }
+    if solved.is_empty() {
+        let _ = writeln!(s, "no solved epoch: lines of sight used, HPL, VPL n/a");
+    }
     if meta.truth_ecef_m.is_some() {
         let (errors, pls) = errors_and_pls(rows);
-        let a = accuracy(&errors, &pls);
-        let _ = writeln!(
-            s,
-            "against truth: H rms {:.3} m, V rms {:.3} m, H95 {:.3} m, V95 {:.3} m; misleading H {}, V {}",
-            a.h_rms_m, a.v_rms_m, a.h95_m, a.v95_m, a.misleading_h, a.misleading_v
-        );
+        match accuracy(&errors, &pls) {
+            Some(a) => {
+                let _ = writeln!(
+                    s,
+                    "against truth: H rms {:.3} m, V rms {:.3} m, H95 {:.3} m, V95 {:.3} m; misleading H {}, V {}",
+                    a.h_rms_m, a.v_rms_m, a.h95_m, a.v95_m, a.misleading_h, a.misleading_v
+                );
+            }
+            None => {
+                let _ = writeln!(
+                    s,
+                    "against truth: H rms n/a, V rms n/a, H95 n/a, V95 n/a (no solved epoch)"
+                );
+            }
+        }
     }
     if meta.skipped > 0 {
         let _ = writeln!(s, "records skipped by the reader: {}", meta.skipped);
