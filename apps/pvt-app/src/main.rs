@@ -18,7 +18,7 @@ mod truth;
 
 /// Carrier-smoothed GNSS positioning with propagated error bounds and protection levels.
 #[derive(Parser)]
-#[command(name = "pvt-app", version, about)]
+#[command(name = "pvt-app", version, about, arg_required_else_help = true)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -49,11 +49,13 @@ enum Command {
 fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
+        Err(e) if e.kind() == clap::error::ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => {
+            // `pvt-app` alone: the help, on stderr (a usage error all the same).
+            let _ = e.print();
+            return ExitCode::from(2);
+        }
         Err(e) if e.use_stderr() => {
-            // Usage errors are one line too: clap's first line, without its "error: ".
-            let text = e.to_string();
-            let first = text.lines().next().unwrap_or("invalid usage");
-            eprintln!("pvt-app: {}", first.trim_start_matches("error: "));
+            eprintln!("pvt-app: {}", usage_error_line(&e.to_string()));
             return ExitCode::from(2);
         }
         Err(e) => {
@@ -64,6 +66,9 @@ fn main() -> ExitCode {
     };
     match dispatch(cli) {
         Ok(()) => ExitCode::SUCCESS,
+        // The reader of stdout left (`pvt-app inspect --json | head`): a quiet end, as other
+        // Unix tools make it.
+        Err(e) if is_broken_pipe(&e) => ExitCode::SUCCESS,
         Err(e) => {
             // One line: the context chain joined by ": ".
             eprintln!("pvt-app: {e:#}");
@@ -71,6 +76,35 @@ fn main() -> ExitCode {
             ExitCode::from(2)
         }
     }
+}
+
+/// A clap usage error on one line: what is wrong and clap's details (the missing argument, the
+/// valid values, a tip), without "error: ", the usage block and the pointer to --help.
+fn usage_error_line(text: &str) -> String {
+    let kept: Vec<&str> = text
+        .lines()
+        .take_while(|l| !l.starts_with("Usage:") && !l.starts_with("For more information"))
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect();
+    let line = kept.join(" ");
+    let line = line.trim_start_matches("error: ");
+    if line.is_empty() {
+        "invalid usage (see --help)".into()
+    } else {
+        format!("{line} (see --help)")
+    }
+}
+
+/// Whether an error comes from writing to a pipe whose reader has gone.
+fn is_broken_pipe(e: &anyhow::Error) -> bool {
+    e.chain().any(|c| {
+        c.downcast_ref::<std::io::Error>()
+            .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+            || c.downcast_ref::<serde_json::Error>()
+                .and_then(serde_json::Error::io_error_kind)
+                == Some(std::io::ErrorKind::BrokenPipe)
+    })
 }
 
 /// Runs the command line `args` (without the program name) in this process, as `demo` does for

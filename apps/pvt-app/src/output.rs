@@ -1,10 +1,73 @@
 //! Writing output files so that an interrupted run never leaves a half-written file under the
-//! final name: write to a temporary sibling, flush, then rename.
+//! final name: write to a temporary sibling, flush, then rename. An output never replaces an
+//! input of the run, a device node, a FIFO or a socket (issue 17): [`protect`] records the
+//! inputs as they are named, [`check_writable`] refuses such an output before anything is
+//! written.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 
-use anyhow::Context;
+use anyhow::{bail, Context};
+
+/// The inputs of this run (as given, and canonical when they exist).
+static INPUTS: Mutex<Vec<(PathBuf, Option<PathBuf>)>> = Mutex::new(Vec::new());
+
+/// Records `paths` as inputs of this run: no output may replace them.
+pub fn protect<'a>(paths: impl IntoIterator<Item = &'a Path>) {
+    if let Ok(mut inputs) = INPUTS.lock() {
+        for p in paths {
+            inputs.push((p.to_path_buf(), std::fs::canonicalize(p).ok()));
+        }
+    }
+}
+
+/// Refuses an output `path` that names an input of the run (also through a link or another
+/// spelling of the path) or an existing file that is not a regular one (`/dev/null`, a FIFO):
+/// renaming over it would replace it.
+pub fn check_writable(path: &Path) -> anyhow::Result<()> {
+    let Ok(meta) = std::fs::metadata(path) else {
+        return Ok(());
+    };
+    if meta.is_dir() {
+        bail!("writing {}: is a directory", path.display());
+    }
+    if !meta.is_file() {
+        bail!(
+            "writing {}: not a regular file (a device, FIFO or socket is never replaced; without \
+             --out the rows go to stdout)",
+            path.display()
+        );
+    }
+    let canonical = std::fs::canonicalize(path).ok();
+    let inputs = INPUTS.lock().map(|i| i.clone()).unwrap_or_default();
+    for (given, input) in &inputs {
+        let same = match (&canonical, input) {
+            (Some(a), Some(b)) => a == b || same_file(&meta, b),
+            _ => false,
+        };
+        if same {
+            bail!(
+                "writing {}: it is the input {}, which an output never replaces",
+                path.display(),
+                given.display()
+            );
+        }
+    }
+    Ok(())
+}
+
+/// Whether `meta` and `other` are the same file (device and inode; hard links too).
+#[cfg(unix)]
+fn same_file(meta: &std::fs::Metadata, other: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt as _;
+    std::fs::metadata(other).is_ok_and(|m| m.dev() == meta.dev() && m.ino() == meta.ino())
+}
+
+#[cfg(not(unix))]
+fn same_file(_meta: &std::fs::Metadata, _other: &Path) -> bool {
+    false
+}
 
 /// The temporary sibling of `path` used while writing.
 pub fn temporary(path: &Path) -> PathBuf {
@@ -17,9 +80,7 @@ pub fn temporary(path: &Path) -> PathBuf {
 
 /// Writes `bytes` to `path` atomically (same-folder rename).
 pub fn write_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
-    if path.is_dir() {
-        anyhow::bail!("writing {}: is a directory", path.display());
-    }
+    check_writable(path)?;
     let tmp = temporary(path);
     let result = (|| -> std::io::Result<()> {
         let mut f = std::fs::File::create(&tmp)?;

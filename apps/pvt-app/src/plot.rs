@@ -117,6 +117,7 @@ fn draw(
         None => (padded(x0, x1), padded(y0, y1)),
     };
 
+    crate::output::check_writable(path)?;
     let root = SVGBackend::new(path, (WIDTH_PX, HEIGHT_PX)).into_drawing_area();
     root.fill(&WHITE)?;
     let mut chart = ChartBuilder::on(&root)

@@ -37,35 +37,39 @@ pub struct RunArgs {
     /// Constellations, by RINEX letter.
     #[arg(long, default_value = "G,E", value_delimiter = ',')]
     pub systems: Vec<String>,
-    /// Hatch filter time constant T (s).
+    /// Hatch filter time constant T (s), within (0, 3600].
     #[arg(long, default_value_t = 100.0)]
     pub smoothing_s: f64,
-    /// Elevation mask (deg).
-    #[arg(long, default_value_t = 10.0)]
+    /// Elevation mask (deg), within [-5, 90).
+    #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
     pub elevation_mask_deg: f64,
     /// Signal choice per constellation, e.g. `G=C1C+C2W` (repeatable).
     #[arg(long = "signals", num_args = 1.., action = clap::ArgAction::Append)]
     pub signals: Vec<String>,
-    /// Signal-in-space σ per constellation (m), e.g. `G=0.6,E=0.25`.
+    /// Signal-in-space σ per constellation (m, within [0, 100]), e.g. `G=0.6,E=0.25`.
     #[arg(long, value_delimiter = ',')]
     pub sis_sigma: Vec<String>,
-    /// Single-frequency ionosphere residual σ as a share of the Klobuchar delay.
+    /// Single-frequency ionosphere residual σ as a share of the Klobuchar delay, within [0, 2].
     #[arg(long, default_value_t = pvt::engine::DEFAULT_IONO_RESIDUAL_SHARE)]
     pub iono_residual_share: f64,
-    /// Zenith troposphere residual σ after the model (m), mapped with the elevation.
+    /// Zenith troposphere residual σ after the model (m, within [0, 2.5]: the whole zenith
+    /// delay), mapped with the elevation.
     #[arg(long, default_value_t = pvt::engine::DEFAULT_TROPO_ZENITH_SIGMA_M)]
     pub tropo_zenith_sigma_m: f64,
-    /// Horizontal protection-level factor.
+    /// Horizontal protection-level factor K_H, within (0, 20].
     #[arg(long, default_value_t = 6.0)]
     pub k_h: f64,
-    /// Vertical protection-level factor.
+    /// Vertical protection-level factor K_V, within (0, 20].
     #[arg(long, default_value_t = 5.33)]
     pub k_v: f64,
-    /// False-alarm probability of the residual fault test (0 turns detection off).
+    /// False-alarm probability of the residual fault test, within [0, 0.5) (0 turns detection
+    /// off).
     #[arg(long, default_value_t = 1e-5)]
     pub pfa: f64,
-    /// Truth: the marker's ECEF position `X,Y,Z` (m); the header antenna offset is added.
-    #[arg(long, conflicts_with = "truth_csv")]
+    /// Truth: the marker's ECEF position `X,Y,Z` (m, negative values as they are:
+    /// `--truth -1288398.574,...`), within 1 km below and 10 km above the WGS-84 ellipsoid; the
+    /// header antenna offset is added.
+    #[arg(long, conflicts_with = "truth_csv", allow_hyphen_values = true)]
     pub truth: Option<String>,
     /// Truth from a station CSV (station,obs_date,X_m,Y_m,Z_m,...), matched by marker and date.
     #[arg(long)]
@@ -314,6 +318,7 @@ pub fn report_skipped_sp3(path: &Path, sp3: &obs::sp3::Sp3) {
 
 /// Loads a calibration table, or the built-in one.
 pub fn load_table(path: Option<&Path>) -> anyhow::Result<CalibrationTable> {
+    crate::output::protect(path);
     match path {
         None => Ok(CalibrationTable::builtin_default()),
         Some(p) => {
@@ -344,6 +349,97 @@ fn parse_kv(list: &[String], what: &str) -> anyhow::Result<Vec<(Constellation, S
     Ok(out)
 }
 
+/// Largest Hatch time constant accepted (s): an hour (T is 100 s in common use, a few hundred
+/// at most).
+pub const MAX_SMOOTHING_S: f64 = 3600.0;
+/// Largest protection-level or alarm factor K accepted (K = 6.1 is a 10⁻⁹ two-sided normal
+/// tail; 20 leaves room for any integrity requirement).
+pub const MAX_PL_FACTOR: f64 = 20.0;
+/// Largest signal-in-space σ accepted (m): a broadcast orbit/clock 100 m off is a fault, not
+/// a σ.
+pub const MAX_SIS_SIGMA_M: f64 = 100.0;
+/// Largest zenith troposphere residual σ (m): the whole zenith delay is about 2.3 m.
+pub const MAX_TROPO_ZENITH_SIGMA_M: f64 = 2.5;
+/// Largest single-frequency ionosphere residual as a share of the Klobuchar delay.
+pub const MAX_IONO_RESIDUAL_SHARE: f64 = 2.0;
+
+/// The physical range of a numeric option (issue 17: a value outside it is refused, never
+/// turned into inf, NaN or invalid epochs).
+#[derive(Debug, Clone, Copy)]
+pub struct Range {
+    lo: f64,
+    hi: f64,
+    lo_open: bool,
+    hi_open: bool,
+}
+
+impl Range {
+    /// [lo, hi].
+    pub fn closed(lo: f64, hi: f64) -> Range {
+        Range {
+            lo,
+            hi,
+            lo_open: false,
+            hi_open: false,
+        }
+    }
+    /// (lo, hi].
+    pub fn above(lo: f64, hi: f64) -> Range {
+        Range {
+            lo,
+            hi,
+            lo_open: true,
+            hi_open: false,
+        }
+    }
+    /// [lo, hi).
+    pub fn below(lo: f64, hi: f64) -> Range {
+        Range {
+            lo,
+            hi,
+            lo_open: false,
+            hi_open: true,
+        }
+    }
+    fn contains(&self, v: f64) -> bool {
+        let above = if self.lo_open {
+            v > self.lo
+        } else {
+            v >= self.lo
+        };
+        let below = if self.hi_open {
+            v < self.hi
+        } else {
+            v <= self.hi
+        };
+        v.is_finite() && above && below
+    }
+}
+
+impl std::fmt::Display for Range {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let (l, r) = (
+            if self.lo_open { '(' } else { '[' },
+            if self.hi_open { ')' } else { ']' },
+        );
+        write!(f, "{l}{}, {}{r}", self.lo, self.hi)
+    }
+}
+
+/// Refuses `value` of `option` outside `range`: one line naming both.
+pub fn check_range(option: &str, value: f64, range: Range) -> anyhow::Result<()> {
+    if !range.contains(value) {
+        // 1e308 as the user typed it, not as 309 digits.
+        let shown = if value.is_finite() && value != 0.0 && !(1e-4..1e6).contains(&value.abs()) {
+            format!("{value:e}")
+        } else {
+            format!("{value}")
+        };
+        bail!("{option} {shown}: outside its range {range}");
+    }
+    Ok(())
+}
+
 /// Builds the engine configuration from the options.
 pub fn engine_config(
     args: &RunArgs,
@@ -355,38 +451,41 @@ pub fn engine_config(
         let x: f64 = v
             .parse()
             .with_context(|| format!("--sis-sigma: cannot read {v:?} as metres"))?;
-        if !(x.is_finite() && x >= 0.0) {
-            bail!("--sis-sigma: {x} is not a σ (finite, ≥ 0)");
-        }
+        check_range(
+            &format!("--sis-sigma {s}"),
+            x,
+            Range::closed(0.0, MAX_SIS_SIGMA_M),
+        )?;
         sis.set(s, x);
     }
     let signal_override: BTreeMap<Constellation, String> =
         parse_kv(&args.signals, "--signals")?.into_iter().collect();
-    for (name, v) in [
-        ("--smoothing-s", args.smoothing_s),
-        ("--k-h", args.k_h),
-        ("--k-v", args.k_v),
+    for (name, v, range) in [
+        (
+            "--smoothing-s",
+            args.smoothing_s,
+            Range::above(0.0, MAX_SMOOTHING_S),
+        ),
+        ("--k-h", args.k_h, Range::above(0.0, MAX_PL_FACTOR)),
+        ("--k-v", args.k_v, Range::above(0.0, MAX_PL_FACTOR)),
+        (
+            "--tropo-zenith-sigma-m",
+            args.tropo_zenith_sigma_m,
+            Range::closed(0.0, MAX_TROPO_ZENITH_SIGMA_M),
+        ),
+        (
+            "--iono-residual-share",
+            args.iono_residual_share,
+            Range::closed(0.0, MAX_IONO_RESIDUAL_SHARE),
+        ),
+        (
+            "--elevation-mask-deg",
+            args.elevation_mask_deg,
+            Range::below(-5.0, 90.0),
+        ),
+        ("--pfa", args.pfa, Range::below(0.0, 0.5)),
     ] {
-        if !(v.is_finite() && v > 0.0) {
-            bail!("{name} must be a positive number, got {v}");
-        }
-    }
-    for (name, v) in [
-        ("--tropo-zenith-sigma-m", args.tropo_zenith_sigma_m),
-        ("--iono-residual-share", args.iono_residual_share),
-    ] {
-        if !(v.is_finite() && v >= 0.0) {
-            bail!("{name} must be a finite number ≥ 0, got {v}");
-        }
-    }
-    if !(args.elevation_mask_deg.is_finite() && (-5.0..90.0).contains(&args.elevation_mask_deg)) {
-        bail!(
-            "--elevation-mask-deg must be within -5..90, got {}",
-            args.elevation_mask_deg
-        );
-    }
-    if !(args.pfa.is_finite() && (0.0..0.5).contains(&args.pfa)) {
-        bail!("--pfa must be within [0, 0.5), got {}", args.pfa);
+        check_range(name, v, range)?;
     }
     let mut config = EngineConfig::new(
         parse_systems(&args.systems)?,
@@ -417,7 +516,9 @@ pub fn resolve_truth(
     rows: Option<&[truth::StationRow]>,
 ) -> anyhow::Result<Option<[f64; 3]>> {
     let marker = if let Some(t) = &args.truth {
-        Some(truth::parse_xyz(t).context("--truth")?)
+        let xyz = truth::parse_xyz(t).context("--truth")?;
+        truth::check_near_surface(xyz).context("--truth")?;
+        Some(xyz)
     } else if let (Some(p), Some(rows)) = (&args.truth_csv, rows) {
         // A header without a first epoch is the observation file's problem, a missing row the
         // CSV's.
@@ -495,6 +596,7 @@ impl EpochStream {
     /// jobs decode far ahead while the navigation files are read).
     pub fn open_ahead(path: &Path, in_flight: usize) -> anyhow::Result<EpochStream> {
         use std::sync::atomic::{AtomicUsize, Ordering};
+        crate::output::protect([path]);
         let mut reader = obs::open(path).with_context(|| format!("reading {}", path.display()))?;
         let header = reader.header().clone();
         let (tx, epochs) = std::sync::mpsc::sync_channel(in_flight.max(1));
@@ -536,6 +638,7 @@ impl EpochStream {
 
     /// Opens `path` to be decoded in the caller's thread, epoch by epoch.
     pub fn open_inline(path: &Path) -> anyhow::Result<EpochStream> {
+        crate::output::protect([path]);
         let reader = obs::open(path).with_context(|| format!("reading {}", path.display()))?;
         Ok(EpochStream {
             header: reader.header().clone(),
@@ -832,6 +935,7 @@ impl Inputs {
         let table = load_table(args.calibration.as_deref())?;
         let precise = match &args.sp3 {
             Some(p) => {
+                crate::output::protect([p.as_path()]);
                 let r = obs::open_decompressed(p)
                     .with_context(|| format!("reading {}", p.display()))?;
                 let sp3 = obs::sp3::read(r).with_context(|| format!("reading {}", p.display()))?;
@@ -1049,6 +1153,7 @@ pub fn expand_inputs(paths: &[PathBuf], kind: FileKind) -> anyhow::Result<Vec<Pa
             out.push(p.clone());
         }
     }
+    crate::output::protect(out.iter().map(PathBuf::as_path));
     Ok(out)
 }
 

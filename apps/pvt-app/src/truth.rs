@@ -33,8 +33,44 @@ pub fn parse_xyz(text: &str) -> anyhow::Result<[f64; 3]> {
     Ok(out)
 }
 
+/// Lowest and highest ellipsoidal heights of a truth point (m): the Dead Sea shore with its
+/// geoid undulation is about -0.5 km, the highest summits below 9 km.
+pub const TRUTH_HEIGHT_RANGE_M: (f64, f64) = (-1_000.0, 10_000.0);
+
+/// Refuses a truth point that is not near the Earth's surface (`0,0,0`, a coordinate in km, a
+/// sign lost): its errors would be meaningless, or NaN.
+pub fn check_near_surface(ecef_m: [f64; 3]) -> anyhow::Result<()> {
+    let (lo, hi) = TRUTH_HEIGHT_RANGE_M;
+    let radius_m = ecef_m.iter().map(|v| v * v).sum::<f64>().sqrt();
+    // The geodetic height is only asked of points near the ellipsoid (radius within 6.3-6.4
+    // thousand km, which the height range lies inside).
+    let height_m = (6.3e6..6.4e6)
+        .contains(&radius_m)
+        .then(|| pvt::geodesy::ecef_to_geodetic(ecef_m).height_m)
+        .filter(|h| h.is_finite());
+    match height_m {
+        Some(h) if (lo..=hi).contains(&h) => Ok(()),
+        Some(h) => bail!(
+            "{:.3},{:.3},{:.3} is {h:.0} m from the WGS-84 ellipsoid: a truth point must be \
+             within {lo} m and {hi} m of it",
+            ecef_m[0],
+            ecef_m[1],
+            ecef_m[2]
+        ),
+        None => bail!(
+            "{:.3},{:.3},{:.3} is {:.0} km from the Earth's centre: a truth point must be near \
+             the surface (ECEF in metres, within {lo} m and {hi} m of the WGS-84 ellipsoid)",
+            ecef_m[0],
+            ecef_m[1],
+            ecef_m[2],
+            radius_m / 1000.0
+        ),
+    }
+}
+
 /// Reads the station CSV (header `station,obs_date,X_m,Y_m,Z_m,...`).
 pub fn read_station_csv(path: &Path) -> anyhow::Result<Vec<StationRow>> {
+    crate::output::protect([path]);
     let text =
         std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
     let mut rows = Vec::new();
@@ -51,6 +87,7 @@ pub fn read_station_csv(path: &Path) -> anyhow::Result<Vec<StationRow>> {
             );
         }
         let xyz = parse_xyz(&f[2..5].join(","))
+            .and_then(|p| check_near_surface(p).map(|()| p))
             .with_context(|| format!("{}: line {}", path.display(), i + 1))?;
         rows.push(StationRow {
             station: f[0].trim().to_uppercase(),

@@ -40,17 +40,18 @@ pub struct Args {
     /// Precise orbits (SP3-c/d) for the elevations instead of the broadcast ones.
     #[arg(long)]
     sp3: Option<PathBuf>,
-    /// Elevation bin width (deg).
+    /// Elevation bin width (deg), within (0, 90].
     #[arg(long, default_value_t = 5.0)]
     bin_deg: f64,
-    /// Lowest elevation reported: the lower edge of the first bin (deg). Arcs are still used
+    /// Lowest elevation reported (deg, within [0, 90)): the lower edge of the first bin. Arcs are still used
     /// down to the horizon, below it only as the later ends of sample pairs.
     #[arg(long, default_value_t = 5.0)]
     elevation_mask_deg: f64,
-    /// Noise floor σ_NF (m): chosen, not estimated (arc-mean removal hides it).
+    /// Noise floor σ_NF (m, within [0, 10]): chosen, not estimated (arc-mean removal hides it).
     #[arg(long, default_value_t = 0.02)]
     noise_floor_m: f64,
-    /// Hatch time constant T (s) of the direct calibration `sigma_smoothed_m` and of `--check`.
+    /// Hatch time constant T (s, within (0, 3600]) of the direct calibration `sigma_smoothed_m`
+    /// and of `--check`.
     #[arg(long, default_value_t = 100.0)]
     smoothing_s: f64,
     /// Constellations, by RINEX letter.
@@ -59,10 +60,12 @@ pub struct Args {
     /// Code/phase combination.
     #[arg(long, default_value = "iono-free", value_parser = ["iono-free", "divergence-free", "single"])]
     combination: String,
-    /// Arcs shorter than this (s) are dropped: their mean, which is removed, is too uncertain.
+    /// Arcs shorter than this (s, within [0, 86400]) are dropped: their mean, which is removed,
+    /// is too uncertain.
     #[arg(long, default_value_t = 900.0)]
     min_arc_s: f64,
-    /// Largest lag of the de-correlation (s); lags are 1, 2, 4, ... × the epoch interval.
+    /// Largest lag of the de-correlation (s, within (0, 86400]); lags are 1, 2, 4, ... × the
+    /// epoch interval.
     #[arg(long, default_value_t = 2000.0)]
     max_lag_s: f64,
     /// The calibration table to write (JSON, docs/calibration-table.md); written atomically.
@@ -123,6 +126,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let store = Navigation::load(&expand_inputs(&args.nav, FileKind::Navigation)?, &systems)?.store;
     let precise = match &args.sp3 {
         Some(p) => {
+            crate::output::protect([p.as_path()]);
             let r =
                 obs::open_decompressed(p).with_context(|| format!("reading {}", p.display()))?;
             let sp3 = obs::sp3::read(r).with_context(|| format!("reading {}", p.display()))?;
@@ -398,34 +402,47 @@ fn summary_table(
 }
 
 fn validate(args: &Args) -> anyhow::Result<()> {
-    for (name, v) in [
-        ("--bin-deg", args.bin_deg),
-        ("--smoothing-s", args.smoothing_s),
-        ("--max-lag-s", args.max_lag_s),
+    use crate::run::{check_range, Range, MAX_SMOOTHING_S};
+    for (name, v, range) in [
+        ("--bin-deg", args.bin_deg, Range::above(0.0, 90.0)),
+        (
+            "--smoothing-s",
+            args.smoothing_s,
+            Range::above(0.0, MAX_SMOOTHING_S),
+        ),
+        (
+            "--max-lag-s",
+            args.max_lag_s,
+            Range::above(0.0, SECONDS_PER_DAY),
+        ),
+        (
+            "--noise-floor-m",
+            args.noise_floor_m,
+            Range::closed(0.0, MAX_NOISE_FLOOR_M),
+        ),
+        (
+            "--min-arc-s",
+            args.min_arc_s,
+            Range::closed(0.0, SECONDS_PER_DAY),
+        ),
+        (
+            "--elevation-mask-deg",
+            args.elevation_mask_deg,
+            Range::below(0.0, 90.0),
+        ),
     ] {
-        if !(v.is_finite() && v > 0.0) {
-            bail!("{name} must be a positive number, got {v}");
-        }
-    }
-    for (name, v) in [
-        ("--noise-floor-m", args.noise_floor_m),
-        ("--min-arc-s", args.min_arc_s),
-    ] {
-        if !(v.is_finite() && v >= 0.0) {
-            bail!("{name} must be a number ≥ 0, got {v}");
-        }
-    }
-    if !(args.elevation_mask_deg.is_finite() && (0.0..90.0).contains(&args.elevation_mask_deg)) {
-        bail!(
-            "--elevation-mask-deg must be within [0, 90), got {}",
-            args.elevation_mask_deg
-        );
+        check_range(name, v, range)?;
     }
     if args.check_epochs == 0 {
         bail!("--check-epochs must be at least 1");
     }
     Ok(())
 }
+
+/// A day (s): the longest arc or lag of a calibration.
+const SECONDS_PER_DAY: f64 = 86_400.0;
+/// Largest noise floor accepted (m): a code bias of 10 m is a fault, not a floor.
+const MAX_NOISE_FLOOR_M: f64 = 10.0;
 
 /// The arcs of one observation file.
 struct FileArcs {

@@ -32,7 +32,7 @@ use crate::stats::percentile;
 pub struct Args {
     #[command(flatten)]
     run: RunArgs,
-    /// Alarm threshold K: a line of sight alarms when |residual| > K·σ.
+    /// Alarm threshold K, within (0, 20]: a line of sight alarms when |residual| > K·σ.
     #[arg(long, default_value_t = 5.33)]
     k_alarm: f64,
     /// Output folder for residuals.csv and summary.json (nothing is written without it).
@@ -859,9 +859,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if args.run.truth.is_none() && args.run.truth_csv.is_none() {
         bail!("monitor needs the station position: give --truth X,Y,Z or --truth-csv FILE");
     }
-    if !(args.k_alarm.is_finite() && args.k_alarm > 0.0) {
-        bail!("--k-alarm must be a positive number, got {}", args.k_alarm);
-    }
+    crate::run::check_range(
+        "--k-alarm",
+        args.k_alarm,
+        crate::run::Range::above(0.0, crate::run::MAX_PL_FACTOR),
+    )?;
     for dir in [&args.out, &args.plots].into_iter().flatten() {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }

@@ -26,28 +26,36 @@ pub enum FormArg {
     Exact,
 }
 
+/// Largest code error σ accepted (m).
+const MAX_CODE_SIGMA_M: f64 = 100.0;
+/// Largest Gauss-Markov correlation time accepted (s, about 12 days).
+const MAX_TAU_S: f64 = 1e6;
+/// Largest carrier-phase noise σ accepted (m: several cycles is no phase tracking).
+const MAX_PHASE_SIGMA_M: f64 = 1.0;
+
 /// Options of `propagate`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// White-noise σ of the raw code (m).
+    /// White-noise σ of the raw code (m, within [0, 100]).
     #[arg(long, allow_negative_numbers = true)]
     sigma_wn_m: f64,
-    /// Gauss-Markov σ of the raw code (m).
+    /// Gauss-Markov σ of the raw code (m, within [0, 100]).
     #[arg(long, allow_negative_numbers = true)]
     sigma_gm_m: f64,
-    /// Gauss-Markov correlation time τ (s).
+    /// Gauss-Markov correlation time τ (s, within (0, 10⁶]).
     #[arg(long, allow_negative_numbers = true)]
     tau_s: f64,
-    /// Noise-floor σ (m): a bias no filter removes, added at the output.
+    /// Noise-floor σ (m, within [0, 100]): a bias no filter removes, added at the output.
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     sigma_nf_m: f64,
-    /// White carrier-phase noise σ_Φ (m), used by --form exact (and the Monte Carlo run).
+    /// White carrier-phase noise σ_Φ (m, within [0, 1]), used by --form exact (and the Monte
+    /// Carlo run).
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     sigma_phase_m: f64,
-    /// Hatch filter time constant T (s).
+    /// Hatch filter time constant T (s, within (0, 3600]).
     #[arg(long, default_value_t = smooth::DEFAULT_SMOOTHING_S, allow_negative_numbers = true)]
     smoothing_s: f64,
-    /// Epoch spacing (s).
+    /// Epoch spacing (s, within (0, 3600]).
     #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
     dt_s: f64,
     /// Number of epochs.
@@ -80,6 +88,38 @@ struct Row {
 
 /// Runs `propagate`.
 pub fn run(args: Args) -> anyhow::Result<()> {
+    use crate::run::{check_range, Range, MAX_SMOOTHING_S};
+    for (name, v, range) in [
+        (
+            "--sigma-wn-m",
+            args.sigma_wn_m,
+            Range::closed(0.0, MAX_CODE_SIGMA_M),
+        ),
+        (
+            "--sigma-gm-m",
+            args.sigma_gm_m,
+            Range::closed(0.0, MAX_CODE_SIGMA_M),
+        ),
+        ("--tau-s", args.tau_s, Range::above(0.0, MAX_TAU_S)),
+        (
+            "--sigma-nf-m",
+            args.sigma_nf_m,
+            Range::closed(0.0, MAX_CODE_SIGMA_M),
+        ),
+        (
+            "--sigma-phase-m",
+            args.sigma_phase_m,
+            Range::closed(0.0, MAX_PHASE_SIGMA_M),
+        ),
+        (
+            "--smoothing-s",
+            args.smoothing_s,
+            Range::above(0.0, MAX_SMOOTHING_S),
+        ),
+        ("--dt-s", args.dt_s, Range::above(0.0, MAX_SMOOTHING_S)),
+    ] {
+        check_range(name, v, range)?;
+    }
     let model = ModelParams::new(
         args.sigma_wn_m,
         args.sigma_gm_m,

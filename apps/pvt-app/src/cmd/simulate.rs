@@ -30,10 +30,10 @@ pub struct Args {
     /// Seed of every random draw: the same seed gives the same files.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Scenario length (s).
+    /// Scenario length (s, within (0, 604800]: up to a week).
     #[arg(long, default_value_t = 3600.0)]
     duration_s: f64,
-    /// Epoch spacing (s), a whole number of milliseconds.
+    /// Epoch spacing (s, within [0.001, 3600]), a whole number of milliseconds.
     #[arg(long, default_value_t = 1.0)]
     interval_s: f64,
     /// Constellations, by RINEX letter (G, E).
@@ -43,8 +43,9 @@ pub struct Args {
     /// absent. The iono-free model of each constellation sets the simulated code errors.
     #[arg(long)]
     model: Option<PathBuf>,
-    /// Antenna position `X,Y,Z` (ECEF, m); default a TLSE-like position.
-    #[arg(long)]
+    /// Antenna position `X,Y,Z` (ECEF, m, negative values as they are), within 1 km below and
+    /// 10 km above the WGS-84 ellipsoid; default a TLSE-like position.
+    #[arg(long, allow_hyphen_values = true)]
     station: Option<String>,
     /// First epoch (GPST, `YYYY-MM-DDTHH:MM:SS`); default 2024-06-01T00:00:00.
     #[arg(long)]
@@ -78,18 +79,34 @@ pub struct Written {
 
 /// Runs `simulate`.
 pub fn run(args: Args) -> anyhow::Result<()> {
+    use crate::run::{check_range, Range};
+    check_range(
+        "--duration-s",
+        args.duration_s,
+        Range::above(0.0, 7.0 * 86_400.0),
+    )?;
+    check_range(
+        "--interval-s",
+        args.interval_s,
+        Range::closed(0.001, 3600.0),
+    )?;
     let mut config = SimConfig::new(args.seed);
     config.duration_s = args.duration_s;
     config.interval_s = args.interval_s;
     config.systems = parse_systems(&args.systems).context("--systems")?;
     config.station_ecef_m = match &args.station {
-        Some(s) => crate::truth::parse_xyz(s).context("--station")?,
+        Some(s) => {
+            let xyz = crate::truth::parse_xyz(s).context("--station")?;
+            crate::truth::check_near_surface(xyz).context("--station")?;
+            xyz
+        }
         None => DEFAULT_STATION_ECEF_M,
     };
     if let Some(s) = &args.start {
         config.start = Epoch::parse_iso8601(s, TimeSystem::Gpst)
             .with_context(|| format!("--start: cannot read {s:?} as YYYY-MM-DDTHH:MM:SS"))?;
     }
+    crate::output::protect(args.model.as_deref());
     let table = load_table(args.model.as_deref())?;
     let source = match &args.model {
         Some(p) => p.display().to_string(),
@@ -127,6 +144,7 @@ struct Partial {
 
 impl Partial {
     fn create(path: PathBuf) -> anyhow::Result<(Partial, BufWriter<File>)> {
+        crate::output::check_writable(&path)?;
         let name = path
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())

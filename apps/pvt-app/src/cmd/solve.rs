@@ -83,9 +83,7 @@ impl Sink {
         match out {
             None => Ok(Sink::Stdout(std::io::BufWriter::new(std::io::stdout()))),
             Some(path) => {
-                if path.is_dir() {
-                    bail!("writing {}: is a directory", path.display());
-                }
+                crate::output::check_writable(path)?;
                 let tmp = crate::output::temporary(path);
                 let f = std::fs::File::create(&tmp)
                     .with_context(|| format!("writing {}", path.display()))?;
