@@ -3,7 +3,7 @@
 //! after it, and a summary table (CSV and on screen) where a failed job is a row with its error.
 
 use std::fmt::Write as _;
-use std::io::IsTerminal;
+use std::io::{IsTerminal, Write as _};
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
@@ -353,20 +353,24 @@ pub fn finish<T>(
             timings.as_bytes(),
         )?;
     }
-    print!("{}", table.text());
+    // The screen copy: a reader of stdout that has gone (`| head`) changes nothing written.
+    let mut out = std::io::stdout().lock();
+    let _ = write!(out, "{}", table.text());
     let mut failed = 0;
     for (job, report) in jobs.iter().zip(reports) {
         if let Err(e) = report {
-            println!("failed: {}: {e:#}", job.input.display());
+            let _ = writeln!(out, "failed: {}: {e:#}", job.input.display());
             failed += 1;
         }
     }
-    println!(
+    let _ = writeln!(
+        out,
         "{} jobs, {} {done}, {failed} failed; summary {}",
         jobs.len(),
         jobs.len() - failed,
         summary.display()
     );
+    let _ = out.flush();
     if failed > 0 {
         return Err(JobsFailed {
             failed,

@@ -113,6 +113,21 @@ impl RunArgs {
     }
 }
 
+/// Records every input file of a run (observation and navigation files as expanded, SP3,
+/// calibration table, truth CSV) as one that no output may replace ([`crate::output`]).
+pub fn protect_inputs(args: &RunArgs) -> anyhow::Result<()> {
+    expand_inputs(&args.obs, FileKind::Observation)?;
+    expand_inputs(&args.nav, FileKind::Navigation)?;
+    crate::output::protect(
+        args.sp3
+            .iter()
+            .chain(&args.calibration)
+            .chain(&args.truth_csv)
+            .map(PathBuf::as_path),
+    );
+    Ok(())
+}
+
 /// Parses `G,E` into constellations.
 pub fn parse_systems(list: &[String]) -> anyhow::Result<Vec<Constellation>> {
     let mut out = Vec::new();
@@ -305,7 +320,9 @@ pub fn run_systems(args: &RunArgs) -> anyhow::Result<Vec<Constellation>> {
     parse_systems(&args.systems)
 }
 
-/// Says on stderr how many SP3 records the reader skipped, and the first.
+/// Says on stderr how many SP3 records the reader skipped, and the first; then, per satellite,
+/// the epochs it has no position or no clock at (a bad-clock marker 999999.999999, a zero
+/// position, a skipped or absent record): the satellite drops out of the run there.
 pub fn report_skipped_sp3(path: &Path, sp3: &obs::sp3::Sp3) {
     if let Some(first) = sp3.skipped.first() {
         eprintln!(
@@ -314,6 +331,48 @@ pub fn report_skipped_sp3(path: &Path, sp3: &obs::sp3::Sp3) {
             sp3.skipped.len()
         );
     }
+    let gaps = sp3_gaps(sp3);
+    if !gaps.is_empty() {
+        eprintln!(
+            "pvt-app: {}: satellites without a position or clock at some epochs (not used \
+             there): {}",
+            path.display(),
+            gaps.join("; ")
+        );
+    }
+}
+
+/// Per satellite of `sp3` with epochs lacking a position or a clock, satellites with the same
+/// gaps together: `G05 G07: 12 of 288 epochs (2023-01-01T10:00:00 to 2023-01-01T10:55:00)`.
+pub fn sp3_gaps(sp3: &obs::sp3::Sp3) -> Vec<String> {
+    let mut groups: Vec<(String, Vec<String>)> = Vec::new();
+    for sat in sp3.satellites() {
+        let Some(points) = sp3.series(sat) else {
+            continue;
+        };
+        let missing: Vec<obs::Epoch> = points
+            .iter()
+            .zip(&sp3.epochs)
+            .filter(|(p, _)| p.pos_m.is_none() || p.clock_s.is_none())
+            .map(|(_, t)| *t)
+            .collect();
+        if let (Some(a), Some(b)) = (missing.first(), missing.last()) {
+            let when = if a == b {
+                a.iso8601()
+            } else {
+                format!("{} to {}", a.iso8601(), b.iso8601())
+            };
+            let gaps = format!("{} of {} epochs ({when})", missing.len(), sp3.epochs.len());
+            match groups.iter_mut().find(|(g, _)| *g == gaps) {
+                Some((_, sats)) => sats.push(sat.to_string()),
+                None => groups.push((gaps, vec![sat.to_string()])),
+            }
+        }
+    }
+    groups
+        .into_iter()
+        .map(|(gaps, sats)| format!("{}: {gaps}", sats.join(" ")))
+        .collect()
 }
 
 /// Loads a calibration table, or the built-in one.

@@ -143,8 +143,10 @@ fn summarize(
     Ok(s)
 }
 
+/// The interval as every command takes it ([`obs::interval::nominal_interval`]): the epochs'
+/// most frequent spacing, else the header's INTERVAL.
 fn interval_s(header: &ObsHeader, s: &Summary) -> Option<f64> {
-    header.interval_s.or(s.spacing_ns.map(|ns| ns as f64 / 1e9))
+    obs::interval::nominal_interval(header.interval_s, s.spacing_ns).interval_s
 }
 
 /// Runs `inspect`.
@@ -273,6 +275,9 @@ fn write_summary(
         "  {} epochs at {interval}, {} gaps between epochs, {} events, {} cycle-slip records",
         s.epochs, s.epoch_gaps, s.events, s.cycle_slip_records
     )?;
+    if let Some(w) = obs::interval::nominal_interval(header.interval_s, s.spacing_ns).warning {
+        writeln!(out, "  warning: {w}")?;
+    }
     writeln!(
         out,
         "  {} satellite records, {} observation values",

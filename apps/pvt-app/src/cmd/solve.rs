@@ -154,6 +154,8 @@ pub fn run_cmd(args: Args) -> anyhow::Result<()> {
         .map(|p| p.display().to_string())
         .collect::<Vec<_>>()
         .join(", ");
+    // Every input is known before the output is opened: it may replace none of them.
+    crate::run::protect_inputs(&run)?;
     let sink = Sink::open(args.out.as_deref())?;
     let outcome = solve_into(&args, &navs, sink, true, &mut |on_row| {
         run_streaming(&run, weighting, true, on_row)
