@@ -416,6 +416,12 @@ fn issue_17_numeric_options_outside_their_range_are_refused() {
             "line {i}: {line}"
         );
     }
+}
+
+#[test]
+fn issue_17_options_of_the_other_commands_outside_their_range_are_refused() {
+    let dir = scratch("ranges-other");
+    let truth = format!("--truth={POS_0759}");
     // calibrate, propagate, simulate and monitor options too.
     for args in [
         vec![
@@ -491,7 +497,7 @@ fn solve_like(command: &str, extra: &[&str]) -> std::process::Output {
 }
 
 #[test]
-fn issue_17_an_output_never_replaces_an_input_or_a_device() {
+fn issue_17_an_output_never_replaces_an_input() {
     let dir = scratch("overwrite");
     let obs = dir.join("copy.05o");
     std::fs::copy(rinex(OBS_0759), &obs).expect("copy");
@@ -538,14 +544,19 @@ fn issue_17_an_output_never_replaces_an_input_or_a_device() {
         before,
         "the input is untouched"
     );
-    // A device node is refused and stays what it was.
-    #[cfg(unix)]
+}
+
+/// A device node is refused and stays what it was.
+#[cfg(unix)]
+#[test]
+fn issue_17_an_output_never_replaces_a_device() {
+    let (obs, nav) = (rinex(OBS_0759), rinex(NAV_0759));
     {
         use std::os::unix::fs::FileTypeExt as _;
         let o = pvt_app(&[
             "solve",
             "--obs",
-            &s(&obs),
+            &obs,
             "--nav",
             &nav,
             "--systems",
@@ -560,8 +571,14 @@ fn issue_17_an_output_never_replaces_an_input_or_a_device() {
             .file_type();
         assert!(kind.is_char_device(), "/dev/null is still a device");
     }
+}
+
+#[test]
+fn issue_17_batch_outputs_cannot_clash_with_the_summary() {
     // A batch input named like the summary writes its own output, and the summary stays the
     // summary.
+    let dir = scratch("named");
+    let nav = rinex(NAV_0759);
     let named = dir.join("in");
     std::fs::create_dir_all(&named).expect("folder");
     std::fs::copy(rinex(OBS_0759), named.join("summary.rnx")).expect("copy");
@@ -591,7 +608,7 @@ fn issue_17_an_output_never_replaces_an_input_or_a_device() {
 }
 
 #[test]
-fn issue_17_arguments_and_usage_errors() {
+fn issue_17_negative_values_of_options() {
     let dir = scratch("args");
     // A negative coordinate as the option's value (space-separated, as users type it), a
     // negative mask.
@@ -605,6 +622,10 @@ fn issue_17_arguments_and_usage_errors() {
         .lines()
         .next()
         .is_some_and(|h| h.contains("err_e_m")));
+}
+
+#[test]
+fn issue_17_usage_errors_keep_clap_details() {
     // A usage error keeps clap's useful part, on one line.
     let o = pvt_app(&["solve", "--obs", "x.rnx"]);
     assert_eq!(o.status.code(), Some(2));
@@ -622,7 +643,10 @@ fn issue_17_arguments_and_usage_errors() {
         err.contains("propagated, elevation, equal"),
         "valid values: {err}"
     );
-    // `pvt-app` alone: the help.
+}
+
+#[test]
+fn issue_17_pvt_app_alone_prints_the_help() {
     let o = pvt_app(&[]);
     assert_eq!(o.status.code(), Some(2));
     let text = format!("{}{}", stderr(&o), String::from_utf8_lossy(&o.stdout));
@@ -630,6 +654,10 @@ fn issue_17_arguments_and_usage_errors() {
         text.contains("Usage:") && text.contains("Commands:") && text.contains("solve"),
         "{text}"
     );
+}
+
+#[test]
+fn issue_17_a_closed_stdout_is_a_quiet_exit_0() {
     // The reader of stdout leaves at once: a quiet exit 0.
     for args in [vec!["inspect", "--json"], vec!["inspect"]] {
         let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_pvt-app"))
