@@ -546,13 +546,32 @@ fn issue_17_an_output_never_replaces_an_input() {
     );
 }
 
-/// A device node is refused and stays what it was.
+/// A FIFO and a device node are refused and stay what they were. Both are made in the test's
+/// own folder: a regression must never be able to replace a system node such as `/dev/null`
+/// (as root, the code before the fix did).
 #[cfg(unix)]
 #[test]
 fn issue_17_an_output_never_replaces_a_device() {
+    use std::os::unix::fs::FileTypeExt as _;
+    let dir = scratch("device");
     let (obs, nav) = (rinex(OBS_0759), rinex(NAV_0759));
-    {
-        use std::os::unix::fs::FileTypeExt as _;
+    let fifo = dir.join("fifo");
+    let made = std::process::Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .expect("mkfifo runs");
+    assert!(made.success(), "mkfifo");
+    let mut nodes = vec![fifo];
+    // A character device like /dev/null (major 1, minor 3), where the test may make one (root).
+    let null = dir.join("null");
+    let made = std::process::Command::new("mknod")
+        .args([s(&null).as_str(), "c", "1", "3"])
+        .stderr(std::process::Stdio::null())
+        .status();
+    if made.is_ok_and(|st| st.success()) {
+        nodes.push(null);
+    }
+    for node in &nodes {
         let o = pvt_app(&[
             "solve",
             "--obs",
@@ -562,14 +581,22 @@ fn issue_17_an_output_never_replaces_a_device() {
             "--systems",
             "G",
             "--out",
-            "/dev/null",
+            &s(node),
         ]);
-        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+        assert_eq!(
+            o.status.code(),
+            Some(2),
+            "{}: {}",
+            node.display(),
+            stderr(&o)
+        );
         assert!(stderr(&o).contains("not a regular file"), "{}", stderr(&o));
-        let kind = std::fs::metadata("/dev/null")
-            .expect("/dev/null")
-            .file_type();
-        assert!(kind.is_char_device(), "/dev/null is still a device");
+        let kind = std::fs::symlink_metadata(node).expect("node").file_type();
+        assert!(
+            kind.is_fifo() || kind.is_char_device(),
+            "{} is still what it was",
+            node.display()
+        );
     }
 }
 
@@ -599,12 +626,12 @@ fn issue_17_batch_outputs_cannot_clash_with_the_summary() {
     let summary = read(&out_dir.join("summary.csv"));
     assert!(summary.starts_with("input,station,"), "{summary}");
     assert_eq!(summary.lines().count(), 3, "{summary}");
-    assert!(read(&out_dir.join("timings.csv")).starts_with("input,seconds"));
     let single = dir.join("single.csv");
     solve_0759(Path::new(&rinex(OBS_0759)), &single);
     for name in ["summary_input.csv", "timings_input.csv"] {
         assert_eq!(read(&out_dir.join(name)), read(&single), "{name}");
     }
+    assert!(read(&out_dir.join("timings.csv")).starts_with("input,seconds"));
 }
 
 #[test]
