@@ -316,6 +316,29 @@ fn issue_17_no_readable_epoch_is_an_error() {
         );
         assert!(!out.exists(), "no output file");
     }
+    // calibrate, monitor and compare too.
+    let out_s = s(&dir.join("table.json"));
+    let truth = format!("--truth={POS_0759}");
+    let compare_out = s(&dir.join("compare"));
+    for extra in [
+        vec!["calibrate", "--out", out_s.as_str()],
+        vec!["monitor", truth.as_str()],
+        vec!["compare", truth.as_str(), "--out", compare_out.as_str()],
+    ] {
+        let (command, rest) = extra.split_first().expect("command");
+        let mut args = vec![*command, "--obs"];
+        let obs = s(&header_only);
+        let nav = rinex(NAV_0759);
+        args.extend([obs.as_str(), "--nav", nav.as_str(), "--systems", "G"]);
+        args.extend(rest);
+        let o = pvt_app(&args);
+        assert_eq!(o.status.code(), Some(2), "{command}: {}", stderr(&o));
+        assert!(
+            stderr(&o).contains("no observation epoch"),
+            "{command}: {}",
+            stderr(&o)
+        );
+    }
     // In a batch the file is a failed row, the others are solved.
     let batch = dir.join("batch");
     let o = pvt_app(&[
