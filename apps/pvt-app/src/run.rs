@@ -40,11 +40,11 @@ pub struct RunArgs {
     /// Use BeiDou geostationary satellites (C01-C05, C59-C63); off by default.
     #[arg(long)]
     pub beidou_geo: bool,
-    /// Hatch filter time constant T (s).
+    /// Hatch filter time constant T (s), within (0, 3600].
     #[arg(long, default_value_t = 100.0)]
     pub smoothing_s: f64,
-    /// Elevation mask (deg).
-    #[arg(long, default_value_t = 10.0)]
+    /// Elevation mask (deg), within [-5, 90).
+    #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
     pub elevation_mask_deg: f64,
     /// Signal choice per constellation, e.g. `G=C1C+C5X`, `E=C1X+C7X` (repeatable, once per
     /// constellation): an iono-free pair of pseudorange codes on two bands, or one code for
@@ -57,26 +57,30 @@ pub struct RunArgs {
     /// ephemerides already transmitted at the epoch).
     #[arg(long, default_value = "transmitted-first", value_parser = ["transmitted-first", "nearest", "transmitted"])]
     pub ephemeris: String,
-    /// Signal-in-space σ per constellation (m), e.g. `G=0.6,E=0.25`.
+    /// Signal-in-space σ per constellation (m, within [0, 100]), e.g. `G=0.6,E=0.25`.
     #[arg(long, value_delimiter = ',')]
     pub sis_sigma: Vec<String>,
-    /// Single-frequency ionosphere residual σ as a share of the Klobuchar delay.
+    /// Single-frequency ionosphere residual σ as a share of the Klobuchar delay, within [0, 2].
     #[arg(long, default_value_t = pvt::engine::DEFAULT_IONO_RESIDUAL_SHARE)]
     pub iono_residual_share: f64,
-    /// Zenith troposphere residual σ after the model (m), mapped with the elevation.
+    /// Zenith troposphere residual σ after the model (m, within [0, 2.5]: the whole zenith
+    /// delay), mapped with the elevation.
     #[arg(long, default_value_t = pvt::engine::DEFAULT_TROPO_ZENITH_SIGMA_M)]
     pub tropo_zenith_sigma_m: f64,
-    /// Horizontal protection-level factor.
+    /// Horizontal protection-level factor K_H, within (0, 20].
     #[arg(long, default_value_t = 6.0)]
     pub k_h: f64,
-    /// Vertical protection-level factor.
+    /// Vertical protection-level factor K_V, within (0, 20].
     #[arg(long, default_value_t = 5.33)]
     pub k_v: f64,
-    /// False-alarm probability of the residual fault test (0 turns detection off).
+    /// False-alarm probability of the residual fault test, within [0, 0.5) (0 turns detection
+    /// off).
     #[arg(long, default_value_t = 1e-5)]
     pub pfa: f64,
-    /// Truth: the marker's ECEF position `X,Y,Z` (m); the header antenna offset is added.
-    #[arg(long, conflicts_with = "truth_csv")]
+    /// Truth: the marker's ECEF position `X,Y,Z` (m, negative values as they are:
+    /// `--truth -1288398.574,...`), within 1 km below and 10 km above the WGS-84 ellipsoid; the
+    /// header antenna offset is added.
+    #[arg(long, conflicts_with = "truth_csv", allow_hyphen_values = true)]
     pub truth: Option<String>,
     /// Truth from a station CSV (station,obs_date,X_m,Y_m,Z_m,...), matched by marker and date.
     #[arg(long)]
@@ -114,6 +118,20 @@ pub const POSITIONED: [Constellation; 5] = [
     Constellation::BeiDou,
     Constellation::Qzss,
 ];
+/// Records every input file of a run (observation and navigation files as expanded, SP3,
+/// calibration table, truth CSV) as one that no output may replace ([`crate::output`]).
+pub fn protect_inputs(args: &RunArgs) -> anyhow::Result<()> {
+    expand_inputs(&args.obs, FileKind::Observation)?;
+    expand_inputs(&args.nav, FileKind::Navigation)?;
+    crate::output::protect(
+        args.sp3
+            .iter()
+            .chain(&args.calibration)
+            .chain(&args.truth_csv)
+            .map(PathBuf::as_path),
+    );
+    Ok(())
+}
 
 /// Parses `G,E` into constellations.
 pub fn parse_systems(list: &[String]) -> anyhow::Result<Vec<Constellation>> {
@@ -372,7 +390,9 @@ pub fn skipped_codes_text(header: &ObsHeader) -> Option<String> {
     ))
 }
 
-/// Says on stderr how many SP3 records the reader skipped, and the first.
+/// Says on stderr how many SP3 records the reader skipped, and the first; then, per satellite,
+/// the epochs it has no position or no clock at (a bad-clock marker 999999.999999, a zero
+/// position, a skipped or absent record): the satellite drops out of the run there.
 pub fn report_skipped_sp3(path: &Path, sp3: &obs::sp3::Sp3) {
     if let Some(first) = sp3.skipped.first() {
         eprintln!(
@@ -381,10 +401,53 @@ pub fn report_skipped_sp3(path: &Path, sp3: &obs::sp3::Sp3) {
             sp3.skipped.len()
         );
     }
+    let gaps = sp3_gaps(sp3);
+    if !gaps.is_empty() {
+        eprintln!(
+            "pvt-app: {}: satellites without a position or clock at some epochs (not used \
+             there): {}",
+            path.display(),
+            gaps.join("; ")
+        );
+    }
+}
+
+/// Per satellite of `sp3` with epochs lacking a position or a clock, satellites with the same
+/// gaps together: `G05 G07: 12 of 288 epochs (2023-01-01T10:00:00 to 2023-01-01T10:55:00)`.
+pub fn sp3_gaps(sp3: &obs::sp3::Sp3) -> Vec<String> {
+    let mut groups: Vec<(String, Vec<String>)> = Vec::new();
+    for sat in sp3.satellites() {
+        let Some(points) = sp3.series(sat) else {
+            continue;
+        };
+        let missing: Vec<obs::Epoch> = points
+            .iter()
+            .zip(&sp3.epochs)
+            .filter(|(p, _)| p.pos_m.is_none() || p.clock_s.is_none())
+            .map(|(_, t)| *t)
+            .collect();
+        if let (Some(a), Some(b)) = (missing.first(), missing.last()) {
+            let when = if a == b {
+                a.iso8601()
+            } else {
+                format!("{} to {}", a.iso8601(), b.iso8601())
+            };
+            let gaps = format!("{} of {} epochs ({when})", missing.len(), sp3.epochs.len());
+            match groups.iter_mut().find(|(g, _)| *g == gaps) {
+                Some((_, sats)) => sats.push(sat.to_string()),
+                None => groups.push((gaps, vec![sat.to_string()])),
+            }
+        }
+    }
+    groups
+        .into_iter()
+        .map(|(gaps, sats)| format!("{}: {gaps}", sats.join(" ")))
+        .collect()
 }
 
 /// Loads a calibration table, or the built-in one.
 pub fn load_table(path: Option<&Path>) -> anyhow::Result<CalibrationTable> {
+    crate::output::protect(path);
     match path {
         None => Ok(CalibrationTable::builtin_default()),
         Some(p) => {
@@ -452,6 +515,97 @@ pub fn parse_signals(
     Ok(out)
 }
 
+/// Largest Hatch time constant accepted (s): an hour (T is 100 s in common use, a few hundred
+/// at most).
+pub const MAX_SMOOTHING_S: f64 = 3600.0;
+/// Largest protection-level or alarm factor K accepted (K = 6.1 is a 10⁻⁹ two-sided normal
+/// tail; 20 leaves room for any integrity requirement).
+pub const MAX_PL_FACTOR: f64 = 20.0;
+/// Largest signal-in-space σ accepted (m): a broadcast orbit/clock 100 m off is a fault, not
+/// a σ.
+pub const MAX_SIS_SIGMA_M: f64 = 100.0;
+/// Largest zenith troposphere residual σ (m): the whole zenith delay is about 2.3 m.
+pub const MAX_TROPO_ZENITH_SIGMA_M: f64 = 2.5;
+/// Largest single-frequency ionosphere residual as a share of the Klobuchar delay.
+pub const MAX_IONO_RESIDUAL_SHARE: f64 = 2.0;
+
+/// The physical range of a numeric option (issue 17: a value outside it is refused, never
+/// turned into inf, NaN or invalid epochs).
+#[derive(Debug, Clone, Copy)]
+pub struct Range {
+    lo: f64,
+    hi: f64,
+    lo_open: bool,
+    hi_open: bool,
+}
+
+impl Range {
+    /// [lo, hi].
+    pub fn closed(lo: f64, hi: f64) -> Range {
+        Range {
+            lo,
+            hi,
+            lo_open: false,
+            hi_open: false,
+        }
+    }
+    /// (lo, hi].
+    pub fn above(lo: f64, hi: f64) -> Range {
+        Range {
+            lo,
+            hi,
+            lo_open: true,
+            hi_open: false,
+        }
+    }
+    /// [lo, hi).
+    pub fn below(lo: f64, hi: f64) -> Range {
+        Range {
+            lo,
+            hi,
+            lo_open: false,
+            hi_open: true,
+        }
+    }
+    fn contains(&self, v: f64) -> bool {
+        let above = if self.lo_open {
+            v > self.lo
+        } else {
+            v >= self.lo
+        };
+        let below = if self.hi_open {
+            v < self.hi
+        } else {
+            v <= self.hi
+        };
+        v.is_finite() && above && below
+    }
+}
+
+impl std::fmt::Display for Range {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let (l, r) = (
+            if self.lo_open { '(' } else { '[' },
+            if self.hi_open { ')' } else { ']' },
+        );
+        write!(f, "{l}{}, {}{r}", self.lo, self.hi)
+    }
+}
+
+/// Refuses `value` of `option` outside `range`: one line naming both.
+pub fn check_range(option: &str, value: f64, range: Range) -> anyhow::Result<()> {
+    if !range.contains(value) {
+        // 1e308 as the user typed it, not as 309 digits.
+        let shown = if value.is_finite() && value != 0.0 && !(1e-4..1e6).contains(&value.abs()) {
+            format!("{value:e}")
+        } else {
+            format!("{value}")
+        };
+        bail!("{option} {shown}: outside its range {range}");
+    }
+    Ok(())
+}
+
 /// Builds the engine configuration from the options.
 pub fn engine_config(
     args: &RunArgs,
@@ -463,39 +617,42 @@ pub fn engine_config(
         let x: f64 = v
             .parse()
             .with_context(|| format!("--sis-sigma: cannot read {v:?} as metres"))?;
-        if !(x.is_finite() && x >= 0.0) {
-            bail!("--sis-sigma: {x} is not a σ (finite, ≥ 0)");
-        }
+        check_range(
+            &format!("--sis-sigma {s}"),
+            x,
+            Range::closed(0.0, MAX_SIS_SIGMA_M),
+        )?;
         sis.set(s, x);
     }
     let systems = parse_systems(&args.systems)?;
     let combination = parse_combination(&args.combination)?;
     let signal_override = parse_signals(&args.signals, &systems, combination)?;
-    for (name, v) in [
-        ("--smoothing-s", args.smoothing_s),
-        ("--k-h", args.k_h),
-        ("--k-v", args.k_v),
+    for (name, v, range) in [
+        (
+            "--smoothing-s",
+            args.smoothing_s,
+            Range::above(0.0, MAX_SMOOTHING_S),
+        ),
+        ("--k-h", args.k_h, Range::above(0.0, MAX_PL_FACTOR)),
+        ("--k-v", args.k_v, Range::above(0.0, MAX_PL_FACTOR)),
+        (
+            "--tropo-zenith-sigma-m",
+            args.tropo_zenith_sigma_m,
+            Range::closed(0.0, MAX_TROPO_ZENITH_SIGMA_M),
+        ),
+        (
+            "--iono-residual-share",
+            args.iono_residual_share,
+            Range::closed(0.0, MAX_IONO_RESIDUAL_SHARE),
+        ),
+        (
+            "--elevation-mask-deg",
+            args.elevation_mask_deg,
+            Range::below(-5.0, 90.0),
+        ),
+        ("--pfa", args.pfa, Range::below(0.0, 0.5)),
     ] {
-        if !(v.is_finite() && v > 0.0) {
-            bail!("{name} must be a positive number, got {v}");
-        }
-    }
-    for (name, v) in [
-        ("--tropo-zenith-sigma-m", args.tropo_zenith_sigma_m),
-        ("--iono-residual-share", args.iono_residual_share),
-    ] {
-        if !(v.is_finite() && v >= 0.0) {
-            bail!("{name} must be a finite number ≥ 0, got {v}");
-        }
-    }
-    if !(args.elevation_mask_deg.is_finite() && (-5.0..90.0).contains(&args.elevation_mask_deg)) {
-        bail!(
-            "--elevation-mask-deg must be within -5..90, got {}",
-            args.elevation_mask_deg
-        );
-    }
-    if !(args.pfa.is_finite() && (0.0..0.5).contains(&args.pfa)) {
-        bail!("--pfa must be within [0, 0.5), got {}", args.pfa);
+        check_range(name, v, range)?;
     }
     let mut config = EngineConfig::new(systems, combination, weighting);
     config.smoothing_s = args.smoothing_s;
@@ -523,7 +680,9 @@ pub fn resolve_truth(
     rows: Option<&[truth::StationRow]>,
 ) -> anyhow::Result<Option<[f64; 3]>> {
     let marker = if let Some(t) = &args.truth {
-        Some(truth::parse_xyz(t).context("--truth")?)
+        let xyz = truth::parse_xyz(t).context("--truth")?;
+        truth::check_near_surface(xyz).context("--truth")?;
+        Some(xyz)
     } else if let (Some(p), Some(rows)) = (&args.truth_csv, rows) {
         // A header without a first epoch is the observation file's problem, a missing row the
         // CSV's.
@@ -542,6 +701,26 @@ pub fn resolve_truth(
         None
     };
     Ok(marker.map(|m| truth::add_antenna_delta(m, header.antenna_delta_hen_m.unwrap_or([0.0; 3]))))
+}
+
+/// What to say when a calibration table was made at another interval than the data's: its
+/// white/Gauss-Markov split holds for its own sampling, and the elevation-only σ is then the
+/// model's at the run's interval ([`pvt::engine::direct_calibration_applies`]).
+pub fn table_interval_note(
+    table: &CalibrationTable,
+    run_interval_s: Option<f64>,
+) -> Option<String> {
+    let (Some(table_s), Some(run_s)) = (table.interval_s(), run_interval_s) else {
+        return None;
+    };
+    if pvt::engine::direct_calibration_applies(table, run_s, table.smoothing_s()) {
+        return None;
+    }
+    Some(format!(
+        "the table was calibrated at {table_s} s, the data are at {run_s} s: its model is used as \
+         it is and the elevation-only σ is the model's at {run_s} s (calibrate at {run_s} s for \
+         a table of this sampling)"
+    ))
 }
 
 /// Epochs decoded ahead of the engine (bounded: memory stays flat in file length; large enough
@@ -581,6 +760,7 @@ impl EpochStream {
     /// jobs decode far ahead while the navigation files are read).
     pub fn open_ahead(path: &Path, in_flight: usize) -> anyhow::Result<EpochStream> {
         use std::sync::atomic::{AtomicUsize, Ordering};
+        crate::output::protect([path]);
         let mut reader = obs::open(path).with_context(|| format!("reading {}", path.display()))?;
         let header = reader.header().clone();
         let (tx, epochs) = std::sync::mpsc::sync_channel(in_flight.max(1));
@@ -622,6 +802,7 @@ impl EpochStream {
 
     /// Opens `path` to be decoded in the caller's thread, epoch by epoch.
     pub fn open_inline(path: &Path) -> anyhow::Result<EpochStream> {
+        crate::output::protect([path]);
         let reader = obs::open(path).with_context(|| format!("reading {}", path.display()))?;
         Ok(EpochStream {
             header: reader.header().clone(),
@@ -696,6 +877,191 @@ impl EpochStream {
     }
 }
 
+/// The observation epochs of a stream in time order, the first ones held back until the
+/// interval is learnt from them ([`obs::interval`]; at most [`obs::interval::LEARN_SPACINGS`]
+/// epochs, so memory stays flat).
+///
+/// An observation epoch that is not after the previous one is dropped and counted (issue 17):
+/// one epoch is held until the next arrives, so that an epoch that jumped ahead (a later
+/// minute typed in) is the one dropped rather than every epoch after it. Event records (flags
+/// 2-5) pass as they come.
+pub struct Epochs {
+    stream: EpochStream,
+    held: Option<ObsEpoch>,
+    previous: Option<obs::Epoch>,
+    failure: Option<anyhow::Error>,
+    ahead: std::collections::VecDeque<anyhow::Result<ObsEpoch>>,
+    /// The first dropped epochs and the epoch each was found next to.
+    dropped: Vec<(obs::Epoch, obs::Epoch)>,
+    dropped_count: usize,
+    observation_epochs: u64,
+    interval: obs::interval::NominalInterval,
+}
+
+/// Dropped epochs named in the note (the rest are counted).
+const DROPPED_SHOWN: usize = 3;
+
+impl Epochs {
+    /// Reads the first epochs of `stream` and learns the interval from them.
+    pub fn new(stream: EpochStream) -> Epochs {
+        let header_s = stream.header().interval_s;
+        let mut e = Epochs {
+            stream,
+            held: None,
+            previous: None,
+            failure: None,
+            ahead: Default::default(),
+            dropped: Vec::new(),
+            dropped_count: 0,
+            observation_epochs: 0,
+            interval: obs::interval::nominal_interval(header_s, None),
+        };
+        let mut learner = obs::interval::IntervalLearner::new();
+        while !learner.is_settled() {
+            let Some(next) = e.ordered() else { break };
+            if let Ok(epoch) = &next {
+                if epoch.flag().is_observation() {
+                    learner.push(epoch.epoch());
+                }
+            }
+            let failed = next.is_err();
+            e.ahead.push_back(next);
+            if failed {
+                break;
+            }
+        }
+        e.interval = obs::interval::nominal_interval(header_s, learner.interval_ns());
+        e
+    }
+
+    /// The observation header.
+    pub fn header(&self) -> &ObsHeader {
+        self.stream.header()
+    }
+
+    /// The interval of the run and, when the header disagrees, the warning.
+    pub fn interval(&self) -> &obs::interval::NominalInterval {
+        &self.interval
+    }
+
+    /// The next epoch in time order, `None` at the end of the file.
+    pub fn next(&mut self) -> Option<anyhow::Result<ObsEpoch>> {
+        let next = match self.ahead.pop_front() {
+            Some(n) => Some(n),
+            None => self.ordered(),
+        };
+        if let Some(Ok(e)) = &next {
+            if e.flag().is_observation() {
+                self.observation_epochs += 1;
+            }
+        }
+        next
+    }
+
+    /// Gives a processed epoch's buffers back to the reader.
+    pub fn give_back(&mut self, epoch: ObsEpoch) {
+        self.stream.give_back(epoch);
+    }
+
+    /// Observation epochs handed out so far.
+    pub fn observation_epochs(&self) -> u64 {
+        self.observation_epochs
+    }
+
+    /// Records the reader reported and skipped (final once `next` has returned `None`).
+    pub fn skipped(&mut self) -> usize {
+        self.stream.skipped()
+    }
+
+    /// What to tell about epochs dropped for their time order (`None` when none was).
+    pub fn disorder_note(&self) -> Option<String> {
+        if self.dropped_count == 0 {
+            return None;
+        }
+        let shown: Vec<String> = self
+            .dropped
+            .iter()
+            .map(|(t, next_to)| format!("{} (next to {})", t.iso8601(), next_to.iso8601()))
+            .collect();
+        let more = self.dropped_count - self.dropped.len();
+        Some(format!(
+            "{} epoch(s) out of time order dropped: {}{}",
+            self.dropped_count,
+            shown.join(", "),
+            if more > 0 {
+                format!(" and {more} more")
+            } else {
+                String::new()
+            }
+        ))
+    }
+
+    fn drop_epoch(&mut self, epoch: ObsEpoch, next_to: obs::Epoch) {
+        self.dropped_count += 1;
+        if self.dropped.len() < DROPPED_SHOWN {
+            self.dropped.push((epoch.epoch(), next_to));
+        }
+        self.stream.give_back(epoch);
+    }
+
+    /// The stream's next epoch, observation epochs in strictly increasing time.
+    fn ordered(&mut self) -> Option<anyhow::Result<ObsEpoch>> {
+        if let Some(e) = self.failure.take() {
+            return Some(Err(e));
+        }
+        loop {
+            let epoch = match self.stream.next() {
+                None => return self.release_held().map(Ok),
+                Some(Err(e)) => {
+                    // What came before the failure first.
+                    return match self.release_held() {
+                        Some(h) => {
+                            self.failure = Some(e);
+                            Some(Ok(h))
+                        }
+                        None => Some(Err(e)),
+                    };
+                }
+                Some(Ok(epoch)) => epoch,
+            };
+            if !epoch.flag().is_observation() {
+                return Some(Ok(epoch));
+            }
+            let t = epoch.epoch();
+            let after_previous = self.previous.map_or(true, |p| t.ns_since(p) > 0);
+            match self.held.take() {
+                None if after_previous => self.held = Some(epoch),
+                None => {
+                    let p = self.previous.unwrap_or(t);
+                    self.drop_epoch(epoch, p);
+                }
+                Some(h) if t.ns_since(h.epoch()) > 0 => {
+                    self.previous = Some(h.epoch());
+                    self.held = Some(epoch);
+                    return Some(Ok(h));
+                }
+                // Not after the held epoch but after the one before: the held epoch is the
+                // one out of place (it jumped ahead).
+                Some(h) if after_previous => {
+                    self.drop_epoch(h, t);
+                    self.held = Some(epoch);
+                }
+                Some(h) => {
+                    let after = h.epoch();
+                    self.held = Some(h);
+                    self.drop_epoch(epoch, after);
+                }
+            }
+        }
+    }
+
+    fn release_held(&mut self) -> Option<ObsEpoch> {
+        let h = self.held.take()?;
+        self.previous = Some(h.epoch());
+        Some(h)
+    }
+}
+
 /// What a run knows besides its rows.
 #[derive(Debug, Clone)]
 pub struct RunMeta {
@@ -707,8 +1073,10 @@ pub struct RunMeta {
     pub signals: Vec<(Constellation, String)>,
     /// Records the reader skipped (final after the run).
     pub skipped: usize,
-    /// Warnings of the run (constellations left out).
+    /// Warnings of the run (constellations left out, the header's interval, epochs dropped).
     pub notes: Vec<String>,
+    /// The epoch interval of the run (s), learnt from the epochs ([`obs::interval`]).
+    pub interval_s: Option<f64>,
 }
 
 /// What every job of a run shares: navigation, calibration table, precise orbits.
@@ -736,6 +1104,7 @@ impl Inputs {
         let table = load_table(args.calibration.as_deref())?;
         let precise = match &args.sp3 {
             Some(p) => {
+                crate::output::protect([p.as_path()]);
                 let r = obs::open_decompressed(p)
                     .with_context(|| format!("reading {}", p.display()))?;
                 let sp3 = obs::sp3::read(r).with_context(|| format!("reading {}", p.display()))?;
@@ -802,7 +1171,7 @@ pub fn run_streaming(
 pub fn run_stream(
     args: &RunArgs,
     obs_path: &Path,
-    mut stream: EpochStream,
+    stream: EpochStream,
     inputs: &Inputs,
     weighting: Weighting,
     progress: Progress<'_>,
@@ -812,6 +1181,12 @@ pub fn run_stream(
     let truth_ecef_m = resolve_truth(args, &header, inputs.truth_rows.as_deref())?;
     let klobuchar = inputs.nav.klobuchar_at(header.time_of_first_obs);
     let mut config = engine_config(args, weighting, klobuchar)?;
+    let mut stream = Epochs::new(stream);
+    let mut notes = Vec::new();
+    if let Some(w) = &stream.interval().warning {
+        notes.push(format!("{}: {w}", obs_path.display()));
+    }
+    config.interval_s = stream.interval().interval_s;
     // A constellation the file has no signals for (a GPS-only station in a batch with the
     // default G,E) is left out with a note, as long as another one remains; signals named
     // with --signals that are not in the file stay an error.
@@ -867,6 +1242,12 @@ pub fn run_stream(
         .map_or("the built-in table".to_string(), |p| {
             p.display().to_string()
         });
+    let config_interval = config.interval_s;
+    if let Some(p) = &args.calibration {
+        if let Some(note) = table_interval_note(&inputs.table, config_interval) {
+            notes.push(format!("{}: {note}", p.display()));
+        }
+    }
     let mut engine = Engine::new(&header, inputs.orbits(), &inputs.table, config)
         .with_context(|| format!("{} with {table_name}", obs_path.display()))?;
     let signals: Vec<(Constellation, String)> = engine
@@ -879,6 +1260,7 @@ pub fn run_stream(
         signals,
         skipped: 0,
         notes,
+        interval_s: config_interval,
     };
     let own_bar = match progress {
         Progress::Own => progress_bar(true, &meta.header),
@@ -912,6 +1294,16 @@ pub fn run_stream(
         b.finish_and_clear();
     }
     meta.skipped = stream.skipped();
+    if stream.observation_epochs() == 0 {
+        bail!(
+            "reading {}: no observation epoch could be read ({} record(s) skipped by the reader)",
+            obs_path.display(),
+            meta.skipped
+        );
+    }
+    if let Some(note) = stream.disorder_note() {
+        meta.notes.push(format!("{}: {note}", obs_path.display()));
+    }
     Ok(meta)
 }
 
@@ -960,6 +1352,7 @@ pub fn expand_inputs(paths: &[PathBuf], kind: FileKind) -> anyhow::Result<Vec<Pa
             out.push(p.clone());
         }
     }
+    crate::output::protect(out.iter().map(PathBuf::as_path));
     Ok(out)
 }
 

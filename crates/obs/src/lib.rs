@@ -40,6 +40,7 @@ pub mod codes;
 pub mod crinex;
 mod error;
 mod header;
+pub mod interval;
 mod io;
 mod lzw;
 pub mod nav;

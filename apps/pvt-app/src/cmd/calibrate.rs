@@ -8,7 +8,6 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
-use obs::ObsEpoch;
 use pvt::cmc::{CmcArc, CmcArcs, CmcConfig, CmcStats};
 use pvt::{OrbitSource, PreciseOrbits};
 use smooth::{Form, Propagator};
@@ -41,17 +40,18 @@ pub struct Args {
     /// Precise orbits (SP3-c/d) for the elevations instead of the broadcast ones.
     #[arg(long)]
     sp3: Option<PathBuf>,
-    /// Elevation bin width (deg).
+    /// Elevation bin width (deg), within (0, 90].
     #[arg(long, default_value_t = 5.0)]
     bin_deg: f64,
-    /// Lowest elevation reported: the lower edge of the first bin (deg). Arcs are still used
+    /// Lowest elevation reported (deg, within [0, 90)): the lower edge of the first bin. Arcs are still used
     /// down to the horizon, below it only as the later ends of sample pairs.
     #[arg(long, default_value_t = 5.0)]
     elevation_mask_deg: f64,
-    /// Noise floor σ_NF (m): chosen, not estimated (arc-mean removal hides it).
+    /// Noise floor σ_NF (m, within [0, 10]): chosen, not estimated (arc-mean removal hides it).
     #[arg(long, default_value_t = 0.02)]
     noise_floor_m: f64,
-    /// Hatch time constant T (s) of the direct calibration `sigma_smoothed_m` and of `--check`.
+    /// Hatch time constant T (s, within (0, 3600]) of the direct calibration `sigma_smoothed_m`
+    /// and of `--check`.
     #[arg(long, default_value_t = 100.0)]
     smoothing_s: f64,
     /// Constellations, by RINEX letter.
@@ -60,10 +60,12 @@ pub struct Args {
     /// Code/phase combination.
     #[arg(long, default_value = "iono-free", value_parser = ["iono-free", "divergence-free", "single"])]
     combination: String,
-    /// Arcs shorter than this (s) are dropped: their mean, which is removed, is too uncertain.
+    /// Arcs shorter than this (s, within [0, 86400]) are dropped: their mean, which is removed,
+    /// is too uncertain.
     #[arg(long, default_value_t = 900.0)]
     min_arc_s: f64,
-    /// Largest lag of the de-correlation (s); lags are 1, 2, 4, ... × the epoch interval.
+    /// Largest lag of the de-correlation (s, within (0, 86400]); lags are 1, 2, 4, ... × the
+    /// epoch interval.
     #[arg(long, default_value_t = 2000.0)]
     max_lag_s: f64,
     /// The calibration table to write (JSON, docs/calibration-table.md); written atomically.
@@ -124,6 +126,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let store = Navigation::load(&expand_inputs(&args.nav, FileKind::Navigation)?, &systems)?.store;
     let precise = match &args.sp3 {
         Some(p) => {
+            crate::output::protect([p.as_path()]);
             let r =
                 obs::open_decompressed(p).with_context(|| format!("reading {}", p.display()))?;
             let sp3 = obs::sp3::read(r).with_context(|| format!("reading {}", p.display()))?;
@@ -399,34 +402,47 @@ fn summary_table(
 }
 
 fn validate(args: &Args) -> anyhow::Result<()> {
-    for (name, v) in [
-        ("--bin-deg", args.bin_deg),
-        ("--smoothing-s", args.smoothing_s),
-        ("--max-lag-s", args.max_lag_s),
+    use crate::run::{check_range, Range, MAX_SMOOTHING_S};
+    for (name, v, range) in [
+        ("--bin-deg", args.bin_deg, Range::above(0.0, 90.0)),
+        (
+            "--smoothing-s",
+            args.smoothing_s,
+            Range::above(0.0, MAX_SMOOTHING_S),
+        ),
+        (
+            "--max-lag-s",
+            args.max_lag_s,
+            Range::above(0.0, SECONDS_PER_DAY),
+        ),
+        (
+            "--noise-floor-m",
+            args.noise_floor_m,
+            Range::closed(0.0, MAX_NOISE_FLOOR_M),
+        ),
+        (
+            "--min-arc-s",
+            args.min_arc_s,
+            Range::closed(0.0, SECONDS_PER_DAY),
+        ),
+        (
+            "--elevation-mask-deg",
+            args.elevation_mask_deg,
+            Range::below(0.0, 90.0),
+        ),
     ] {
-        if !(v.is_finite() && v > 0.0) {
-            bail!("{name} must be a positive number, got {v}");
-        }
-    }
-    for (name, v) in [
-        ("--noise-floor-m", args.noise_floor_m),
-        ("--min-arc-s", args.min_arc_s),
-    ] {
-        if !(v.is_finite() && v >= 0.0) {
-            bail!("{name} must be a number ≥ 0, got {v}");
-        }
-    }
-    if !(args.elevation_mask_deg.is_finite() && (0.0..90.0).contains(&args.elevation_mask_deg)) {
-        bail!(
-            "--elevation-mask-deg must be within [0, 90), got {}",
-            args.elevation_mask_deg
-        );
+        check_range(name, v, range)?;
     }
     if args.check_epochs == 0 {
         bail!("--check-epochs must be at least 1");
     }
     Ok(())
 }
+
+/// A day (s): the longest arc or lag of a calibration.
+const SECONDS_PER_DAY: f64 = 86_400.0;
+/// Largest noise floor accepted (m): a code bias of 10 m is a fault, not a floor.
+const MAX_NOISE_FLOOR_M: f64 = 10.0;
 
 /// The arcs of one observation file.
 struct FileArcs {
@@ -445,8 +461,9 @@ fn read_arcs(
     combination: Combination,
 ) -> anyhow::Result<FileArcs> {
     let name = path.display();
-    let mut reader = obs::open(path).with_context(|| format!("reading {name}"))?;
-    let header = reader.header().clone();
+    // The epochs in time order, the interval learnt from the first ones (obs::interval).
+    let mut epochs = crate::run::Epochs::new(crate::run::EpochStream::open_inline(path)?);
+    let header = epochs.header().clone();
     if let Some(note) = crate::run::skipped_codes_note(path, &header) {
         eprintln!("pvt-app: {note}");
     }
@@ -465,21 +482,23 @@ fn read_arcs(
                 .join(", ")
         );
     }
-    let config = CmcConfig::new(present, combination);
+    let mut config = CmcConfig::new(present, combination);
+    config.interval_s = epochs.interval().interval_s;
     let mut builder =
         CmcArcs::new(&header, orbits, None, config).with_context(|| format!("{name}"))?;
     let plans: Vec<String> = builder
         .plans()
         .map(|p| format!("{} {}", p.system.letter(), p.label))
         .collect();
-    let mut epoch = ObsEpoch::default();
-    while reader
-        .next_epoch(&mut epoch)
-        .with_context(|| format!("reading {name}"))?
-    {
+    while let Some(epoch) = epochs.next() {
+        let epoch = epoch?;
         builder.push(&epoch);
+        epochs.give_back(epoch);
     }
-    let skipped = reader.skipped().len();
+    let skipped = epochs.skipped();
+    if epochs.observation_epochs() == 0 {
+        bail!("reading {name}: no observation epoch could be read ({skipped} record(s) skipped by the reader)");
+    }
     let out = builder.finish();
     if out.station_ecef_m.is_none() {
         bail!(
@@ -487,12 +506,9 @@ fn read_arcs(
              POSITION XYZ and no epoch gave a raw-code solution (check --nav covers the day)"
         );
     }
-    let interval_s = match header.interval_s.filter(|v| v.is_finite() && *v > 0.0) {
-        Some(dt) => dt,
-        None => data_interval_s(&out.arcs).with_context(|| {
-            format!("{name}: no INTERVAL in the header and too few samples to measure it")
-        })?,
-    };
+    let interval_s = epochs.interval().interval_s.with_context(|| {
+        format!("{name}: no INTERVAL in the header and a single epoch to measure it from")
+    })?;
     if out.stats.samples == 0 {
         bail!(
             "{name}: no code-minus-carrier sample ({} epochs; {} records without the codes, \
@@ -510,6 +526,14 @@ fn read_arcs(
         out.arcs.len(),
         skipped,
     );
+    for note in epochs
+        .interval()
+        .warning
+        .iter()
+        .chain(&epochs.disorder_note())
+    {
+        let _ = writeln!(summary, "  warning: {note}");
+    }
     for sys in absent {
         let _ = writeln!(
             summary,
@@ -525,20 +549,6 @@ fn read_arcs(
         samples: out.stats.samples,
         header,
     })
-}
-
-/// The most frequent spacing between consecutive samples (s).
-fn data_interval_s(arcs: &[CmcArc]) -> Option<f64> {
-    let mut counts: BTreeMap<i64, u64> = BTreeMap::new();
-    for a in arcs {
-        for w in a.samples.windows(2) {
-            *counts.entry(w[1].t_ns - w[0].t_ns).or_default() += 1;
-        }
-    }
-    counts
-        .into_iter()
-        .max_by_key(|&(dt, n)| (n, -dt))
-        .map(|(dt, _)| dt as f64 * 1e-9)
 }
 
 fn file_summary(

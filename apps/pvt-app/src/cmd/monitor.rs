@@ -33,7 +33,7 @@ use crate::spill::{Packer, Spill, SpillReader, Unpacker};
 pub struct Args {
     #[command(flatten)]
     run: RunArgs,
-    /// Alarm threshold K: a line of sight alarms when |residual| > K·σ.
+    /// Alarm threshold K, within (0, 20]: a line of sight alarms when |residual| > K·σ.
     #[arg(long, default_value_t = 5.33)]
     k_alarm: f64,
     /// Output folder for residuals.csv and summary.json (nothing is written without it).
@@ -1255,9 +1255,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if args.run.truth.is_none() && args.run.truth_csv.is_none() {
         bail!("monitor needs the station position: give --truth X,Y,Z or --truth-csv FILE");
     }
-    if !(args.k_alarm.is_finite() && args.k_alarm > 0.0) {
-        bail!("--k-alarm must be a positive number, got {}", args.k_alarm);
-    }
+    crate::run::check_range(
+        "--k-alarm",
+        args.k_alarm,
+        crate::run::Range::above(0.0, crate::run::MAX_PL_FACTOR),
+    )?;
     for dir in [&args.out, &args.plots].into_iter().flatten() {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
@@ -1301,7 +1303,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let Some(truth) = meta.truth_ecef_m else {
         bail!("monitor needs the station position: give --truth X,Y,Z or --truth-csv FILE");
     };
-    let dt_s = nominal_interval_s(meta.header.interval_s, &epoch_times_gpst_ns);
+    let dt_s = nominal_interval_s(&meta);
     for (sys, label) in &meta.signals {
         eprintln!("pvt-app: {sys}: {} {label}", args.run.combination);
     }
@@ -1384,19 +1386,10 @@ fn monitor_settings(args: &Args, meta: &RunMeta) -> anyhow::Result<(Settings, [f
     Ok((settings, truth))
 }
 
-/// The header interval, else the median spacing of the epochs (GPST ns, in file order), else
-/// 1 s.
-fn nominal_interval_s(header_interval_s: Option<f64>, epochs_gpst_ns: &[i64]) -> f64 {
-    if let Some(dt) = header_interval_s.filter(|v| v.is_finite() && *v > 0.0) {
-        return dt;
-    }
-    let mut d: Vec<f64> = epochs_gpst_ns
-        .windows(2)
-        .map(|w| (w[1] - w[0]) as f64 / obs::time::NS_PER_S as f64)
-        .filter(|v| *v > 0.0)
-        .collect();
-    d.sort_by(f64::total_cmp);
-    d.get(d.len() / 2).copied().unwrap_or(1.0)
+/// The run's interval, learnt from the epochs ([`obs::interval`]); a file of one epoch has no
+/// spacing, and any value does.
+fn nominal_interval_s(meta: &RunMeta) -> f64 {
+    meta.interval_s.unwrap_or(1.0)
 }
 
 /// Normalised residual against time (five satellites a chart), histogram against the
