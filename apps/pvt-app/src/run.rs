@@ -1304,6 +1304,22 @@ pub fn run_stream(
     if let Some(note) = stream.disorder_note() {
         meta.notes.push(format!("{}: {note}", obs_path.display()));
     }
+    // Satellites whose values the constellation's signals do not have took another pair.
+    let usage = engine.plan_use();
+    for (sys, label) in &meta.signals {
+        let others: Vec<String> = usage
+            .iter()
+            .filter(|(s, l, _)| s == sys && l != label)
+            .map(|(_, l, n)| format!("{l} for {n} satellite(s)"))
+            .collect();
+        if !others.is_empty() {
+            meta.notes.push(format!(
+                "{}: {sys}: {} where {label} has no values",
+                obs_path.display(),
+                others.join(", ")
+            ));
+        }
+    }
     Ok(meta)
 }
 

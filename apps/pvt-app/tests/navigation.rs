@@ -461,3 +461,35 @@ fn issue_16_reasons_name_the_file_and_the_cause() {
     assert_eq!(o.status.code(), Some(2), "{stderr}");
     assert!(stderr.contains("flagged unhealthy"), "{stderr}");
 }
+
+#[test]
+fn issue_16_signals_follow_the_values_not_only_the_header() {
+    // CUT0 2015 (BNC): the header lists GPS C1W, the records leave it empty for every
+    // satellite. Before: C1W+C2W chosen from the header, no epoch solved. Now each satellite
+    // takes the first pair with values (C1C+C2W), and the run says so.
+    let dir = scratch("cut0");
+    let stations = data().join("stations");
+    let obs = stations.join("CUT0194M.15O").display().to_string();
+    let nav = stations.join("BRDC194M.15P").display().to_string();
+    let out = dir.join("cut0.csv").display().to_string();
+    let truth = truth_csv();
+    let o = pvt_app(&[
+        "solve",
+        "--obs",
+        &obs,
+        "--nav",
+        &nav,
+        "--truth-csv",
+        &truth,
+        "--out",
+        &out,
+    ]);
+    let stderr = String::from_utf8_lossy(&o.stderr).to_string();
+    assert!(o.status.success(), "{stderr}");
+    assert!(stderr.contains("C1C+C2W for"), "{stderr}");
+    let (h95, v95, mh, mv, solved, epochs) = figures(&stderr);
+    assert!(solved + 1 >= epochs, "{solved} of {epochs}");
+    assert_eq!((mh, mv), (0, 0));
+    // RTKLIB EX 2.5.1 G+E on the same file (shared/data/README.md): 3.17 / 5.61 m.
+    assert!(h95 <= 3.17 && v95 <= 5.61, "H95/V95 {h95}/{v95}");
+}

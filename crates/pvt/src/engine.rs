@@ -386,7 +386,13 @@ pub fn plan_signals(
     if pairs.is_empty() {
         return None;
     }
-    let has = |c: &str| ObsCode::parse(c).and_then(|c| header.code_index(system, c));
+    // A code counts when RINEX defines it for the constellation (QZSS has no C1W, whatever a
+    // header lists) and the header has it.
+    let has = |c: &str| {
+        ObsCode::parse(c)
+            .filter(|c| obs::codes::is_valid(system, *c))
+            .and_then(|c| header.code_index(system, c))
+    };
     let first_of = |list: &[&'static str]| -> Option<(String, usize)> {
         list.iter().find_map(|c| has(c).map(|i| (c.to_string(), i)))
     };
@@ -478,6 +484,73 @@ pub fn plan_signals(
     })
 }
 
+/// Plan `index` of `primary`'s constellation (0: `primary` itself, i: fallback i - 1).
+fn plan_at<'p>(
+    fallbacks: &'p BTreeMap<Constellation, Vec<SignalPlan>>,
+    primary: &'p SignalPlan,
+    index: usize,
+) -> &'p SignalPlan {
+    match index {
+        0 => primary,
+        i => fallbacks
+            .get(&primary.system)
+            .and_then(|f| f.get(i - 1))
+            .unwrap_or(primary),
+    }
+}
+
+/// The plans a satellite may fall back to when the default plan's codes have no values for it
+/// (a header listing C1W that the receiver left empty, as BNC writes for CUT0 2015): the other
+/// combinations of the header's codes on the default plan's own bands, in preference order (the
+/// same rules: C1W only with C2W). Each satellite keeps the first plan that has values at its
+/// first epoch.
+pub fn fallback_plans(
+    header: &ObsHeader,
+    system: Constellation,
+    combination: Combination,
+) -> Vec<SignalPlan> {
+    let Some(primary) = plan_signals(header, system, combination, None) else {
+        return Vec::new();
+    };
+    let has = |c: &str| {
+        ObsCode::parse(c)
+            .filter(|c| obs::codes::is_valid(system, *c))
+            .and_then(|c| header.code_index(system, c))
+            .is_some()
+    };
+    let mut specs: Vec<String> = Vec::new();
+    for &(b1, b2) in default_pairs(system) {
+        for c1 in code_preference(b1).iter().filter(|c| has(c)) {
+            match combination {
+                Combination::IonoFree => {
+                    for c2 in code_preference(b2).iter().filter(|c| has(c)) {
+                        if *c1 == "C1W" && *c2 != "C2W" {
+                            continue;
+                        }
+                        specs.push(format!("{c1}+{c2}"));
+                    }
+                }
+                _ => specs.push(c1.to_string()),
+            }
+        }
+    }
+    let mut out: Vec<SignalPlan> = Vec::new();
+    for spec in specs {
+        if spec == primary.label || out.iter().any(|p| p.label == spec) {
+            continue;
+        }
+        // Only plans on the primary's bands: the same clock reference and group-delay terms,
+        // another code on a band (C1C for an empty C1W). A fallback to other bands (E5b for
+        // E5a) would mix clock models and health bits within a constellation.
+        if let Some(p) = plan_signals(header, system, combination, Some(&spec))
+            .filter(|p| p.signals == primary.signals)
+        {
+            out.push(p);
+        }
+    }
+    out
+}
+
 /// Why an epoch has no solution.
 #[derive(Debug, Clone, PartialEq)]
 pub enum EpochStatus {
@@ -560,6 +633,8 @@ pub struct EpochResult {
 
 struct LosState {
     filter: LineOfSight,
+    /// 0: the constellation's plan; i > 0: its fallback plan i - 1 ([`fallback_plans`]).
+    plan_index: usize,
 }
 
 /// Relative tolerance within which a run's interval and time constant are those of a table.
@@ -593,6 +668,8 @@ pub struct Engine<'a> {
     direct_from_model: Option<(f64, f64)>,
     /// GLONASS slot → frequency channel, from the observation header.
     glonass_slots: BTreeMap<u8, i8>,
+    /// Per constellation, the plans a satellite falls back to (none with `--signals`).
+    fallbacks: BTreeMap<Constellation, Vec<SignalPlan>>,
 }
 
 /// Why an engine cannot be built.
@@ -636,6 +713,7 @@ impl<'a> Engine<'a> {
         }
         let mut plans = BTreeMap::new();
         let mut models = BTreeMap::new();
+        let mut fallbacks = BTreeMap::new();
         for &system in &config.systems {
             let wanted = config.signal_override.get(&system).map(String::as_str);
             // Single frequency smooths with the divergence-free phase where a second frequency's
@@ -661,6 +739,9 @@ impl<'a> Engine<'a> {
                     combination: config.combination.as_str(),
                 })?;
             models.insert(system, (model.error_model().clone(), model.clone()));
+            if wanted.is_none() {
+                fallbacks.insert(system, fallback_plans(header, system, plan.combination));
+            }
             plans.insert(system, plan);
         }
         let nominal_dt_s = config
@@ -682,6 +763,7 @@ impl<'a> Engine<'a> {
             prior_ecef_m,
             nominal_dt_s,
             glonass_slots: header.glonass_slots.iter().copied().collect(),
+            fallbacks,
             direct_from_model,
         })
     }
@@ -717,9 +799,16 @@ impl<'a> Engine<'a> {
         });
         let tow_s = t.gps_week_tow_s().1;
         for so in epoch.iter() {
-            let Some(plan) = self.plans.get(&so.sat.system) else {
+            let Some(primary) = self.plans.get(&so.sat.system) else {
                 continue;
             };
+            // A satellite keeps the plan it started with; a new one takes the first plan whose
+            // codes have values for it.
+            let plan_index = match self.los.get(&so.sat) {
+                Some(l) => l.plan_index,
+                None => self.first_plan_with_values(primary, so.obs),
+            };
+            let plan = plan_at(&self.fallbacks, primary, plan_index);
             if !self.config.beidou_geo
                 && so.sat.system == Constellation::BeiDou
                 && obs::nav::is_beidou_geo(so.sat.prn)
@@ -784,7 +873,9 @@ impl<'a> Engine<'a> {
                     let Ok(filter) = LineOfSight::new(cfg) else {
                         continue;
                     };
-                    self.los.entry(so.sat).or_insert(LosState { filter })
+                    self.los
+                        .entry(so.sat)
+                        .or_insert(LosState { filter, plan_index })
                 }
             };
             let Ok(s) = los.filter.update(t_ns, &ob, el, model) else {
@@ -931,6 +1022,37 @@ impl<'a> Engine<'a> {
         self.store.state_at_transmit(sat, t, code_m, sel)
     }
 
+    /// The index of the first plan of the satellite's constellation (0: `primary`, i: fallback
+    /// i - 1) whose codes have values in `obs`; 0 when none has.
+    fn first_plan_with_values(&self, primary: &SignalPlan, obs: &[obs::Obs]) -> usize {
+        if extract(primary, obs).is_some() {
+            return 0;
+        }
+        self.fallbacks
+            .get(&primary.system)
+            .and_then(|f| f.iter().position(|p| extract(p, obs).is_some()))
+            .map_or(0, |i| i + 1)
+    }
+
+    /// The signals in use per constellation, with the number of satellites on each (the
+    /// constellation's plan and any fallback a satellite took), in plan order.
+    pub fn plan_use(&self) -> Vec<(Constellation, String, usize)> {
+        let mut out: Vec<(Constellation, String, usize)> = Vec::new();
+        for (sat, l) in &self.los {
+            let Some(primary) = self.plans.get(&sat.system) else {
+                continue;
+            };
+            let label = plan_at(&self.fallbacks, primary, l.plan_index)
+                .label
+                .clone();
+            match out.iter_mut().find(|e| e.0 == sat.system && e.1 == label) {
+                Some(e) => e.2 += 1,
+                None => out.push((sat.system, label, 1)),
+            }
+        }
+        out
+    }
+
     /// The FDMA frequency channel of a GLONASS satellite: the observation header's
     /// `GLONASS SLOT / FRQ #`, else its navigation records.
     fn glonass_channel(&self, sat: Sat) -> Option<i8> {
@@ -945,9 +1067,14 @@ impl<'a> Engine<'a> {
         let t = epoch.epoch();
         let mut lines = Vec::new();
         for so in epoch.iter() {
-            let Some(plan) = self.plans.get(&so.sat.system) else {
+            let Some(primary) = self.plans.get(&so.sat.system) else {
                 continue;
             };
+            let plan = plan_at(
+                &self.fallbacks,
+                primary,
+                self.first_plan_with_values(primary, so.obs),
+            );
             let channel_plan;
             let plan = if so.sat.system == Constellation::Glonass {
                 let Some(k) = self.glonass_channel(so.sat) else {
