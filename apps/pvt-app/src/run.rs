@@ -1196,7 +1196,7 @@ pub fn run_stream(
             wanted.is_some()
                 || pvt::engine::plan_signals(&header, sys, config.combination, None).is_some()
         });
-    let mut notes: Vec<String> = skipped_codes_note(obs_path, &header).into_iter().collect();
+    notes.extend(skipped_codes_note(obs_path, &header));
     if !present.is_empty() && !absent.is_empty() {
         for sys in &absent {
             notes.push(format!(

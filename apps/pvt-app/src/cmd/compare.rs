@@ -3,6 +3,7 @@
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
+use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
@@ -48,10 +49,10 @@ pub struct ModeReport {
     pub h95_m: Option<f64>,
     /// 95th percentile vertical error (m).
     pub v95_m: Option<f64>,
-    /// Mean HPL over solved epochs (m).
-    pub hpl_mean_m: f64,
-    /// Mean VPL over solved epochs (m).
-    pub vpl_mean_m: f64,
+    /// Mean HPL over solved epochs (m); `None` (n/a) without a solved epoch.
+    pub hpl_mean_m: Option<f64>,
+    /// Mean VPL over solved epochs (m); `None` (n/a) without a solved epoch.
+    pub vpl_mean_m: Option<f64>,
     /// Share of all epochs with HPL < HAL and VPL < VAL.
     pub availability: f64,
     /// The same at VAL = 35 m.
@@ -60,8 +61,8 @@ pub struct ModeReport {
     pub misleading_h: Option<usize>,
     /// Epochs with vertical error > VPL.
     pub misleading_v: Option<usize>,
-    /// Mean lines of sight used per solved epoch.
-    pub sats_mean: f64,
+    /// Mean lines of sight used per solved epoch; `None` (n/a) without a solved epoch.
+    pub sats_mean: Option<f64>,
     /// Availability for VAL = 5, 6, ..., 50 m at the HAL given: `[[val_m, availability], ...]`.
     pub availability_curve: Vec<(f64, f64)>,
 }
@@ -122,12 +123,9 @@ fn availability(out: &ModeRun, hal: f64, val: f64) -> f64 {
 /// The figures of one run.
 pub fn mode_report(out: &ModeRun, hal: f64, val: f64) -> ModeReport {
     let solved: Vec<Fix> = out.epochs.iter().filter_map(|r| r.fix).collect();
+    // No solved epoch: n/a, not 0 (issue 17).
     let mean = |f: fn(&Fix) -> f64| {
-        if solved.is_empty() {
-            0.0
-        } else {
-            solved.iter().map(f).sum::<f64>() / solved.len() as f64
-        }
+        (!solved.is_empty()).then(|| solved.iter().map(f).sum::<f64>() / solved.len() as f64)
     };
     let with_truth: Vec<((f64, f64), Fix)> = out
         .epochs
@@ -475,13 +473,20 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         &outputs[0].1,
     );
     write_atomically(&args.out.join("report.md"), md.as_bytes())?;
-    print!("{}", table(&reports, hal, val));
-    println!("report: {}", args.out.join("report.md").display());
+    // A closed stdout (`compare ... | head`) ends quietly (main maps the broken pipe to exit 0).
+    let mut stdout = std::io::stdout().lock();
+    write!(stdout, "{}", table(&reports, hal, val))?;
+    writeln!(stdout, "report: {}", args.out.join("report.md").display())?;
     Ok(())
 }
 
 fn fmt_opt(v: Option<f64>) -> String {
-    v.map_or("-".into(), |x| format!("{x:.3}"))
+    v.map_or("n/a".into(), |x| format!("{x:.3}"))
+}
+
+/// A statistic to 2 decimals, `n/a` when there is none.
+fn fmt_opt2(v: Option<f64>) -> String {
+    v.map_or("n/a".into(), |x| format!("{x:.2}"))
 }
 
 /// The comparison table (Markdown, also printed).
@@ -500,16 +505,16 @@ pub fn table(reports: &BTreeMap<&str, ModeReport>, hal: f64, val: f64) -> String
         };
         let _ = writeln!(
             s,
-            "| {name} | {} | {} | {:.2} | {} | {} | {} | {} | {:.2} | {:.2} | {:.4} | {:.4} | {mis} |",
+            "| {name} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.4} | {:.4} | {mis} |",
             r.epochs,
             r.solved,
-            r.sats_mean,
+            fmt_opt2(r.sats_mean),
             fmt_opt(r.h_rms_m),
             fmt_opt(r.v_rms_m),
             fmt_opt(r.h95_m),
             fmt_opt(r.v95_m),
-            r.hpl_mean_m,
-            r.vpl_mean_m,
+            fmt_opt2(r.hpl_mean_m),
+            fmt_opt2(r.vpl_mean_m),
             r.availability,
             r.availability_val35
         );
@@ -544,11 +549,11 @@ fn report_md(
         s,
         "**What differs and why.** The propagated model weights every line of sight from its first \
          epoch with the σ its own filter history earns (age since reset, elevation, gaps, the \
-         Gauss-Markov multipath memory), so it uses {:.2} lines of sight per epoch against {:.2} for \
+         Gauss-Markov multipath memory), so it uses {} lines of sight per epoch against {} for \
          the elevation-only model, which must wait 3T = {:.0} s after every reset until the filter \
          has converged and then assumes the converged σ of its elevation. {} {}",
-        p.sats_mean,
-        e.sats_mean,
+        fmt_opt2(p.sats_mean),
+        fmt_opt2(e.sats_mean),
         3.0 * args.run.smoothing_s,
         if p.solved > e.solved {
             format!("It also solves {} epochs the elevation model cannot (its filters had not converged yet).", p.solved - e.solved)
@@ -635,17 +640,15 @@ fn worse_note(p: &ModeReport, e: &ModeReport) -> String {
             worse.push(format!("V95 ({a:.3} m against {b:.3} m)"));
         }
     }
-    if p.hpl_mean_m > e.hpl_mean_m {
-        worse.push(format!(
-            "mean HPL ({:.2} m against {:.2} m)",
-            p.hpl_mean_m, e.hpl_mean_m
-        ));
+    if let (Some(a), Some(b)) = (p.hpl_mean_m, e.hpl_mean_m) {
+        if a > b {
+            worse.push(format!("mean HPL ({a:.2} m against {b:.2} m)"));
+        }
     }
-    if p.vpl_mean_m > e.vpl_mean_m {
-        worse.push(format!(
-            "mean VPL ({:.2} m against {:.2} m)",
-            p.vpl_mean_m, e.vpl_mean_m
-        ));
+    if let (Some(a), Some(b)) = (p.vpl_mean_m, e.vpl_mean_m) {
+        if a > b {
+            worse.push(format!("mean VPL ({a:.2} m against {b:.2} m)"));
+        }
     }
     if worse.is_empty() {
         "Propagated weighting is no worse on any figure of the table.".into()

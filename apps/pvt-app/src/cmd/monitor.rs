@@ -1353,7 +1353,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(dir) = &args.plots {
         plots(dir, &mut spilled, models, dt_s, args.k_alarm)?;
     }
-    print!("{}", table(&summary, args.k_alarm));
+    // A closed stdout (`monitor ... | head`) ends quietly (main maps the broken pipe to exit 0).
+    write!(std::io::stdout().lock(), "{}", table(&summary, args.k_alarm))?;
     Ok(())
 }
 
