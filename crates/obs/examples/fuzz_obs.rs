@@ -248,7 +248,7 @@ fn main() {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let start = Instant::now();
     let limit = Duration::from_secs(seconds);
-    let (mut execs, mut panics, mut records) = (0u64, 0u64, 0u64);
+    let (mut execs, mut panics, mut records, mut compressed) = (0u64, 0u64, 0u64, 0u64);
     let mut slowest = Duration::ZERO;
     let mut next_report = Duration::from_secs(60);
     while start.elapsed() < limit {
@@ -260,6 +260,7 @@ fn main() {
         // One input in eight is then compressed (and maybe damaged): issue 16's readers.
         let mut intact = None;
         if rng.gen_bool(0.125) {
+            compressed += 1;
             let w = wrap::wrap(&mut rng, &input);
             intact = w.intact;
             input = w.bytes;
@@ -294,7 +295,7 @@ fn main() {
         }
         if start.elapsed() >= next_report {
             println!(
-                "{:>6.0} s: {execs} execs, {panics} panics, {records} records read, slowest {:.1} ms",
+                "{:>6.0} s: {execs} execs ({compressed} wrapped), {panics} panics, {records} records read, slowest {:.1} ms",
                 start.elapsed().as_secs_f64(),
                 slowest.as_secs_f64() * 1e3
             );
@@ -302,7 +303,7 @@ fn main() {
         }
     }
     println!(
-        "done: seed {seed}, {:.0} s, {execs} execs, {panics} panics, {records} records read, slowest input {:.1} ms",
+        "done: seed {seed}, {:.0} s, {execs} execs ({compressed} wrapped in a compression), {panics} panics, {records} records read, slowest input {:.1} ms",
         start.elapsed().as_secs_f64(),
         slowest.as_secs_f64() * 1e3
     );

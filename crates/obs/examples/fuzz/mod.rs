@@ -271,7 +271,7 @@ pub fn main(target: Target) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let start = Instant::now();
     let limit = Duration::from_secs(seconds);
-    let (mut execs, mut panics, mut records) = (0u64, 0u64, 0u64);
+    let (mut execs, mut panics, mut records, mut compressed) = (0u64, 0u64, 0u64, 0u64);
     let mut slowest = Duration::ZERO;
     let mut next_report = Duration::from_secs(60);
     while start.elapsed() < limit {
@@ -320,6 +320,7 @@ pub fn main(target: Target) {
             let _ = std::fs::write(findings.join(format!("slowest-{seed}.bin")), &input);
         }
         execs += 1;
+        compressed += u64::from(wrapped);
         match outcome {
             Ok(n) => records += n as u64,
             Err(_) => {
@@ -336,7 +337,7 @@ pub fn main(target: Target) {
         }
         if start.elapsed() >= next_report {
             println!(
-                "{:>6.0} s: {execs} execs, {panics} panics, {records} {noun} read, slowest {:.1} ms",
+                "{:>6.0} s: {execs} execs ({compressed} wrapped), {panics} panics, {records} {noun} read, slowest {:.1} ms",
                 start.elapsed().as_secs_f64(),
                 slowest.as_secs_f64() * 1e3
             );
@@ -344,7 +345,7 @@ pub fn main(target: Target) {
         }
     }
     println!(
-        "done: seed {seed}, {:.0} s, {execs} execs, {panics} panics, {records} {noun} read, slowest input {:.1} ms",
+        "done: seed {seed}, {:.0} s, {execs} execs ({compressed} wrapped in a compression), {panics} panics, {records} {noun} read, slowest input {:.1} ms",
         start.elapsed().as_secs_f64(),
         slowest.as_secs_f64() * 1e3
     );
