@@ -370,7 +370,7 @@ fn default_pairs(system: Constellation) -> &'static [(Band, Band)] {
 
 /// Chooses the signals of `system` from the header's codes (docs/solve.md, "Signals").
 ///
-/// Iono-free: the first default pair (see [`default_pairs`]) whose two bands the file has codes
+/// Iono-free: the first default pair (docs/solve.md, "Signals") whose two bands the file has codes
 /// for; on each band the first code of the band's preference list, C1W only together with C2W.
 /// Single frequency: the first band's civil code; divergence-free also needs a second band's
 /// phase. `wanted` (`"C1C+C5X"`, `"C1C"`; checked by [`crate::parse_request`]) overrides: its

@@ -339,7 +339,7 @@ impl EphemerisStore {
 
     /// The ephemeris to use for `sat` at `t`: within its validity (|t - toe| ≤ [`max_age_s`]),
     /// plausible, healthy (unless allowed), already transmitted at `t` under the real-time rule
-    /// only ([`EphemerisStore::set_transmitted_only`]); for Galileo of the message whose clock
+    /// only ([`EphemerisStore::set_rule`]); for Galileo of the message whose clock
     /// matches the signals, and of the other message when none of that one is usable (its group
     /// delays then refer the clock to the signals, [`crate::group_delay_s`]); nearest in
     /// reference time (ties: latest transmission, which drops stale repeats of merged files).
