@@ -1,4 +1,4 @@
-//! What the record-file fuzzers `fuzz_nav` and `fuzz_sp3` share: seeds split into header and
+//! What the record-file fuzzers `fuzz_nav`, `fuzz_sp3` and `fuzz_clk` share: seeds split into header and
 //! body lines, the mutator, the loop that runs inputs under `catch_unwind` and saves findings,
 //! and `replay`. Each fuzzer gives its reader check (`run`), seeds, header rule and the bytes
 //! its mutator inserts.

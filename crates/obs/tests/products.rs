@@ -1,0 +1,54 @@
+//! The product readers on the real files of the shared data folder (`$PVT_DATA_DIR`, else
+//! `../shared/data`): the WUM clock file against the same centre's SP3 clocks.
+
+use std::path::{Path, PathBuf};
+
+fn data_dir() -> PathBuf {
+    match std::env::var_os("PVT_DATA_DIR") {
+        Some(dir) => PathBuf::from(dir),
+        None => Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data"),
+    }
+}
+
+/// Half the last digit of an SP3 clock (1 ps): the SP3 value is the clock file's, rounded.
+const SP3_CLOCK_ROUNDING_S: f64 = 0.5e-12 + 1e-16;
+
+/// WUM MGEX final clocks of 2023-01-01 (30 s): every record read, the header's 121 satellites,
+/// 2881 records per satellite with a full day, and at each 5-min epoch of WUM's own SP3 the same
+/// clock to the SP3 rounding (an independent reading of the same product).
+#[test]
+fn wum_clock_file_agrees_with_wum_sp3() {
+    let dir = data_dir().join("products");
+    let open = |name: &str| obs::open_decompressed(&dir.join(name)).expect("shared data file");
+    let clk = obs::clk::read(open("WUM0MGXFIN_20230010000_01D_30S_CLK.CLK.gz")).expect("reads");
+    assert!(clk.skipped.is_empty(), "{:?}", clk.skipped.first());
+    assert_eq!(clk.version, 3.0);
+    assert_eq!(clk.agency, "WHU");
+    assert_eq!(clk.interval_s, Some(30.0));
+    assert_eq!(clk.sampling_ns(), Some(30_000_000_000));
+    assert!(clk.station_records().is_empty(), "the file has no AR records");
+    assert_eq!(clk.satellites().count(), 121, "# OF SOLN SATS");
+    // `zcat ... | grep -c '^AS '` = 348601.
+    let records: usize = clk.satellites().map(|s| clk.series(s).map_or(0, <[_]>::len)).sum();
+    assert_eq!(records, 348_601);
+    let g01 = obs::Sat::parse("G01").expect("id");
+    assert_eq!(clk.series(g01).map(<[_]>::len), Some(2881));
+
+    let sp3 = obs::sp3::read(open("WUM0MGXFIN_20230010000_01D_05M_ORB.SP3.gz")).expect("reads");
+    let mut compared = 0;
+    for sat in sp3.satellites() {
+        let (Some(points), Some(series)) = (sp3.series(sat), clk.series(sat)) else {
+            continue;
+        };
+        for (t, p) in sp3.epochs.iter().zip(points) {
+            let Some(c_sp3) = p.clock_s else { continue };
+            let Ok(k) = series.binary_search_by_key(t, |s| s.time) else {
+                continue;
+            };
+            let d = (series[k].bias_s - c_sp3).abs();
+            assert!(d <= SP3_CLOCK_ROUNDING_S, "{sat} {}: {d:e} s", t.iso8601());
+            compared += 1;
+        }
+    }
+    assert!(compared > 30_000, "{compared} clocks compared");
+}
