@@ -118,8 +118,8 @@ impl OrbitSource for PreciseOrbits {
         PreciseOrbits::state(self, sat, t)
     }
 
-    fn why_missing(&self, _sat: Sat, _t: Epoch) -> MissingReason {
-        MissingReason::OutsidePrecise
+    fn why_missing(&self, sat: Sat, t: Epoch) -> MissingReason {
+        PreciseOrbits::why_missing(self, sat, t)
     }
 }
 
@@ -170,6 +170,28 @@ impl SisSigma {
             (Constellation::BeiDou, 1.4),
             (Constellation::Glonass, 2.6),
             (Constellation::Qzss, 1.0),
+        ] {
+            s.set(system, sigma_m);
+        }
+        s
+    }
+
+    /// Precise orbits and clocks (SP3 + clock files, MGEX final products): the disagreement of
+    /// two analysis centres, WUM (SP3 + 30 s clocks) against CODE, on 2023-01-01, SISRE RMS after
+    /// removing the per-epoch, per-system median (test `e2e::products_sisre`; docs/solve.md,
+    /// "Precise products"): GPS 0.156 m, GLONASS 0.091 m, Galileo 0.027 m, BeiDou 0.793 m, QZSS
+    /// 0.021 m, mostly constant per-satellite clock offsets (the centres' code-bias datums),
+    /// rounded up: GPS 0.16 m, GLONASS 0.10 m, Galileo 0.05 m, BeiDou 0.80 m, QZSS 0.05 m
+    /// (Galileo and QZSS at a 5 cm floor, the products' stated orbit + clock accuracy); 1 m for
+    /// the constellations not measured. Taken whole, not divided by √2: conservative.
+    pub fn precise_default() -> SisSigma {
+        let mut s = SisSigma::new([1.0; 7]);
+        for (system, sigma_m) in [
+            (Constellation::Gps, 0.16),
+            (Constellation::Galileo, 0.05),
+            (Constellation::BeiDou, 0.80),
+            (Constellation::Glonass, 0.10),
+            (Constellation::Qzss, 0.05),
         ] {
             s.set(system, sigma_m);
         }

@@ -24,6 +24,15 @@ pub enum Error {
         /// The band.
         band: Band,
     },
+    /// The clock files have no clock of this satellite at this time (see
+    /// [`crate::PreciseClocks::clock`]).
+    #[error("{sat}: no precise clock at {t}")]
+    NoPreciseClock {
+        /// The satellite.
+        sat: Sat,
+        /// The time asked for.
+        t: Epoch,
+    },
     /// The precise orbit does not cover this satellite and time (or a node is missing).
     #[error("{sat}: precise orbit does not cover {t}")]
     OutsidePrecise {

@@ -1,10 +1,13 @@
-//! SP3 precise orbits: Lagrange interpolation of positions, linear interpolation of clocks.
+//! SP3 precise orbits: Lagrange interpolation of positions; clocks linear between the SP3
+//! epochs, or from clock files ([`PreciseClocks`]) when given.
 
 use std::collections::BTreeMap;
 
 use obs::sp3::Sp3;
 use obs::{Epoch, Sat};
 
+use crate::orbit::clocks::PreciseClocks;
+use crate::orbit::store::MissingReason;
 use crate::orbit::{relativistic_from_state_s, SatState};
 use crate::Error;
 
@@ -18,6 +21,7 @@ pub struct PreciseOrbits {
     t_ns: Vec<i64>,
     series: BTreeMap<Sat, Vec<obs::sp3::Sp3Point>>,
     nodes: usize,
+    clocks: Option<PreciseClocks>,
 }
 
 impl PreciseOrbits {
@@ -31,6 +35,28 @@ impl PreciseOrbits {
             t_ns: sp3.epochs.iter().map(|e| e.gpst_ns()).collect(),
             series,
             nodes: nodes.max(2),
+            clocks: None,
+        }
+    }
+
+    /// The same orbits with the clocks of clock files instead of the SP3 clocks: a satellite
+    /// without a clock there (see [`PreciseClocks::clock`]) has no state, whatever the SP3 says.
+    pub fn with_clocks(mut self, clocks: PreciseClocks) -> PreciseOrbits {
+        self.clocks = Some(clocks);
+        self
+    }
+
+    /// Whether the clocks come from clock files.
+    pub fn has_clock_files(&self) -> bool {
+        self.clocks.is_some()
+    }
+
+    /// Why [`PreciseOrbits::state`] has nothing for `sat` at `t`: the orbit first, then the
+    /// clock files.
+    pub fn why_missing(&self, sat: Sat, t: Epoch) -> MissingReason {
+        match (&self.clocks, self.orbit(sat, t)) {
+            (Some(c), Ok(_)) => c.clock(sat, t).err().unwrap_or(MissingReason::OutsidePrecise),
+            _ => MissingReason::OutsidePrecise,
         }
     }
 
@@ -41,8 +67,33 @@ impl PreciseOrbits {
 
     /// State of `sat` at `t`: position and velocity from the Lagrange polynomial through the
     /// nearest `nodes` epochs (all with a position, inside the file's span), clock linear between
-    /// the two bracketing epochs plus the relativistic term -2 r·v/c² (SP3 clocks exclude it).
+    /// the two bracketing epochs (or from the clock files, [`PreciseOrbits::with_clocks`]) plus
+    /// the relativistic term -2 r·v/c² (SP3 and clock-file clocks exclude it).
     pub fn state(&self, sat: Sat, t: Epoch) -> Result<SatState, Error> {
+        let (pos, vel, k) = self.orbit(sat, t)?;
+        let (clock, drift) = match &self.clocks {
+            Some(c) => c
+                .clock(sat, t)
+                .map_err(|_| Error::NoPreciseClock { sat, t })?,
+            None => self.sp3_clock(sat, t, k)?,
+        };
+        let rel = relativistic_from_state_s(pos, vel);
+        Ok(SatState {
+            pos_ecef_m: pos,
+            vel_ecef_m_per_s: vel,
+            clock_s: clock + rel,
+            clock_drift_s_per_s: drift,
+            relativistic_s: rel,
+            group_delay_s: 0.0,
+            group_delay_sigma_s: 0.0,
+            message: None,
+            healthy: true,
+        })
+    }
+
+    /// Position and velocity at `t`, and the last SP3 epoch ≤ t.
+    #[allow(clippy::type_complexity)]
+    fn orbit(&self, sat: Sat, t: Epoch) -> Result<([f64; 3], [f64; 3], usize), Error> {
         let outside = || Error::OutsidePrecise { sat, t };
         let points = self.series.get(&sat).ok_or_else(outside)?;
         let tn = t.gpst_ns();
@@ -80,7 +131,15 @@ impl PreciseOrbits {
                 vel[a] += dl * p[a];
             }
         }
-        // Clock: linear between k and k+1 (or exactly at k).
+        Ok((pos, vel, k))
+    }
+
+    /// The SP3 clock: linear between epochs k and k+1 (or exactly at k).
+    fn sp3_clock(&self, sat: Sat, t: Epoch, k: usize) -> Result<(f64, f64), Error> {
+        let outside = || Error::OutsidePrecise { sat, t };
+        let points = self.series.get(&sat).ok_or_else(outside)?;
+        let tn = t.gpst_ns();
+        let n = self.t_ns.len();
         let c0 = points[k].clock_s.ok_or_else(outside)?;
         let (clock, drift) = if self.t_ns[k] == tn || k + 1 >= n {
             let drift = if k + 1 < n {
@@ -98,17 +157,6 @@ impl PreciseOrbits {
             let drift = (c1 - c0) / span;
             (c0 + drift * (tn - self.t_ns[k]) as f64 * 1e-9, drift)
         };
-        let rel = relativistic_from_state_s(pos, vel);
-        Ok(SatState {
-            pos_ecef_m: pos,
-            vel_ecef_m_per_s: vel,
-            clock_s: clock + rel,
-            clock_drift_s_per_s: drift,
-            relativistic_s: rel,
-            group_delay_s: 0.0,
-            group_delay_sigma_s: 0.0,
-            message: None,
-            healthy: true,
-        })
+        Ok((clock, drift))
     }
 }

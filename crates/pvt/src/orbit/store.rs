@@ -165,6 +165,13 @@ pub enum MissingReason {
     NoGroupDelay,
     /// The precise orbit (SP3) does not cover the satellite at that time.
     OutsidePrecise,
+    /// The clock files have no clock of the satellite then: no record around that time
+    /// (`gap_s` `None`), or the time is inside a gap of `gap_s` seconds between two records,
+    /// wider than interpolation bridges ([`crate::CLOCK_MAX_BRIDGED_SAMPLES`]).
+    NoPreciseClock {
+        /// Spacing of the two records around the time (s), when there are two.
+        gap_s: Option<f64>,
+    },
 }
 
 impl std::fmt::Display for MissingReason {
@@ -190,6 +197,14 @@ impl std::fmt::Display for MissingReason {
             MissingReason::Implausible => f.write_str("only implausible ephemerides"),
             MissingReason::NoGroupDelay => f.write_str("no broadcast group delay for the signals"),
             MissingReason::OutsidePrecise => f.write_str("not covered by the precise orbits"),
+            MissingReason::NoPreciseClock { gap_s: None } => {
+                f.write_str("no record in the clock files")
+            }
+            MissingReason::NoPreciseClock { gap_s: Some(g) } => write!(
+                f,
+                "in a {g:.0} s gap of the clock files (at most {} missing records are bridged)",
+                crate::CLOCK_MAX_BRIDGED_SAMPLES
+            ),
         }
     }
 }
