@@ -28,6 +28,11 @@ pub struct RunArgs {
     /// Precise orbits and clocks (SP3-c/d) instead of the broadcast ones.
     #[arg(long)]
     pub sp3: Option<PathBuf>,
+    /// RINEX clock files (2.00-3.04, gzip) whose satellite clocks replace the SP3 ones (needs
+    /// --sp3; several days merge): linear between records, across at most 2 missing records.
+    /// σ_SIS then defaults to the precise products' table (docs/solve.md, "Precise products").
+    #[arg(long, num_args = 1.., action = clap::ArgAction::Append)]
+    pub clk: Vec<PathBuf>,
     /// Calibration table (JSON, docs/calibration-table.md); the built-in generic table if absent.
     #[arg(long)]
     pub calibration: Option<PathBuf>,
@@ -332,6 +337,44 @@ pub fn report_skipped_sp3(path: &Path, sp3: &obs::sp3::Sp3) {
     }
 }
 
+/// Reads the SP3 file and the clock files of a run: `None` without `--sp3`; clock files
+/// without `--sp3` are a usage error.
+pub fn load_precise(sp3: Option<&Path>, clk: &[PathBuf]) -> anyhow::Result<Option<PreciseOrbits>> {
+    let Some(p) = sp3 else {
+        if let Some(c) = clk.first() {
+            bail!(
+                "--clk {}: clock files replace the clocks of precise orbits: give --sp3 too",
+                c.display()
+            );
+        }
+        return Ok(None);
+    };
+    let r = obs::open_decompressed(p).with_context(|| format!("reading {}", p.display()))?;
+    let sp3 = obs::sp3::read(r).with_context(|| format!("reading {}", p.display()))?;
+    report_skipped_sp3(p, &sp3);
+    let orbits = PreciseOrbits::new(&sp3, pvt::PRECISE_DEFAULT_NODES);
+    if clk.is_empty() {
+        return Ok(Some(orbits));
+    }
+    let mut files = Vec::new();
+    for c in clk {
+        let r = obs::open_decompressed(c).with_context(|| format!("reading {}", c.display()))?;
+        let file = obs::clk::read(r).with_context(|| format!("reading {}", c.display()))?;
+        if let Some(first) = file.skipped.first() {
+            eprintln!(
+                "pvt-app: {}: {} clock record(s) skipped, the first at {first}",
+                c.display(),
+                file.skipped.len()
+            );
+        }
+        if file.satellites().next().is_none() {
+            bail!("reading {}: no satellite clock (AS) record", c.display());
+        }
+        files.push(file);
+    }
+    Ok(Some(orbits.with_clocks(pvt::PreciseClocks::new(&files))))
+}
+
 /// Loads a calibration table, or the built-in one.
 pub fn load_table(path: Option<&Path>) -> anyhow::Result<CalibrationTable> {
     match path {
@@ -407,7 +450,13 @@ pub fn engine_config(
     weighting: Weighting,
     klobuchar: Option<([f64; 4], [f64; 4])>,
 ) -> anyhow::Result<EngineConfig> {
-    let mut sis = SisSigma::broadcast_default();
+    // With clock files the precise products' σ_SIS; SP3 alone keeps the broadcast table (its
+    // 5-15 min clocks are interpolated).
+    let mut sis = if args.clk.is_empty() {
+        SisSigma::broadcast_default()
+    } else {
+        SisSigma::precise_default()
+    };
     for (s, v) in parse_kv(&args.sis_sigma, "--sis-sigma")? {
         let x: f64 = v
             .parse()
@@ -682,16 +731,7 @@ impl Inputs {
                 .map_err(|e| anyhow::anyhow!("--ephemeris: {e}"))?,
         );
         let table = load_table(args.calibration.as_deref())?;
-        let precise = match &args.sp3 {
-            Some(p) => {
-                let r = obs::open_decompressed(p)
-                    .with_context(|| format!("reading {}", p.display()))?;
-                let sp3 = obs::sp3::read(r).with_context(|| format!("reading {}", p.display()))?;
-                report_skipped_sp3(p, &sp3);
-                Some(PreciseOrbits::new(&sp3, pvt::PRECISE_DEFAULT_NODES))
-            }
-            None => None,
-        };
+        let precise = load_precise(args.sp3.as_deref(), &args.clk)?;
         let truth_rows = match &args.truth_csv {
             Some(p) => Some(truth::read_station_csv(p)?),
             None => None,
@@ -1016,7 +1056,10 @@ impl MissingReport {
     pub fn add(&mut self, result: &EpochResult) {
         let t = result.time;
         for (sat, reason) in result.no_ephemeris.iter().zip(&result.missing_reasons) {
-            if *reason == pvt::MissingReason::OutsidePrecise {
+            if matches!(
+                reason,
+                pvt::MissingReason::OutsidePrecise | pvt::MissingReason::NoPreciseClock { .. }
+            ) {
                 self.precise = true;
             }
             let m = self.missing.entry(*sat).or_insert(MissingSat {

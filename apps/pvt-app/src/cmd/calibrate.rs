@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context};
 use obs::ObsEpoch;
 use pvt::cmc::{CmcArc, CmcArcs, CmcConfig, CmcStats};
-use pvt::{OrbitSource, PreciseOrbits};
+use pvt::OrbitSource;
 use smooth::{Form, Propagator};
 use stochastic::{
     for_each_restarted_smoothing, AgeClass, ArcUse, CalibratedModel, Calibration,
@@ -41,6 +41,10 @@ pub struct Args {
     /// Precise orbits (SP3-c/d) for the elevations instead of the broadcast ones.
     #[arg(long)]
     sp3: Option<PathBuf>,
+    /// RINEX clock files replacing the SP3 clocks (needs --sp3; the elevations do not depend on
+    /// them, but a satellite without a clock has no state).
+    #[arg(long, num_args = 1.., action = clap::ArgAction::Append)]
+    clk: Vec<PathBuf>,
     /// Elevation bin width (deg).
     #[arg(long, default_value_t = 5.0)]
     bin_deg: f64,
@@ -122,16 +126,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .map_err(|e| anyhow::anyhow!("--combination: {e}"))?;
     let obs_files = expand_inputs(&args.obs, FileKind::Observation)?;
     let store = Navigation::load(&expand_inputs(&args.nav, FileKind::Navigation)?, &systems)?.store;
-    let precise = match &args.sp3 {
-        Some(p) => {
-            let r =
-                obs::open_decompressed(p).with_context(|| format!("reading {}", p.display()))?;
-            let sp3 = obs::sp3::read(r).with_context(|| format!("reading {}", p.display()))?;
-            crate::run::report_skipped_sp3(p, &sp3);
-            Some(PreciseOrbits::new(&sp3, pvt::PRECISE_DEFAULT_NODES))
-        }
-        None => None,
-    };
+    let precise = crate::run::load_precise(args.sp3.as_deref(), &args.clk)?;
     let orbits: &(dyn OrbitSource + Sync) = match &precise {
         Some(p) => p,
         None => &store,

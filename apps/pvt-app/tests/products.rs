@@ -1,0 +1,132 @@
+//! Issue 19 through the binary: `--clk` beside `--sp3`. Derived clock files are written in a
+//! temporary folder at run time from the shared WUM product (never copied into the repository).
+
+mod common;
+
+use std::path::PathBuf;
+
+use common::{data, pvt_app, rinex};
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("pvt-issue19-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    dir
+}
+
+fn wum(name: &str) -> String {
+    data().join("products").join(name).display().to_string()
+}
+
+/// The WUM 30 s clock file of 2023-01-01, header and the records from 00:30 to 01:30, with
+/// `keep` deciding on each record line.
+fn derived_clk(keep: impl Fn(&str) -> bool) -> String {
+    let bytes = obs::read_decompressed(std::path::Path::new(&wum(
+        "WUM0MGXFIN_20230010000_01D_30S_CLK.CLK.gz",
+    )))
+    .expect("shared data");
+    let text = String::from_utf8(bytes).expect("ASCII");
+    let mut out = String::new();
+    let mut body = false;
+    for l in text.lines() {
+        if !body {
+            out += l;
+            out.push('\n');
+            body = l.contains("END OF HEADER");
+            continue;
+        }
+        let in_window = second_of_day(l).is_some_and(|s| (1800..=5400).contains(&s));
+        if in_window && keep(l) {
+            out += l;
+            out.push('\n');
+        }
+    }
+    out
+}
+
+/// Second of day of a clock record (type, name, year, month, day, hour, minute, second).
+fn second_of_day(l: &str) -> Option<u32> {
+    let t: Vec<&str> = l.split_whitespace().collect();
+    let f = |i: usize| t.get(i)?.parse::<f64>().ok();
+    Some((f(5)? * 3600.0 + f(6)? * 60.0 + f(7)?) as u32)
+}
+
+/// `--clk` needs `--sp3`: a usage error naming the option, exit 2, one line.
+#[test]
+fn issue_19_clk_without_sp3_is_a_usage_error() {
+    let clk = wum("WUM0MGXFIN_20230010000_01D_30S_CLK.CLK.gz");
+    let o = pvt_app(&[
+        "solve",
+        "--obs",
+        &rinex("tlse001b.23o"),
+        "--nav",
+        &rinex("BRDC00IGS_R_20230010000_01D_MN.rnx.gz"),
+        "--clk",
+        &clk,
+    ]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    assert!(
+        stderr.starts_with("pvt-app: --clk") && stderr.contains("--sp3"),
+        "{stderr}"
+    );
+}
+
+/// A satellite whose clock records stop for 20 minutes around the observations has no clock
+/// there (reported with the gap), one missing record is bridged (not reported), a damaged
+/// record is a reported skip, and the run still succeeds with the other satellites.
+#[test]
+fn issue_19_clock_gaps_are_reported_per_satellite() {
+    let dir = scratch("gaps");
+    let clk = dir.join("gaps.clk");
+    // TLSE 2023-001 01:00:00-01:00:09 (its GPS satellites have no P1: Galileo alone is used).
+    // E04: records 00:50:30-01:10:00 removed (a gap from 00:50:00 to 01:10:30, 1230 s); E10:
+    // the 01:00:00 record removed (60 s, bridged); E02's 00:45:00 record damaged.
+    let text = derived_clk(|l| {
+        let e04 = l.starts_with("AS E04")
+            && second_of_day(l).is_some_and(|s| (3030..=4200).contains(&s));
+        let e10 = l.starts_with("AS E10  2023  1  1  1  0  0.0");
+        !(e04 || e10)
+    })
+    .replace(
+        "AS E02  2023  1  1  0 45  0.000000  1    ",
+        "AS E02  2023  1  1  0 45  0.000000  1   x",
+    );
+    std::fs::write(&clk, text).expect("write");
+    let damaged_line = std::fs::read_to_string(&clk)
+        .expect("read")
+        .lines()
+        .position(|l| l.starts_with("AS E02  2023  1  1  0 45"))
+        .expect("damaged record")
+        + 1;
+    let out = dir.join("o.csv");
+    let o = pvt_app(&[
+        "solve",
+        "--obs",
+        &rinex("tlse001b.23o"),
+        "--nav",
+        &rinex("BRDC00IGS_R_20230010000_01D_MN.rnx.gz"),
+        "--sp3",
+        &wum("WUM0MGXFIN_20230010000_01D_05M_ORB.SP3.gz"),
+        "--clk",
+        &clk.display().to_string(),
+        "--out",
+        &out.display().to_string(),
+    ]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{stderr}");
+    assert!(
+        stderr.contains(&format!(
+            "1 clock record(s) skipped, the first at line {damaged_line}:"
+        )),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("E04: in a 1230 s gap of the clock files"),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("E10"), "E10's one missing record is bridged: {stderr}");
+    let csv = std::fs::read_to_string(&out).expect("output");
+    assert_eq!(csv.lines().count(), 11, "{csv}");
+    assert!(csv.lines().skip(1).all(|l| l.contains(",ok,")), "{csv}");
+}
