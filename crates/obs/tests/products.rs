@@ -52,3 +52,48 @@ fn wum_clock_file_agrees_with_wum_sp3() {
     }
     assert!(compared > 30_000, "{compared} clocks compared");
 }
+
+/// CODE MGEX OSBs of 2024-223 (latin-1 bytes in the header comments): every record read,
+/// hand-read values (`grep 'G10 .*C1[CW]'`), and the file's clock reference: the OSBs of
+/// `SATELLITE_CLOCK_REFERENCE_OBSERVABLES` (GPS C1W/C2W, Galileo C1C/C5Q) cancel in the
+/// iono-free combination, α·OSB1 − β·OSB2 = 0 to the rounding of the 4 decimals.
+#[test]
+fn cod_osb_file_reads_and_its_reference_pairs_cancel_iono_free() {
+    let path = data_dir().join("bias/COD0MGXFIN_20242230000_01D_01D_OSB.BIA");
+    let bia = obs::bias::read(obs::open_decompressed(&path).expect("shared data")).expect("reads");
+    assert!(bia.skipped.is_empty(), "{:?}", bia.skipped.first());
+    assert_eq!(bia.agency, "COD");
+    assert_eq!(bia.time_system, Some(obs::TimeSystem::Gpst));
+    // `grep -ac '^ OSB' ...` = 762, all satellite records.
+    assert_eq!(bia.satellite_record_counts(), (762, 0));
+    assert!(bia.station_records().is_empty());
+    let t = obs::Epoch::parse_iso8601("2024-08-10T12:00:00", obs::TimeSystem::Gpst).expect("t");
+    let code = |c: &str| obs::ObsCode::parse(c).expect("code");
+    let sat = |s: &str| obs::Sat::parse(s).expect("sat");
+    assert_eq!(bia.osb_ns(sat("G10"), code("C1C"), t), Some(8.7869));
+    assert_eq!(bia.osb_ns(sat("G10"), code("C1W"), t), Some(8.9677));
+    let dsb = bia.relative_ns(sat("G10"), code("C1C"), code("C1W"), t).expect("G10");
+    assert!((dsb - -0.1808).abs() < 1e-9, "{dsb}");
+    // Outside the day of validity.
+    let later = obs::Epoch::parse_iso8601("2024-08-11T00:00:00", obs::TimeSystem::Gpst).expect("t");
+    assert_eq!(bia.osb_ns(sat("G10"), code("C1C"), later), None);
+    let iono_free = |f1: f64, f2: f64, a: f64, b: f64| {
+        let g = (f1 / f2).powi(2);
+        (g * a - b) / (g - 1.0)
+    };
+    let mut checked = 0;
+    for s in bia.satellites() {
+        let (c1, c2, f1, f2) = match s.system {
+            obs::Constellation::Gps => ("C1W", "C2W", 1575.42, 1227.60),
+            obs::Constellation::Galileo => ("C1C", "C5Q", 1575.42, 1176.45),
+            _ => continue,
+        };
+        let (Some(a), Some(b)) = (bia.osb_ns(s, code(c1), t), bia.osb_ns(s, code(c2), t)) else {
+            continue;
+        };
+        let r = iono_free(f1, f2, a, b);
+        assert!(r.abs() < 3e-4, "{s}: iono-free OSB of {c1}/{c2} = {r} ns");
+        checked += 1;
+    }
+    assert!(checked >= 50, "{checked} satellites checked");
+}
