@@ -33,6 +33,14 @@ pub struct RunArgs {
     /// σ_SIS then defaults to the precise products' table (docs/solve.md, "Precise products").
     #[arg(long, num_args = 1.., action = clap::ArgAction::Append)]
     pub clk: Vec<PathBuf>,
+    /// Bias-SINEX 1.00 code-bias files (OSB/DSB): each code is referred to the code its
+    /// satellite clock is defined for (docs/algorithms/biases.md).
+    #[arg(long, num_args = 1.., action = clap::ArgAction::Append)]
+    pub bias: Vec<PathBuf>,
+    /// Apply the --bias values also outside their validity intervals (the nearest interval's
+    /// value: a bias file of another day; satellite code biases drift slowly).
+    #[arg(long, requires = "bias")]
+    pub bias_outside_validity: bool,
     /// Calibration table (JSON, docs/calibration-table.md); the built-in generic table if absent.
     #[arg(long)]
     pub calibration: Option<PathBuf>,
@@ -373,6 +381,30 @@ pub fn load_precise(sp3: Option<&Path>, clk: &[PathBuf]) -> anyhow::Result<Optio
         files.push(file);
     }
     Ok(Some(orbits.with_clocks(pvt::PreciseClocks::new(&files))))
+}
+
+/// Reads the Bias-SINEX files of `--bias` (`None` without any).
+pub fn load_biases(paths: &[PathBuf]) -> anyhow::Result<Option<pvt::CodeBiases>> {
+    if paths.is_empty() {
+        return Ok(None);
+    }
+    let mut files = Vec::new();
+    for p in paths {
+        let r = obs::open_decompressed(p).with_context(|| format!("reading {}", p.display()))?;
+        let file = obs::bias::read(r).with_context(|| format!("reading {}", p.display()))?;
+        if let Some(first) = file.skipped.first() {
+            eprintln!(
+                "pvt-app: {}: {} bias record(s) skipped, the first at {first}",
+                p.display(),
+                file.skipped.len()
+            );
+        }
+        if file.satellites().is_empty() {
+            bail!("reading {}: no satellite OSB or DSB record", p.display());
+        }
+        files.push(file);
+    }
+    Ok(Some(pvt::CodeBiases::new(files)))
 }
 
 /// Loads a calibration table, or the built-in one.
@@ -718,6 +750,8 @@ pub struct Inputs {
     pub precise: Option<PreciseOrbits>,
     /// The rows of `--truth-csv`, when given.
     pub truth_rows: Option<Vec<truth::StationRow>>,
+    /// The code biases of `--bias`, when given.
+    pub biases: Option<pvt::CodeBiases>,
 }
 
 impl Inputs {
@@ -736,11 +770,19 @@ impl Inputs {
             Some(p) => Some(truth::read_station_csv(p)?),
             None => None,
         };
+        let biases = load_biases(&args.bias)?.map(|b| {
+            if args.bias_outside_validity {
+                b.outside_validity()
+            } else {
+                b
+            }
+        });
         Ok(Inputs {
             nav,
             table,
             precise,
             truth_rows,
+            biases,
         })
     }
 
@@ -857,6 +899,9 @@ pub fn run_stream(
         });
     let mut engine = Engine::new(&header, inputs.orbits(), &inputs.table, config)
         .with_context(|| format!("{} with {table_name}", obs_path.display()))?;
+    if let Some(b) = &inputs.biases {
+        engine = engine.with_code_biases(b);
+    }
     let signals: Vec<(Constellation, String)> = engine
         .plans()
         .map(|p| (p.system, p.label.clone()))

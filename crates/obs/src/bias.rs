@@ -59,8 +59,32 @@ pub struct BiasRecord {
 
 impl BiasRecord {
     fn valid_at(&self, t: Epoch) -> bool {
+        self.distance_ns(t) == 0
+    }
+
+    /// How far `t` is from the validity interval (ns; 0 inside).
+    fn distance_ns(&self, t: Epoch) -> i64 {
         let ns = t.gpst_ns();
-        ns >= self.start.gpst_ns() && self.end.map_or(true, |e| ns < e.gpst_ns())
+        let start = self.start.gpst_ns();
+        if ns < start {
+            return start - ns;
+        }
+        match self.end.map(Epoch::gpst_ns) {
+            Some(end) if ns >= end => ns - end + 1,
+            _ => 0,
+        }
+    }
+}
+
+/// The record valid at `t`, or with `nearest` the one whose interval is nearest to it.
+fn pick(records: &[BiasRecord], t: Epoch, nearest: bool) -> Option<f64> {
+    match records.iter().find(|r| r.valid_at(t)) {
+        Some(r) => Some(r.value_ns),
+        None if nearest => records
+            .iter()
+            .min_by_key(|r| r.distance_ns(t))
+            .map(|r| r.value_ns),
+        None => None,
     }
 }
 
@@ -84,34 +108,51 @@ pub struct BiasFile {
 impl BiasFile {
     /// OSB of `code` of `sat` valid at `t` (ns).
     pub fn osb_ns(&self, sat: Sat, code: ObsCode, t: Epoch) -> Option<f64> {
-        self.osb
-            .get(&(sat, code))?
-            .iter()
-            .find(|r| r.valid_at(t))
-            .map(|r| r.value_ns)
+        pick(self.osb.get(&(sat, code))?, t, false)
     }
 
     /// DSB `obs1` − `obs2` of `sat` valid at `t` (ns), as recorded (not derived from OSBs).
     pub fn dsb_ns(&self, sat: Sat, obs1: ObsCode, obs2: ObsCode, t: Epoch) -> Option<f64> {
-        self.dsb
-            .get(&(sat, obs1, obs2))?
-            .iter()
-            .find(|r| r.valid_at(t))
-            .map(|r| r.value_ns)
+        pick(self.dsb.get(&(sat, obs1, obs2))?, t, false)
     }
 
     /// The bias of `code` relative to `reference` for `sat` at `t` (ns): OSB(code) −
     /// OSB(reference), else the DSB code − reference, else minus the DSB reference − code; 0 when
     /// the two codes are the same; `None` when the file gives neither.
     pub fn relative_ns(&self, sat: Sat, code: ObsCode, reference: ObsCode, t: Epoch) -> Option<f64> {
+        self.relative(sat, code, reference, t, false)
+    }
+
+    /// As [`BiasFile::relative_ns`], but a time outside every validity interval takes the
+    /// records of the nearest interval (a bias file of another day, biases drifting slowly: the
+    /// caller's choice, never the default).
+    pub fn relative_nearest_ns(
+        &self,
+        sat: Sat,
+        code: ObsCode,
+        reference: ObsCode,
+        t: Epoch,
+    ) -> Option<f64> {
+        self.relative(sat, code, reference, t, true)
+    }
+
+    fn relative(
+        &self,
+        sat: Sat,
+        code: ObsCode,
+        reference: ObsCode,
+        t: Epoch,
+        nearest: bool,
+    ) -> Option<f64> {
         if code == reference {
             return Some(0.0);
         }
-        if let (Some(a), Some(b)) = (self.osb_ns(sat, code, t), self.osb_ns(sat, reference, t)) {
+        let osb = |c: ObsCode| pick(self.osb.get(&(sat, c))?, t, nearest);
+        if let (Some(a), Some(b)) = (osb(code), osb(reference)) {
             return Some(a - b);
         }
-        self.dsb_ns(sat, code, reference, t)
-            .or_else(|| self.dsb_ns(sat, reference, code, t).map(|x| -x))
+        let dsb = |a: ObsCode, b: ObsCode| pick(self.dsb.get(&(sat, a, b))?, t, nearest);
+        dsb(code, reference).or_else(|| dsb(reference, code).map(|x| -x))
     }
 
     /// Satellites with at least one OSB or DSB record.
@@ -438,6 +479,14 @@ mod tests {
         assert_eq!(bia.relative_ns(g10, code("C2W"), code("C1C"), noon), Some(5.9824));
         assert_eq!(bia.relative_ns(g10, code("C1W"), code("C1W"), noon), Some(0.0));
         assert_eq!(bia.relative_ns(g19, code("C1C"), code("C1W"), noon), None);
+        // Another day: nothing valid; the nearest interval on request (the 12:00-24:00 one).
+        let jan = t("2024-01-01T12:00:00");
+        assert_eq!(bia.relative_ns(g10, code("C1C"), code("C1W"), jan), None);
+        let near = bia.relative_nearest_ns(g10, code("C1C"), code("C1W"), jan).expect("near");
+        assert!((near - (8.7869 - 8.9677)).abs() < 1e-12, "{near}");
+        let sep = t("2024-09-01T00:00:00");
+        let near = bia.relative_nearest_ns(g10, code("C1C"), code("C1W"), sep).expect("near");
+        assert!((near - (8.9 - 8.9677)).abs() < 1e-12, "{near}");
         assert_eq!(bia.satellite_record_counts(), (4, 1));
         assert_eq!(bia.station_records()["TLSE"].len(), 2);
         assert_eq!(bia.other_records().len(), 0);

@@ -267,6 +267,8 @@ pub struct SignalPlan {
     pub signals: Signals,
     code1: usize,
     code2: Option<usize>,
+    /// The codes (second: the pair's, else the first again), for code biases.
+    codes: Option<[(ObsCode, Band); 2]>,
     phase1: usize,
     phase2: Option<usize>,
     lambda1_m: f64,
@@ -434,6 +436,13 @@ pub fn plan_signals(
         label,
         combination,
         signals,
+        codes: ObsCode::parse(&c1.0).and_then(|o1| {
+            let o2 = match &c2 {
+                Some((n2, _)) => ObsCode::parse(n2)?,
+                None => o1,
+            };
+            Some([(o1, b1), (o2, if c2.is_some() { b2 } else { b1 })])
+        }),
         code1: c1.1,
         code2: c2.map(|c| c.1),
         phase1: p1.1,
@@ -502,6 +511,9 @@ pub struct LosReport {
     pub reset: bool,
     /// The broadcast message whose ephemeris served (`None` for precise orbits).
     pub message: Option<obs::nav::NavMessage>,
+    /// Code-bias correction added to the range (m, docs/algorithms/biases.md); `None` without
+    /// bias files or when they have no bias for the line's codes (the range is uncorrected).
+    pub code_bias_m: Option<f64>,
 }
 
 /// The result of one epoch. Built by the [`Engine`]: read its fields.
@@ -537,6 +549,7 @@ pub struct Engine<'a> {
     los: BTreeMap<Sat, LosState>,
     prior_ecef_m: Option<[f64; 3]>,
     nominal_dt_s: f64,
+    biases: Option<&'a crate::CodeBiases>,
 }
 
 /// Why an engine cannot be built.
@@ -619,7 +632,15 @@ impl<'a> Engine<'a> {
             los: BTreeMap::new(),
             prior_ecef_m,
             nominal_dt_s,
+            biases: None,
         })
+    }
+
+    /// Corrects each line's codes with these code biases (docs/algorithms/biases.md): the
+    /// range gains −c·b, b the bias of the codes against the ones the clock refers to.
+    pub fn with_code_biases(mut self, biases: &'a crate::CodeBiases) -> Engine<'a> {
+        self.biases = Some(biases);
+        self
     }
 
     /// The signals chosen per constellation.
@@ -730,7 +751,14 @@ impl<'a> Engine<'a> {
                     }
                 }
             };
-            let range_m = s.range_m + C_M_PER_S * state.clock_s;
+            // Code biases: the codes referred to the ones the satellite clock is defined for.
+            let code_bias_m = match (self.biases, plan.codes) {
+                (Some(b), Some(codes)) => b
+                    .line_bias_s(so.sat, codes, plan.code2.is_some(), state.message, t)
+                    .map(|s| -C_M_PER_S * s),
+                _ => None,
+            };
+            let range_m = s.range_m + C_M_PER_S * state.clock_s + code_bias_m.unwrap_or(0.0);
             let usable = prior.is_some()
                 && el >= mask_rad
                 && weight_sigma.is_some()
@@ -748,6 +776,7 @@ impl<'a> Engine<'a> {
                 sat_pos_ecef_m: state.pos_ecef_m,
                 reset: s.reset.is_some(),
                 message: state.message,
+                code_bias_m,
             };
             if usable {
                 let sigma_m = weight_sigma.unwrap_or(model_sigma);

@@ -61,6 +61,7 @@
 #![deny(missing_docs)]
 #![forbid(unsafe_code)]
 
+mod biases;
 pub mod cmc;
 pub mod constants;
 pub mod corrections;
@@ -71,6 +72,7 @@ mod lsq;
 mod orbit;
 pub mod sim;
 
+pub use biases::{clock_reference_code, CodeBiases};
 pub use engine::OrbitSource;
 pub use error::Error;
 pub use lsq::{
