@@ -130,3 +130,82 @@ fn issue_19_clock_gaps_are_reported_per_satellite() {
     assert_eq!(csv.lines().count(), 11, "{csv}");
     assert!(csv.lines().skip(1).all(|l| l.contains(",ok,")), "{csv}");
 }
+
+/// The residuals of one satellite in `monitor`'s residuals.csv, by time.
+fn residuals_of(dir: &std::path::Path, sat: &str) -> std::collections::BTreeMap<String, f64> {
+    let text = std::fs::read_to_string(dir.join("residuals.csv")).expect("residuals.csv");
+    let mut lines = text.lines();
+    let head: Vec<&str> = lines.next().expect("header").split(',').collect();
+    let col = |name: &str| head.iter().position(|h| *h == name).expect("column");
+    let (t, s, r) = (col("time_gpst"), col("sat"), col("residual_m"));
+    lines
+        .map(|l| l.split(',').collect::<Vec<_>>())
+        .filter(|f| f[s] == sat)
+        .map(|f| (f[t].to_string(), f[r].parse::<f64>().expect("residual")))
+        .collect()
+}
+
+/// The documented sign (docs/algorithms/biases.md) through the binary: a DSB C1C−C1W of +1 ns
+/// on G19 changes its C1C+C2W iono-free range, so its monitor residual (whose clock comes from
+/// the other lines only), by −c·1 ns·f1²/(f1² − f2²) = −0.7632 m at every epoch.
+#[test]
+fn issue_19_dsb_c1c_c1w_changes_the_range_by_the_documented_amount() {
+    let dir = scratch("dsb");
+    let bia = dir.join("one.bia");
+    std::fs::write(
+        &bia,
+        "%=BIA 1.00 TST 2024:001:00000 TST 2024:001:00000 2024:002:00000 A 00000001
++BIAS/SOLUTION
+ DSB  G059 G19           C1C  C1W  2024:001:00000 2024:002:00000 ns                  1.0000      0.0100
+-BIAS/SOLUTION
+%=ENDBIA
+",
+    )
+    .expect("write");
+    let obs = rinex("TLSE00FRA_R_20240011200_15M_01S_MO.crx.gz");
+    let nav = rinex("BRDC00IGS_R_20240010000_01D_MN.rnx.gz");
+    let truth = common::truth_csv();
+    let run = |name: &str, extra: &[&str]| {
+        let out = dir.join(name);
+        let out_s = out.display().to_string();
+        let mut args = vec![
+            "monitor", "--obs", &obs, "--nav", &nav, "--truth-csv", &truth, "--out", &out_s,
+        ];
+        args.extend_from_slice(extra);
+        let o = pvt_app(&args);
+        assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+        residuals_of(&out, "G19")
+    };
+    let bia_s = bia.display().to_string();
+    let before = run("before", &[]);
+    let after = run("after", &["--bias", &bia_s]);
+    let f1 = 1575.42_f64;
+    let f2 = 1227.60_f64;
+    let expected_m = -299_792_458.0 * 1e-9 * f1 * f1 / (f1 * f1 - f2 * f2);
+    assert!((expected_m - -0.7632).abs() < 1e-4);
+    assert!(before.len() > 800, "{} G19 residuals", before.len());
+    assert_eq!(before.len(), after.len());
+    for (t, r) in &before {
+        let d = after[t] - r;
+        // residuals.csv has 4 decimals.
+        assert!((d - expected_m).abs() < 2e-4, "{t}: {d} m");
+    }
+}
+
+/// `--bias-outside-validity` needs `--bias`; a file that is no Bias-SINEX is refused with one
+/// line naming it.
+#[test]
+fn issue_19_bias_usage_errors() {
+    let obs = rinex("tlse001b.23o");
+    let nav = rinex("BRDC00IGS_R_20230010000_01D_MN.rnx.gz");
+    let o = pvt_app(&["solve", "--obs", &obs, "--nav", &nav, "--bias-outside-validity"]);
+    assert_eq!(o.status.code(), Some(2));
+    let o = pvt_app(&["solve", "--obs", &obs, "--nav", &nav, "--bias", &nav]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    assert!(
+        stderr.contains("BRDC00IGS_R_20230010000_01D_MN.rnx.gz") && stderr.contains("Bias-SINEX"),
+        "{stderr}"
+    );
+}
