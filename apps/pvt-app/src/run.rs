@@ -921,11 +921,20 @@ pub fn run_stream(
         Progress::Shared(b) => Some(b),
         _ => own_bar.as_ref(),
     };
+    // Lines used without a code bias although --bias was given, per satellite.
+    let mut unbiased: BTreeMap<obs::Sat, usize> = BTreeMap::new();
     while let Some(epoch) = stream.next() {
         let epoch = epoch?;
         let result = engine.process(&epoch);
         stream.give_back(epoch);
         let Some(result) = result else { continue };
+        if inputs.biases.is_some() {
+            for l in result.lines.iter().filter(|l| l.sigma_used_m.is_some()) {
+                if l.code_bias_m.is_none() {
+                    *unbiased.entry(l.sat).or_default() += 1;
+                }
+            }
+        }
         let error_enu_m = match (truth_ecef_m, &result.solution) {
             (Some(t), Some(s)) => Some(enu_error(t, s.pos_ecef_m)),
             _ => None,
@@ -943,6 +952,21 @@ pub fn run_stream(
     }
     if let Some(b) = own_bar {
         b.finish_and_clear();
+    }
+    if !unbiased.is_empty() {
+        let sats: Vec<String> = unbiased.keys().map(|s| s.to_string()).collect();
+        let files: Vec<String> = args.bias.iter().map(|p| p.display().to_string()).collect();
+        meta.notes.push(format!(
+            "{}: no code bias valid for {} ({} lines used uncorrected{})",
+            files.join(", "),
+            sats.join(" "),
+            unbiased.values().sum::<usize>(),
+            if args.bias_outside_validity {
+                ""
+            } else {
+                "; --bias-outside-validity applies a file of another day"
+            }
+        ));
     }
     meta.skipped = stream.skipped();
     Ok(meta)

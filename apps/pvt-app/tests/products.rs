@@ -209,3 +209,39 @@ fn issue_19_bias_usage_errors() {
         "{stderr}"
     );
 }
+
+/// A bias file of another day applies nowhere by default, and the run says so per satellite
+/// (nothing silently uncorrected); `--bias-outside-validity` applies it, and the note goes.
+#[test]
+fn issue_19_bias_file_of_another_day_is_reported() {
+    let dir = scratch("another-day");
+    let out = dir.join("o.csv").display().to_string();
+    let obs = rinex("TLSE00FRA_R_20240011200_15M_01S_MO.crx.gz");
+    let nav = rinex("BRDC00IGS_R_20240010000_01D_MN.rnx.gz");
+    let bia = data()
+        .join("bias/COD0MGXFIN_20242230000_01D_01D_OSB.BIA")
+        .display()
+        .to_string();
+    let o = pvt_app(&["solve", "--obs", &obs, "--nav", &nav, "--bias", &bia, "--out", &out]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{stderr}");
+    assert!(
+        stderr.contains("no code bias valid for G10") && stderr.contains("--bias-outside-validity"),
+        "{stderr}"
+    );
+    let o = pvt_app(&[
+        "solve",
+        "--obs",
+        &obs,
+        "--nav",
+        &nav,
+        "--bias",
+        &bia,
+        "--bias-outside-validity",
+        "--out",
+        &out,
+    ]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{stderr}");
+    assert!(!stderr.contains("no code bias"), "{stderr}");
+}
