@@ -83,8 +83,8 @@ fn issue_19_clock_gaps_are_reported_per_satellite() {
     // E04: records 00:50:30-01:10:00 removed (a gap from 00:50:00 to 01:10:30, 1230 s); E10:
     // the 01:00:00 record removed (60 s, bridged); E02's 00:45:00 record damaged.
     let text = derived_clk(|l| {
-        let e04 = l.starts_with("AS E04")
-            && second_of_day(l).is_some_and(|s| (3030..=4200).contains(&s));
+        let e04 =
+            l.starts_with("AS E04") && second_of_day(l).is_some_and(|s| (3030..=4200).contains(&s));
         let e10 = l.starts_with("AS E10  2023  1  1  1  0  0.0");
         !(e04 || e10)
     })
@@ -125,7 +125,10 @@ fn issue_19_clock_gaps_are_reported_per_satellite() {
         stderr.contains("E04: in a 1230 s gap of the clock files"),
         "{stderr}"
     );
-    assert!(!stderr.contains("E10"), "E10's one missing record is bridged: {stderr}");
+    assert!(
+        !stderr.contains("E10"),
+        "E10's one missing record is bridged: {stderr}"
+    );
     let csv = std::fs::read_to_string(&out).expect("output");
     assert_eq!(csv.lines().count(), 11, "{csv}");
     assert!(csv.lines().skip(1).all(|l| l.contains(",ok,")), "{csv}");
@@ -169,11 +172,24 @@ fn issue_19_dsb_c1c_c1w_changes_the_range_by_the_documented_amount() {
         let out = dir.join(name);
         let out_s = out.display().to_string();
         let mut args = vec![
-            "monitor", "--obs", &obs, "--nav", &nav, "--truth-csv", &truth, "--out", &out_s,
+            "monitor",
+            "--obs",
+            &obs,
+            "--nav",
+            &nav,
+            "--truth-csv",
+            &truth,
+            "--out",
+            &out_s,
         ];
         args.extend_from_slice(extra);
         let o = pvt_app(&args);
-        assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
         residuals_of(&out, "G19")
     };
     let bia_s = bia.display().to_string();
@@ -198,7 +214,14 @@ fn issue_19_dsb_c1c_c1w_changes_the_range_by_the_documented_amount() {
 fn issue_19_bias_usage_errors() {
     let obs = rinex("tlse001b.23o");
     let nav = rinex("BRDC00IGS_R_20230010000_01D_MN.rnx.gz");
-    let o = pvt_app(&["solve", "--obs", &obs, "--nav", &nav, "--bias-outside-validity"]);
+    let o = pvt_app(&[
+        "solve",
+        "--obs",
+        &obs,
+        "--nav",
+        &nav,
+        "--bias-outside-validity",
+    ]);
     assert_eq!(o.status.code(), Some(2));
     let o = pvt_app(&["solve", "--obs", &obs, "--nav", &nav, "--bias", &nav]);
     let stderr = String::from_utf8_lossy(&o.stderr);
@@ -222,7 +245,9 @@ fn issue_19_bias_file_of_another_day_is_reported() {
         .join("bias/COD0MGXFIN_20242230000_01D_01D_OSB.BIA")
         .display()
         .to_string();
-    let o = pvt_app(&["solve", "--obs", &obs, "--nav", &nav, "--bias", &bia, "--out", &out]);
+    let o = pvt_app(&[
+        "solve", "--obs", &obs, "--nav", &nav, "--bias", &bia, "--out", &out,
+    ]);
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(0), "{stderr}");
     assert!(
@@ -244,4 +269,66 @@ fn issue_19_bias_file_of_another_day_is_reported() {
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(0), "{stderr}");
     assert!(!stderr.contains("no code bias"), "{stderr}");
+}
+
+/// NIST 2023-001 with WUM SP3 + 30 s clocks and the precise σ_SIS table (the default with
+/// `--clk`): smaller protection levels than broadcast, and still no misleading epoch against
+/// the truth. (Accuracy: docs/solve.md, "Precise products": not better than broadcast in V95.)
+#[test]
+fn issue_19_nist_precise_clocks_no_misleading_epoch() {
+    let dir = scratch("nist");
+    let out = dir.join("o.csv").display().to_string();
+    let o = pvt_app(&[
+        "solve",
+        "--obs",
+        &rinex("NIST00USA_R_20230010000_01D_30S_MO.crx.gz"),
+        "--nav",
+        &rinex("BRDC00IGS_R_20230010000_01D_MN.rnx.gz"),
+        "--sp3",
+        &wum("WUM0MGXFIN_20230010000_01D_05M_ORB.SP3.gz"),
+        "--clk",
+        &wum("WUM0MGXFIN_20230010000_01D_30S_CLK.CLK.gz"),
+        "--truth-csv",
+        &common::truth_csv(),
+        "--out",
+        &out,
+    ]);
+    let stdout =
+        String::from_utf8_lossy(&o.stdout).to_string() + &String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{stdout}");
+    assert!(stdout.contains("misleading H 0, V 0"), "{stdout}");
+    // Every epoch whose transmit times fall inside the SP3 interpolation window is solved.
+    assert!(stdout.contains("solved 2870"), "{stdout}");
+    // Against the output itself: |error| ≤ PL at every solved epoch, no NaN.
+    let csv = std::fs::read_to_string(&out).expect("output");
+    let mut lines = csv.lines();
+    let head: Vec<&str> = lines.next().expect("header").split(',').collect();
+    let col = |n: &str| head.iter().position(|h| *h == n).expect("column");
+    let (hpl, vpl, e, n, u) = (
+        col("hpl_m"),
+        col("vpl_m"),
+        col("err_e_m"),
+        col("err_n_m"),
+        col("err_u_m"),
+    );
+    let mut solved = 0;
+    let mut vpl_sum = 0.0;
+    for l in lines {
+        let f: Vec<&str> = l.split(',').collect();
+        let Ok(v) = f[vpl].parse::<f64>() else {
+            continue;
+        };
+        let num = |i: usize| f[i].parse::<f64>().expect("number");
+        assert!(num(hpl).is_finite() && v.is_finite());
+        assert!(num(e).hypot(num(n)) <= num(hpl) && num(u).abs() <= v, "{l}");
+        vpl_sum += v;
+        solved += 1;
+    }
+    assert_eq!(solved, 2870);
+    // Broadcast gives a VPL mean of 3.88 m on this day (docs/solve.md).
+    assert!(
+        vpl_sum / f64::from(solved) < 3.88,
+        "VPL mean {}",
+        vpl_sum / f64::from(solved)
+    );
 }

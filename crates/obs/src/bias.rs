@@ -119,7 +119,13 @@ impl BiasFile {
     /// The bias of `code` relative to `reference` for `sat` at `t` (ns): OSB(code) −
     /// OSB(reference), else the DSB code − reference, else minus the DSB reference − code; 0 when
     /// the two codes are the same; `None` when the file gives neither.
-    pub fn relative_ns(&self, sat: Sat, code: ObsCode, reference: ObsCode, t: Epoch) -> Option<f64> {
+    pub fn relative_ns(
+        &self,
+        sat: Sat,
+        code: ObsCode,
+        reference: ObsCode,
+        t: Epoch,
+    ) -> Option<f64> {
         self.relative(sat, code, reference, t, false)
     }
 
@@ -208,7 +214,11 @@ fn time_tag(text: &str, system: TimeSystem) -> Result<Option<Epoch>, String> {
     if year == 0 && doy == 0 && sod == 0 {
         return Ok(None);
     }
-    let days = if crate::time::days_in_month(year, 2) == 29 { 366 } else { 365 };
+    let days = if crate::time::days_in_month(year, 2) == 29 {
+        366
+    } else {
+        365
+    };
     if !(1..=days).contains(&doy) || !(0..=86_400).contains(&sod) {
         return Err(bad());
     }
@@ -224,7 +234,9 @@ fn time_tag(text: &str, system: TimeSystem) -> Result<Option<Epoch>, String> {
         system,
     )
     .map_err(|_| bad())?;
-    Ok(Some(jan1.add_ns((i64::from(doy) - 1) * 86_400_000_000_000 + sod * 1_000_000_000)))
+    Ok(Some(jan1.add_ns(
+        (i64::from(doy) - 1) * 86_400_000_000_000 + sod * 1_000_000_000,
+    )))
 }
 
 enum Target {
@@ -329,7 +341,10 @@ pub fn read<R: BufRead>(mut reader: R) -> Result<BiasFile, Error> {
     if !t[1].starts_with("1.") {
         return Err(ParseError::new(
             1,
-            ParseErrorKind::UnsupportedFormat(format!("Bias-SINEX version {} (1.00 is read)", t[1])),
+            ParseErrorKind::UnsupportedFormat(format!(
+                "Bias-SINEX version {} (1.00 is read)",
+                t[1]
+            )),
         )
         .into());
     }
@@ -465,27 +480,51 @@ mod tests {
         let g10 = Sat::parse("G10").expect("id");
         let g19 = Sat::parse("G19").expect("id");
         // 2024-223 is 2024-08-10; the second interval starts at 12:00.
-        assert_eq!(bia.osb_ns(g10, code("C1C"), t("2024-08-10T11:59:59")), Some(8.7869));
-        assert_eq!(bia.osb_ns(g10, code("C1C"), t("2024-08-10T12:00:00")), Some(8.9));
+        assert_eq!(
+            bia.osb_ns(g10, code("C1C"), t("2024-08-10T11:59:59")),
+            Some(8.7869)
+        );
+        assert_eq!(
+            bia.osb_ns(g10, code("C1C"), t("2024-08-10T12:00:00")),
+            Some(8.9)
+        );
         assert_eq!(bia.osb_ns(g10, code("C1C"), t("2024-08-11T00:00:00")), None);
         assert_eq!(bia.osb_ns(g10, code("C1C"), t("2024-08-09T23:59:59")), None);
         // Open end.
-        assert_eq!(bia.osb_ns(g19, code("C1C"), t("2025-01-01T00:00:00")), Some(-7.1182));
+        assert_eq!(
+            bia.osb_ns(g19, code("C1C"), t("2025-01-01T00:00:00")),
+            Some(-7.1182)
+        );
         // Relative: OSB difference (8.7869 - 8.9677 = -0.1808), DSB as given and reversed.
         let noon = t("2024-08-10T06:00:00");
-        let rel = bia.relative_ns(g10, code("C1C"), code("C1W"), noon).expect("OSBs");
+        let rel = bia
+            .relative_ns(g10, code("C1C"), code("C1W"), noon)
+            .expect("OSBs");
         assert!((rel - -0.1808).abs() < 1e-12, "{rel}");
-        assert_eq!(bia.relative_ns(g10, code("C1C"), code("C2W"), noon), Some(-5.9824));
-        assert_eq!(bia.relative_ns(g10, code("C2W"), code("C1C"), noon), Some(5.9824));
-        assert_eq!(bia.relative_ns(g10, code("C1W"), code("C1W"), noon), Some(0.0));
+        assert_eq!(
+            bia.relative_ns(g10, code("C1C"), code("C2W"), noon),
+            Some(-5.9824)
+        );
+        assert_eq!(
+            bia.relative_ns(g10, code("C2W"), code("C1C"), noon),
+            Some(5.9824)
+        );
+        assert_eq!(
+            bia.relative_ns(g10, code("C1W"), code("C1W"), noon),
+            Some(0.0)
+        );
         assert_eq!(bia.relative_ns(g19, code("C1C"), code("C1W"), noon), None);
         // Another day: nothing valid; the nearest interval on request (the 12:00-24:00 one).
         let jan = t("2024-01-01T12:00:00");
         assert_eq!(bia.relative_ns(g10, code("C1C"), code("C1W"), jan), None);
-        let near = bia.relative_nearest_ns(g10, code("C1C"), code("C1W"), jan).expect("near");
+        let near = bia
+            .relative_nearest_ns(g10, code("C1C"), code("C1W"), jan)
+            .expect("near");
         assert!((near - (8.7869 - 8.9677)).abs() < 1e-12, "{near}");
         let sep = t("2024-09-01T00:00:00");
-        let near = bia.relative_nearest_ns(g10, code("C1C"), code("C1W"), sep).expect("near");
+        let near = bia
+            .relative_nearest_ns(g10, code("C1C"), code("C1W"), sep)
+            .expect("near");
         assert!((near - (8.9 - 8.9677)).abs() < 1e-12, "{near}");
         assert_eq!(bia.satellite_record_counts(), (4, 1));
         assert_eq!(bia.station_records()["TLSE"].len(), 2);
@@ -500,6 +539,10 @@ mod tests {
         assert!(fatal("%=SNX 2.00 XYZ\n").starts_with("line 1: not a supported file"));
         assert!(fatal("%=BIA 2.00 XYZ\n").contains("version 2.00"));
         let ts = "%=BIA 1.00 XYZ\n+BIAS/DESCRIPTION\n TIME_SYSTEM   Q\n";
-        assert!(fatal(ts).starts_with("line 3: header record \"TIME_SYSTEM\""), "{}", fatal(ts));
+        assert!(
+            fatal(ts).starts_with("line 3: header record \"TIME_SYSTEM\""),
+            "{}",
+            fatal(ts)
+        );
     }
 }

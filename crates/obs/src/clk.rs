@@ -155,7 +155,9 @@ fn value(text: &str) -> Result<f64, String> {
     if x.is_finite() && x.abs() < MAX_CLOCK_S {
         Ok(x)
     } else {
-        Err(format!("{text:?} is no clock value (|x| < {MAX_CLOCK_S} s)"))
+        Err(format!(
+            "{text:?} is no clock value (|x| < {MAX_CLOCK_S} s)"
+        ))
     }
 }
 
@@ -413,7 +415,8 @@ pub fn read<R: BufRead>(mut reader: R) -> Result<ClockFile, Error> {
 mod tests {
     use super::*;
 
-    const HEADER_300: &str = "     3.00           C                   M                   RINEX VERSION / TYPE
+    const HEADER_300: &str =
+        "     3.00           C                   M                   RINEX VERSION / TYPE
     30.00                                                   INTERVAL
    GPS                                                      TIME SYSTEM ID
      2    AR    AS                                          # / TYPES OF DATA
@@ -466,7 +469,8 @@ CR G01  2023  1  1  0  0  0.000000  1    0.1E-10
     /// 3.04: 9-character names and labels from column 66.
     #[test]
     fn reads_a_304_file() {
-        let text = "     3.04           C                   M                        RINEX VERSION / TYPE
+        let text =
+            "     3.04           C                   M                        RINEX VERSION / TYPE
    GAL                                                           TIME SYSTEM ID
                                                                  END OF HEADER
 AR ALGO00CAN 2023 01 01 00 00  0.000000  1   -0.123456789012E-06

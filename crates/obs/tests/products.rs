@@ -26,10 +26,16 @@ fn wum_clock_file_agrees_with_wum_sp3() {
     assert_eq!(clk.agency, "WHU");
     assert_eq!(clk.interval_s, Some(30.0));
     assert_eq!(clk.sampling_ns(), Some(30_000_000_000));
-    assert!(clk.station_records().is_empty(), "the file has no AR records");
+    assert!(
+        clk.station_records().is_empty(),
+        "the file has no AR records"
+    );
     assert_eq!(clk.satellites().count(), 121, "# OF SOLN SATS");
     // `zcat ... | grep -c '^AS '` = 348601.
-    let records: usize = clk.satellites().map(|s| clk.series(s).map_or(0, <[_]>::len)).sum();
+    let records: usize = clk
+        .satellites()
+        .map(|s| clk.series(s).map_or(0, <[_]>::len))
+        .sum();
     assert_eq!(records, 348_601);
     let g01 = obs::Sat::parse("G01").expect("id");
     assert_eq!(clk.series(g01).map(<[_]>::len), Some(2881));
@@ -72,7 +78,9 @@ fn cod_osb_file_reads_and_its_reference_pairs_cancel_iono_free() {
     let sat = |s: &str| obs::Sat::parse(s).expect("sat");
     assert_eq!(bia.osb_ns(sat("G10"), code("C1C"), t), Some(8.7869));
     assert_eq!(bia.osb_ns(sat("G10"), code("C1W"), t), Some(8.9677));
-    let dsb = bia.relative_ns(sat("G10"), code("C1C"), code("C1W"), t).expect("G10");
+    let dsb = bia
+        .relative_ns(sat("G10"), code("C1C"), code("C1W"), t)
+        .expect("G10");
     assert!((dsb - -0.1808).abs() < 1e-9, "{dsb}");
     // Outside the day of validity.
     let later = obs::Epoch::parse_iso8601("2024-08-11T00:00:00", obs::TimeSystem::Gpst).expect("t");

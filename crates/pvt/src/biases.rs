@@ -115,9 +115,8 @@ mod tests {
     fn dsb_c1c_c1w_changes_a_c1c_range_by_the_documented_amount() {
         let x_ns = 1.5;
         let file = |line: &str| {
-            let text = format!(
-                "%=BIA 1.00 XYZ\n+BIAS/SOLUTION\n{line}\n-BIAS/SOLUTION\n%=ENDBIA\n"
-            );
+            let text =
+                format!("%=BIA 1.00 XYZ\n+BIAS/SOLUTION\n{line}\n-BIAS/SOLUTION\n%=ENDBIA\n");
             obs::bias::read(text.as_bytes()).expect("valid")
         };
         let direct = CodeBiases::new(vec![file(
@@ -131,7 +130,13 @@ mod tests {
         let code = |c: &str| ObsCode::parse(c).expect("code");
         for biases in [&direct, &reversed] {
             let single = biases
-                .line_bias_s(g10, [(code("C1C"), Band::L1), (code("C1C"), Band::L1)], false, None, t)
+                .line_bias_s(
+                    g10,
+                    [(code("C1C"), Band::L1), (code("C1C"), Band::L1)],
+                    false,
+                    None,
+                    t,
+                )
                 .expect("bias");
             // Range correction = −c · bias.
             let expected_m = -C_M_PER_S * x_ns * 1e-9;
@@ -141,18 +146,39 @@ mod tests {
             let alpha = f1 * f1 / (f1 * f1 - f2 * f2);
             assert!((alpha - 2.5457).abs() < 1e-4);
             let pair = biases
-                .line_bias_s(g10, [(code("C1C"), Band::L1), (code("C2W"), Band::L2)], true, None, t)
+                .line_bias_s(
+                    g10,
+                    [(code("C1C"), Band::L1), (code("C2W"), Band::L2)],
+                    true,
+                    None,
+                    t,
+                )
                 .expect("bias");
-            assert!((-C_M_PER_S * pair - alpha * expected_m).abs() < 1e-12, "{pair}");
+            assert!(
+                (-C_M_PER_S * pair - alpha * expected_m).abs() < 1e-12,
+                "{pair}"
+            );
             let reference = biases
-                .line_bias_s(g10, [(code("C1W"), Band::L1), (code("C2W"), Band::L2)], true, None, t)
+                .line_bias_s(
+                    g10,
+                    [(code("C1W"), Band::L1), (code("C2W"), Band::L2)],
+                    true,
+                    None,
+                    t,
+                )
                 .expect("bias");
             assert_eq!(reference, 0.0);
         }
         // Outside the validity interval: no bias.
         let later = Epoch::parse_iso8601("2024-08-12T00:00:00", obs::TimeSystem::Gpst).expect("t");
         assert_eq!(
-            direct.line_bias_s(g10, [(code("C1C"), Band::L1), (code("C2W"), Band::L2)], true, None, later),
+            direct.line_bias_s(
+                g10,
+                [(code("C1C"), Band::L1), (code("C2W"), Band::L2)],
+                true,
+                None,
+                later
+            ),
             None
         );
     }
@@ -161,12 +187,24 @@ mod tests {
     fn clock_references_follow_the_message() {
         let code = |c: &str| ObsCode::parse(c);
         use Constellation::*;
-        assert_eq!(clock_reference_code(Galileo, Band::E5a, Some(NavMessage::GalFnav)), code("C5Q"));
+        assert_eq!(
+            clock_reference_code(Galileo, Band::E5a, Some(NavMessage::GalFnav)),
+            code("C5Q")
+        );
         assert_eq!(clock_reference_code(Galileo, Band::E5a, None), code("C5Q"));
-        assert_eq!(clock_reference_code(Galileo, Band::E5a, Some(NavMessage::GalInav)), None);
-        assert_eq!(clock_reference_code(Galileo, Band::E5b, Some(NavMessage::GalInav)), code("C7Q"));
+        assert_eq!(
+            clock_reference_code(Galileo, Band::E5a, Some(NavMessage::GalInav)),
+            None
+        );
+        assert_eq!(
+            clock_reference_code(Galileo, Band::E5b, Some(NavMessage::GalInav)),
+            code("C7Q")
+        );
         assert_eq!(clock_reference_code(Galileo, Band::E5b, None), None);
         assert_eq!(clock_reference_code(Gps, Band::L5, None), None);
-        assert_eq!(clock_reference_code(BeiDou, Band::B3I, Some(NavMessage::BdsD1)), code("C6I"));
+        assert_eq!(
+            clock_reference_code(BeiDou, Band::B3I, Some(NavMessage::BdsD1)),
+            code("C6I")
+        );
     }
 }

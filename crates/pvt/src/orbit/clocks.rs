@@ -166,6 +166,9 @@ mod tests {
         // Outside the records, or another satellite.
         let none = Err(MissingReason::NoPreciseClock { gap_s: None });
         assert_eq!(clocks.clock(g01, at("00:04:31")), none);
-        assert_eq!(clocks.clock(Sat::parse("G02").expect("id"), at("00:00:10")), none);
+        assert_eq!(
+            clocks.clock(Sat::parse("G02").expect("id"), at("00:00:10")),
+            none
+        );
     }
 }

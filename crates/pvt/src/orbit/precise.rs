@@ -55,7 +55,10 @@ impl PreciseOrbits {
     /// clock files.
     pub fn why_missing(&self, sat: Sat, t: Epoch) -> MissingReason {
         match (&self.clocks, self.orbit(sat, t)) {
-            (Some(c), Ok(_)) => c.clock(sat, t).err().unwrap_or(MissingReason::OutsidePrecise),
+            (Some(c), Ok(_)) => c
+                .clock(sat, t)
+                .err()
+                .unwrap_or(MissingReason::OutsidePrecise),
             _ => MissingReason::OutsidePrecise,
         }
     }
