@@ -5,7 +5,9 @@
 //! delay); [`EphemerisStore::state`] gives a [`SatState`] (ECEF position, velocity, clock with
 //! the relativistic term) at transmit time. Kepler orbits for GPS, Galileo, BeiDou (GEO
 //! included), QZSS and NavIC, Runge-Kutta integration for GLONASS. [`PreciseOrbits`] interpolates
-//! SP3. Corrections ([`corrections`]): Earth rotation, troposphere, Klobuchar; [`geodesy`]:
+//! SP3, with the clocks of RINEX clock files when given ([`PreciseClocks`]). [`CodeBiases`]
+//! refers each code to the one its satellite clock is defined for (Bias-SINEX OSB/DSB,
+//! [`clock_reference_code`]). Corrections ([`corrections`]): Earth rotation, troposphere, Klobuchar; [`geodesy`]:
 //! WGS-84, ENU, azimuth/elevation.
 //!
 //! Positioning: [`solve`] takes prepared [`Line`]s (satellite position at transmit time,
