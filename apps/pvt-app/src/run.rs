@@ -28,6 +28,19 @@ pub struct RunArgs {
     /// Precise orbits and clocks (SP3-c/d) instead of the broadcast ones.
     #[arg(long)]
     pub sp3: Option<PathBuf>,
+    /// RINEX clock files (2.00-3.04, gzip) whose satellite clocks replace the SP3 ones (needs
+    /// --sp3; several days merge): linear between records, across at most 2 missing records.
+    /// σ_SIS then defaults to the precise products' table (docs/solve.md, "Precise products").
+    #[arg(long, num_args = 1.., action = clap::ArgAction::Append)]
+    pub clk: Vec<PathBuf>,
+    /// Bias-SINEX 1.00 code-bias files (OSB/DSB): each code is referred to the code its
+    /// satellite clock is defined for (docs/algorithms/biases.md).
+    #[arg(long, num_args = 1.., action = clap::ArgAction::Append)]
+    pub bias: Vec<PathBuf>,
+    /// Apply the --bias values also outside their validity intervals (the nearest interval's
+    /// value: a bias file of another day; satellite code biases drift slowly).
+    #[arg(long, requires = "bias")]
+    pub bias_outside_validity: bool,
     /// Calibration table (JSON, docs/calibration-table.md); the built-in generic table if absent.
     #[arg(long)]
     pub calibration: Option<PathBuf>,
@@ -445,6 +458,70 @@ pub fn sp3_gaps(sp3: &obs::sp3::Sp3) -> Vec<String> {
         .collect()
 }
 
+/// Reads the SP3 file and the clock files of a run: `None` without `--sp3`; clock files
+/// without `--sp3` are a usage error.
+pub fn load_precise(sp3: Option<&Path>, clk: &[PathBuf]) -> anyhow::Result<Option<PreciseOrbits>> {
+    let Some(p) = sp3 else {
+        if let Some(c) = clk.first() {
+            bail!(
+                "--clk {}: clock files replace the clocks of precise orbits: give --sp3 too",
+                c.display()
+            );
+        }
+        return Ok(None);
+    };
+    // Inputs no output may replace (issue 17).
+    crate::output::protect(std::iter::once(p).chain(clk.iter().map(PathBuf::as_path)));
+    let r = obs::open_decompressed(p).with_context(|| format!("reading {}", p.display()))?;
+    let sp3 = obs::sp3::read(r).with_context(|| format!("reading {}", p.display()))?;
+    report_skipped_sp3(p, &sp3);
+    let orbits = PreciseOrbits::new(&sp3, pvt::PRECISE_DEFAULT_NODES);
+    if clk.is_empty() {
+        return Ok(Some(orbits));
+    }
+    let mut files = Vec::new();
+    for c in clk {
+        let r = obs::open_decompressed(c).with_context(|| format!("reading {}", c.display()))?;
+        let file = obs::clk::read(r).with_context(|| format!("reading {}", c.display()))?;
+        if let Some(first) = file.skipped.first() {
+            eprintln!(
+                "pvt-app: {}: {} clock record(s) skipped, the first at {first}",
+                c.display(),
+                file.skipped.len()
+            );
+        }
+        if file.satellites().next().is_none() {
+            bail!("reading {}: no satellite clock (AS) record", c.display());
+        }
+        files.push(file);
+    }
+    Ok(Some(orbits.with_clocks(pvt::PreciseClocks::new(&files))))
+}
+
+/// Reads the Bias-SINEX files of `--bias` (`None` without any).
+pub fn load_biases(paths: &[PathBuf]) -> anyhow::Result<Option<pvt::CodeBiases>> {
+    if paths.is_empty() {
+        return Ok(None);
+    }
+    let mut files = Vec::new();
+    for p in paths {
+        let r = obs::open_decompressed(p).with_context(|| format!("reading {}", p.display()))?;
+        let file = obs::bias::read(r).with_context(|| format!("reading {}", p.display()))?;
+        if let Some(first) = file.skipped.first() {
+            eprintln!(
+                "pvt-app: {}: {} bias record(s) skipped, the first at {first}",
+                p.display(),
+                file.skipped.len()
+            );
+        }
+        if file.satellites().is_empty() {
+            bail!("reading {}: no satellite OSB or DSB record", p.display());
+        }
+        files.push(file);
+    }
+    Ok(Some(pvt::CodeBiases::new(files)))
+}
+
 /// Loads a calibration table, or the built-in one.
 pub fn load_table(path: Option<&Path>) -> anyhow::Result<CalibrationTable> {
     crate::output::protect(path);
@@ -612,7 +689,13 @@ pub fn engine_config(
     weighting: Weighting,
     klobuchar: Option<([f64; 4], [f64; 4])>,
 ) -> anyhow::Result<EngineConfig> {
-    let mut sis = SisSigma::broadcast_default();
+    // With clock files the precise products' σ_SIS; SP3 alone keeps the broadcast table (its
+    // 5-15 min clocks are interpolated).
+    let mut sis = if args.clk.is_empty() {
+        SisSigma::broadcast_default()
+    } else {
+        SisSigma::precise_default()
+    };
     for (s, v) in parse_kv(&args.sis_sigma, "--sis-sigma")? {
         let x: f64 = v
             .parse()
@@ -1089,6 +1172,8 @@ pub struct Inputs {
     pub precise: Option<PreciseOrbits>,
     /// The rows of `--truth-csv`, when given.
     pub truth_rows: Option<Vec<truth::StationRow>>,
+    /// The code biases of `--bias`, when given.
+    pub biases: Option<pvt::CodeBiases>,
 }
 
 impl Inputs {
@@ -1102,26 +1187,24 @@ impl Inputs {
                 .map_err(|e| anyhow::anyhow!("--ephemeris: {e}"))?,
         );
         let table = load_table(args.calibration.as_deref())?;
-        let precise = match &args.sp3 {
-            Some(p) => {
-                crate::output::protect([p.as_path()]);
-                let r = obs::open_decompressed(p)
-                    .with_context(|| format!("reading {}", p.display()))?;
-                let sp3 = obs::sp3::read(r).with_context(|| format!("reading {}", p.display()))?;
-                report_skipped_sp3(p, &sp3);
-                Some(PreciseOrbits::new(&sp3, pvt::PRECISE_DEFAULT_NODES))
-            }
-            None => None,
-        };
+        let precise = load_precise(args.sp3.as_deref(), &args.clk)?;
         let truth_rows = match &args.truth_csv {
             Some(p) => Some(truth::read_station_csv(p)?),
             None => None,
         };
+        let biases = load_biases(&args.bias)?.map(|b| {
+            if args.bias_outside_validity {
+                b.outside_validity()
+            } else {
+                b
+            }
+        });
         Ok(Inputs {
             nav,
             table,
             precise,
             truth_rows,
+            biases,
         })
     }
 
@@ -1250,6 +1333,9 @@ pub fn run_stream(
     }
     let mut engine = Engine::new(&header, inputs.orbits(), &inputs.table, config)
         .with_context(|| format!("{} with {table_name}", obs_path.display()))?;
+    if let Some(b) = &inputs.biases {
+        engine = engine.with_code_biases(b);
+    }
     let signals: Vec<(Constellation, String)> = engine
         .plans()
         .map(|p| (p.system, p.label.clone()))
@@ -1270,11 +1356,20 @@ pub fn run_stream(
         Progress::Shared(b) => Some(b),
         _ => own_bar.as_ref(),
     };
+    // Lines used without a code bias although --bias was given, per satellite.
+    let mut unbiased: BTreeMap<obs::Sat, usize> = BTreeMap::new();
     while let Some(epoch) = stream.next() {
         let epoch = epoch?;
         let result = engine.process(&epoch);
         stream.give_back(epoch);
         let Some(result) = result else { continue };
+        if inputs.biases.is_some() {
+            for l in result.lines.iter().filter(|l| l.sigma_used_m.is_some()) {
+                if l.code_bias_m.is_none() {
+                    *unbiased.entry(l.sat).or_default() += 1;
+                }
+            }
+        }
         let error_enu_m = match (truth_ecef_m, &result.solution) {
             (Some(t), Some(s)) => Some(enu_error(t, s.pos_ecef_m)),
             _ => None,
@@ -1292,6 +1387,21 @@ pub fn run_stream(
     }
     if let Some(b) = own_bar {
         b.finish_and_clear();
+    }
+    if !unbiased.is_empty() {
+        let sats: Vec<String> = unbiased.keys().map(|s| s.to_string()).collect();
+        let files: Vec<String> = args.bias.iter().map(|p| p.display().to_string()).collect();
+        meta.notes.push(format!(
+            "{}: no code bias valid for {} ({} lines used uncorrected{})",
+            files.join(", "),
+            sats.join(" "),
+            unbiased.values().sum::<usize>(),
+            if args.bias_outside_validity {
+                ""
+            } else {
+                "; --bias-outside-validity applies a file of another day"
+            }
+        ));
     }
     meta.skipped = stream.skipped();
     if stream.observation_epochs() == 0 {
@@ -1460,7 +1570,10 @@ impl MissingReport {
     pub fn add(&mut self, result: &EpochResult) {
         let t = result.time;
         for (sat, reason) in result.no_ephemeris.iter().zip(&result.missing_reasons) {
-            if *reason == pvt::MissingReason::OutsidePrecise {
+            if matches!(
+                reason,
+                pvt::MissingReason::OutsidePrecise | pvt::MissingReason::NoPreciseClock { .. }
+            ) {
                 self.precise = true;
             }
             let m = self.missing.entry(*sat).or_insert(MissingSat {

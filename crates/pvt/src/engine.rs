@@ -130,8 +130,8 @@ impl OrbitSource for PreciseOrbits {
         PreciseOrbits::state(self, sat, t)
     }
 
-    fn why_missing(&self, _sat: Sat, _t: Epoch) -> MissingReason {
-        MissingReason::OutsidePrecise
+    fn why_missing(&self, sat: Sat, t: Epoch) -> MissingReason {
+        PreciseOrbits::why_missing(self, sat, t)
     }
 }
 
@@ -184,6 +184,28 @@ impl SisSigma {
             (Constellation::BeiDou, 1.4),
             (Constellation::Glonass, 2.6),
             (Constellation::Qzss, 1.0),
+        ] {
+            s.set(system, sigma_m);
+        }
+        s
+    }
+
+    /// Precise orbits and clocks (SP3 + clock files, MGEX final products): the disagreement of
+    /// two analysis centres, WUM (SP3 + 30 s clocks) against CODE, on 2023-01-01, SISRE RMS after
+    /// removing the per-epoch, per-system median (test `e2e::products_sisre`; docs/solve.md,
+    /// "Precise products"): GPS 0.156 m, GLONASS 0.091 m, Galileo 0.027 m, BeiDou 0.793 m, QZSS
+    /// 0.021 m, mostly constant per-satellite clock offsets (the centres' code-bias datums),
+    /// rounded up: GPS 0.16 m, GLONASS 0.10 m, Galileo 0.05 m, BeiDou 0.80 m, QZSS 0.05 m
+    /// (Galileo and QZSS at a 5 cm floor, the products' stated orbit + clock accuracy); 1 m for
+    /// the constellations not measured. Taken whole, not divided by √2: conservative.
+    pub fn precise_default() -> SisSigma {
+        let mut s = SisSigma::new([1.0; 7]);
+        for (system, sigma_m) in [
+            (Constellation::Gps, 0.16),
+            (Constellation::Galileo, 0.05),
+            (Constellation::BeiDou, 0.80),
+            (Constellation::Glonass, 0.10),
+            (Constellation::Qzss, 0.05),
         ] {
             s.set(system, sigma_m);
         }
@@ -266,6 +288,8 @@ pub struct SignalPlan {
     pub signals: Signals,
     code1: usize,
     code2: Option<usize>,
+    /// The codes (second: the pair's, else the first again), for code biases.
+    codes: Option<[(ObsCode, Band); 2]>,
     phase1: usize,
     phase2: Option<usize>,
     lambda1_m: f64,
@@ -473,6 +497,13 @@ pub fn plan_signals(
         label,
         combination,
         signals,
+        codes: ObsCode::parse(&c1.0).and_then(|o1| {
+            let o2 = match &c2 {
+                Some((n2, _)) => ObsCode::parse(n2)?,
+                None => o1,
+            };
+            Some([(o1, b1), (o2, if c2.is_some() { b2 } else { b1 })])
+        }),
         code1: c1.1,
         code2: c2.map(|c| c.1),
         phase1: p1.1,
@@ -609,6 +640,9 @@ pub struct LosReport {
     pub reset: bool,
     /// The broadcast message whose ephemeris served (`None` for precise orbits).
     pub message: Option<obs::nav::NavMessage>,
+    /// Code-bias correction added to the range (m, docs/algorithms/biases.md); `None` without
+    /// bias files or when they have no bias for the line's codes (the range is uncorrected).
+    pub code_bias_m: Option<f64>,
 }
 
 /// The result of one epoch. Built by the [`Engine`]: read its fields.
@@ -670,6 +704,7 @@ pub struct Engine<'a> {
     glonass_slots: BTreeMap<u8, i8>,
     /// Per constellation, the plans a satellite falls back to (none with `--signals`).
     fallbacks: BTreeMap<Constellation, Vec<SignalPlan>>,
+    biases: Option<&'a crate::CodeBiases>,
 }
 
 /// Why an engine cannot be built.
@@ -765,7 +800,15 @@ impl<'a> Engine<'a> {
             glonass_slots: header.glonass_slots.iter().copied().collect(),
             fallbacks,
             direct_from_model,
+            biases: None,
         })
+    }
+
+    /// Corrects each line's codes with these code biases (docs/algorithms/biases.md): the
+    /// range gains −c·b, b the bias of the codes against the ones the clock refers to.
+    pub fn with_code_biases(mut self, biases: &'a crate::CodeBiases) -> Engine<'a> {
+        self.biases = Some(biases);
+        self
     }
 
     /// The signals chosen per constellation.
@@ -911,7 +954,14 @@ impl<'a> Engine<'a> {
                     }
                 }
             };
-            let range_m = s.range_m + C_M_PER_S * state.clock_s;
+            // Code biases: the codes referred to the ones the satellite clock is defined for.
+            let code_bias_m = match (self.biases, plan.codes) {
+                (Some(b), Some(codes)) => b
+                    .line_bias_s(so.sat, codes, plan.code2.is_some(), state.message, t)
+                    .map(|s| -C_M_PER_S * s),
+                _ => None,
+            };
+            let range_m = s.range_m + C_M_PER_S * state.clock_s + code_bias_m.unwrap_or(0.0);
             let usable = prior.is_some()
                 && el >= mask_rad
                 && weight_sigma.is_some()
@@ -929,6 +979,7 @@ impl<'a> Engine<'a> {
                 sat_pos_ecef_m: state.pos_ecef_m,
                 reset: s.reset.is_some(),
                 message: state.message,
+                code_bias_m,
             };
             if usable {
                 let sigma_m = weight_sigma.unwrap_or(model_sigma);

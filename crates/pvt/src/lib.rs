@@ -5,7 +5,9 @@
 //! delay); [`EphemerisStore::state`] gives a [`SatState`] (ECEF position, velocity, clock with
 //! the relativistic term) at transmit time. Kepler orbits for GPS, Galileo, BeiDou (GEO
 //! included), QZSS and NavIC, Runge-Kutta integration for GLONASS. [`PreciseOrbits`] interpolates
-//! SP3. Corrections ([`corrections`]): Earth rotation, troposphere, Klobuchar; [`geodesy`]:
+//! SP3, with the clocks of RINEX clock files when given ([`PreciseClocks`]). [`CodeBiases`]
+//! refers each code to the one its satellite clock is defined for (Bias-SINEX OSB/DSB,
+//! [`clock_reference_code`]). Corrections ([`corrections`]): Earth rotation, troposphere, Klobuchar; [`geodesy`]:
 //! WGS-84, ENU, azimuth/elevation.
 //!
 //! Positioning: [`solve`] takes prepared [`Line`]s (satellite position at transmit time,
@@ -61,6 +63,7 @@
 #![deny(missing_docs)]
 #![forbid(unsafe_code)]
 
+mod biases;
 pub mod cmc;
 pub mod constants;
 pub mod corrections;
@@ -71,12 +74,14 @@ mod lsq;
 mod orbit;
 pub mod sim;
 
+pub use biases::{clock_reference_code, CodeBiases};
 pub use engine::OrbitSource;
 pub use error::Error;
 pub use lsq::{
     chi_square_quantile, protection_levels, solve, Delays, FaultTest, Line, NoDelays, Solution,
     SolveError, SolverConfig,
 };
+pub use orbit::clocks::{PreciseClocks, MAX_BRIDGED_SAMPLES as CLOCK_MAX_BRIDGED_SAMPLES};
 pub use orbit::glonass::{glonass_state, MAX_STEP_S as GLONASS_MAX_STEP_S};
 pub use orbit::kepler::{eccentric_anomaly_rad, kepler_state};
 pub use orbit::precise::{PreciseOrbits, DEFAULT_NODES as PRECISE_DEFAULT_NODES};

@@ -1354,7 +1354,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         plots(dir, &mut spilled, models, dt_s, args.k_alarm)?;
     }
     // A closed stdout (`monitor ... | head`) ends quietly (main maps the broken pipe to exit 0).
-    write!(std::io::stdout().lock(), "{}", table(&summary, args.k_alarm))?;
+    write!(
+        std::io::stdout().lock(),
+        "{}",
+        table(&summary, args.k_alarm)
+    )?;
     Ok(())
 }
 

@@ -168,6 +168,13 @@ pub enum MissingReason {
     /// A GLONASS satellite whose frequency channel neither the observation header nor the
     /// navigation records give.
     NoFrequencyChannel,
+    /// The clock files have no clock of the satellite then: no record around that time
+    /// (`gap_s` `None`), or the time is inside a gap of `gap_s` seconds between two records,
+    /// wider than interpolation bridges ([`crate::CLOCK_MAX_BRIDGED_SAMPLES`]).
+    NoPreciseClock {
+        /// Spacing of the two records around the time (s), when there are two.
+        gap_s: Option<f64>,
+    },
 }
 
 impl std::fmt::Display for MissingReason {
@@ -196,6 +203,14 @@ impl std::fmt::Display for MissingReason {
             MissingReason::NoFrequencyChannel => {
                 f.write_str("no GLONASS frequency channel in the header or navigation records")
             }
+            MissingReason::NoPreciseClock { gap_s: None } => {
+                f.write_str("no record in the clock files")
+            }
+            MissingReason::NoPreciseClock { gap_s: Some(g) } => write!(
+                f,
+                "in a {g:.0} s gap of the clock files (at most {} missing records are bridged)",
+                crate::CLOCK_MAX_BRIDGED_SAMPLES
+            ),
         }
     }
 }

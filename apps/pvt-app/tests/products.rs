@@ -1,0 +1,334 @@
+//! Issue 19 through the binary: `--clk` beside `--sp3`. Derived clock files are written in a
+//! temporary folder at run time from the shared WUM product (never copied into the repository).
+
+mod common;
+
+use std::path::PathBuf;
+
+use common::{data, pvt_app, rinex};
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("pvt-issue19-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    dir
+}
+
+fn wum(name: &str) -> String {
+    data().join("products").join(name).display().to_string()
+}
+
+/// The WUM 30 s clock file of 2023-01-01, header and the records from 00:30 to 01:30, with
+/// `keep` deciding on each record line.
+fn derived_clk(keep: impl Fn(&str) -> bool) -> String {
+    let bytes = obs::read_decompressed(std::path::Path::new(&wum(
+        "WUM0MGXFIN_20230010000_01D_30S_CLK.CLK.gz",
+    )))
+    .expect("shared data");
+    let text = String::from_utf8(bytes).expect("ASCII");
+    let mut out = String::new();
+    let mut body = false;
+    for l in text.lines() {
+        if !body {
+            out += l;
+            out.push('\n');
+            body = l.contains("END OF HEADER");
+            continue;
+        }
+        let in_window = second_of_day(l).is_some_and(|s| (1800..=5400).contains(&s));
+        if in_window && keep(l) {
+            out += l;
+            out.push('\n');
+        }
+    }
+    out
+}
+
+/// Second of day of a clock record (type, name, year, month, day, hour, minute, second).
+fn second_of_day(l: &str) -> Option<u32> {
+    let t: Vec<&str> = l.split_whitespace().collect();
+    let f = |i: usize| t.get(i)?.parse::<f64>().ok();
+    Some((f(5)? * 3600.0 + f(6)? * 60.0 + f(7)?) as u32)
+}
+
+/// `--clk` needs `--sp3`: a usage error naming the option, exit 2, one line.
+#[test]
+fn issue_19_clk_without_sp3_is_a_usage_error() {
+    let clk = wum("WUM0MGXFIN_20230010000_01D_30S_CLK.CLK.gz");
+    let o = pvt_app(&[
+        "solve",
+        "--obs",
+        &rinex("tlse001b.23o"),
+        "--nav",
+        &rinex("BRDC00IGS_R_20230010000_01D_MN.rnx.gz"),
+        "--clk",
+        &clk,
+    ]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    assert!(
+        stderr.starts_with("pvt-app: --clk") && stderr.contains("--sp3"),
+        "{stderr}"
+    );
+}
+
+/// A satellite whose clock records stop for 20 minutes around the observations has no clock
+/// there (reported with the gap), one missing record is bridged (not reported), a damaged
+/// record is a reported skip, and the run still succeeds with the other satellites.
+#[test]
+fn issue_19_clock_gaps_are_reported_per_satellite() {
+    let dir = scratch("gaps");
+    let clk = dir.join("gaps.clk");
+    // TLSE 2023-001 01:00:00-01:00:09 (its GPS satellites have no P1: Galileo alone is used).
+    // E04: records 00:50:30-01:10:00 removed (a gap from 00:50:00 to 01:10:30, 1230 s); E10:
+    // the 01:00:00 record removed (60 s, bridged); E02's 00:45:00 record damaged.
+    let text = derived_clk(|l| {
+        let e04 =
+            l.starts_with("AS E04") && second_of_day(l).is_some_and(|s| (3030..=4200).contains(&s));
+        let e10 = l.starts_with("AS E10  2023  1  1  1  0  0.0");
+        !(e04 || e10)
+    })
+    .replace(
+        "AS E02  2023  1  1  0 45  0.000000  1    ",
+        "AS E02  2023  1  1  0 45  0.000000  1   x",
+    );
+    std::fs::write(&clk, text).expect("write");
+    let damaged_line = std::fs::read_to_string(&clk)
+        .expect("read")
+        .lines()
+        .position(|l| l.starts_with("AS E02  2023  1  1  0 45"))
+        .expect("damaged record")
+        + 1;
+    let out = dir.join("o.csv");
+    let o = pvt_app(&[
+        "solve",
+        "--obs",
+        &rinex("tlse001b.23o"),
+        "--nav",
+        &rinex("BRDC00IGS_R_20230010000_01D_MN.rnx.gz"),
+        "--sp3",
+        &wum("WUM0MGXFIN_20230010000_01D_05M_ORB.SP3.gz"),
+        "--clk",
+        &clk.display().to_string(),
+        "--out",
+        &out.display().to_string(),
+    ]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{stderr}");
+    assert!(
+        stderr.contains(&format!(
+            "1 clock record(s) skipped, the first at line {damaged_line}:"
+        )),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("E04: in a 1230 s gap of the clock files"),
+        "{stderr}"
+    );
+    assert!(
+        !stderr.contains("E10"),
+        "E10's one missing record is bridged: {stderr}"
+    );
+    let csv = std::fs::read_to_string(&out).expect("output");
+    assert_eq!(csv.lines().count(), 11, "{csv}");
+    assert!(csv.lines().skip(1).all(|l| l.contains(",ok,")), "{csv}");
+}
+
+/// The residuals of one satellite in `monitor`'s residuals.csv, by time.
+fn residuals_of(dir: &std::path::Path, sat: &str) -> std::collections::BTreeMap<String, f64> {
+    let text = std::fs::read_to_string(dir.join("residuals.csv")).expect("residuals.csv");
+    let mut lines = text.lines();
+    let head: Vec<&str> = lines.next().expect("header").split(',').collect();
+    let col = |name: &str| head.iter().position(|h| *h == name).expect("column");
+    let (t, s, r) = (col("time_gpst"), col("sat"), col("residual_m"));
+    lines
+        .map(|l| l.split(',').collect::<Vec<_>>())
+        .filter(|f| f[s] == sat)
+        .map(|f| (f[t].to_string(), f[r].parse::<f64>().expect("residual")))
+        .collect()
+}
+
+/// The documented sign (docs/algorithms/biases.md) through the binary: a DSB C1C−C1W of +1 ns
+/// on G19 changes its C1C+C2W iono-free range, so its monitor residual (whose clock comes from
+/// the other lines only), by −c·1 ns·f1²/(f1² − f2²) = −0.7632 m at every epoch.
+#[test]
+fn issue_19_dsb_c1c_c1w_changes_the_range_by_the_documented_amount() {
+    let dir = scratch("dsb");
+    let bia = dir.join("one.bia");
+    std::fs::write(
+        &bia,
+        "%=BIA 1.00 TST 2024:001:00000 TST 2024:001:00000 2024:002:00000 A 00000001
++BIAS/SOLUTION
+ DSB  G059 G19           C1C  C1W  2024:001:00000 2024:002:00000 ns                  1.0000      0.0100
+-BIAS/SOLUTION
+%=ENDBIA
+",
+    )
+    .expect("write");
+    let obs = rinex("TLSE00FRA_R_20240011200_15M_01S_MO.crx.gz");
+    let nav = rinex("BRDC00IGS_R_20240010000_01D_MN.rnx.gz");
+    let truth = common::truth_csv();
+    let run = |name: &str, extra: &[&str]| {
+        let out = dir.join(name);
+        let out_s = out.display().to_string();
+        let mut args = vec![
+            "monitor",
+            "--obs",
+            &obs,
+            "--nav",
+            &nav,
+            "--truth-csv",
+            &truth,
+            "--out",
+            &out_s,
+        ];
+        args.extend_from_slice(extra);
+        let o = pvt_app(&args);
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        residuals_of(&out, "G19")
+    };
+    let bia_s = bia.display().to_string();
+    let before = run("before", &[]);
+    let after = run("after", &["--bias", &bia_s]);
+    let f1 = 1575.42_f64;
+    let f2 = 1227.60_f64;
+    let expected_m = -299_792_458.0 * 1e-9 * f1 * f1 / (f1 * f1 - f2 * f2);
+    assert!((expected_m - -0.7632).abs() < 1e-4);
+    assert!(before.len() > 800, "{} G19 residuals", before.len());
+    assert_eq!(before.len(), after.len());
+    for (t, r) in &before {
+        let d = after[t] - r;
+        // residuals.csv has 4 decimals.
+        assert!((d - expected_m).abs() < 2e-4, "{t}: {d} m");
+    }
+}
+
+/// `--bias-outside-validity` needs `--bias`; a file that is no Bias-SINEX is refused with one
+/// line naming it.
+#[test]
+fn issue_19_bias_usage_errors() {
+    let obs = rinex("tlse001b.23o");
+    let nav = rinex("BRDC00IGS_R_20230010000_01D_MN.rnx.gz");
+    let o = pvt_app(&[
+        "solve",
+        "--obs",
+        &obs,
+        "--nav",
+        &nav,
+        "--bias-outside-validity",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let o = pvt_app(&["solve", "--obs", &obs, "--nav", &nav, "--bias", &nav]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    assert!(
+        stderr.contains("BRDC00IGS_R_20230010000_01D_MN.rnx.gz") && stderr.contains("Bias-SINEX"),
+        "{stderr}"
+    );
+}
+
+/// A bias file of another day applies nowhere by default, and the run says so per satellite
+/// (nothing silently uncorrected); `--bias-outside-validity` applies it, and the note goes.
+#[test]
+fn issue_19_bias_file_of_another_day_is_reported() {
+    let dir = scratch("another-day");
+    let out = dir.join("o.csv").display().to_string();
+    let obs = rinex("TLSE00FRA_R_20240011200_15M_01S_MO.crx.gz");
+    let nav = rinex("BRDC00IGS_R_20240010000_01D_MN.rnx.gz");
+    let bia = data()
+        .join("bias/COD0MGXFIN_20242230000_01D_01D_OSB.BIA")
+        .display()
+        .to_string();
+    let o = pvt_app(&[
+        "solve", "--obs", &obs, "--nav", &nav, "--bias", &bia, "--out", &out,
+    ]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{stderr}");
+    assert!(
+        stderr.contains("no code bias valid for G10") && stderr.contains("--bias-outside-validity"),
+        "{stderr}"
+    );
+    let o = pvt_app(&[
+        "solve",
+        "--obs",
+        &obs,
+        "--nav",
+        &nav,
+        "--bias",
+        &bia,
+        "--bias-outside-validity",
+        "--out",
+        &out,
+    ]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{stderr}");
+    assert!(!stderr.contains("no code bias"), "{stderr}");
+}
+
+/// NIST 2023-001 with WUM SP3 + 30 s clocks and the precise σ_SIS table (the default with
+/// `--clk`): smaller protection levels than broadcast, and still no misleading epoch against
+/// the truth. (Accuracy: docs/solve.md, "Precise products": not better than broadcast in V95.)
+#[test]
+fn issue_19_nist_precise_clocks_no_misleading_epoch() {
+    let dir = scratch("nist");
+    let out = dir.join("o.csv").display().to_string();
+    let o = pvt_app(&[
+        "solve",
+        "--obs",
+        &rinex("NIST00USA_R_20230010000_01D_30S_MO.crx.gz"),
+        "--nav",
+        &rinex("BRDC00IGS_R_20230010000_01D_MN.rnx.gz"),
+        "--sp3",
+        &wum("WUM0MGXFIN_20230010000_01D_05M_ORB.SP3.gz"),
+        "--clk",
+        &wum("WUM0MGXFIN_20230010000_01D_30S_CLK.CLK.gz"),
+        "--truth-csv",
+        &common::truth_csv(),
+        "--out",
+        &out,
+    ]);
+    let stdout =
+        String::from_utf8_lossy(&o.stdout).to_string() + &String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{stdout}");
+    assert!(stdout.contains("misleading H 0, V 0"), "{stdout}");
+    // Every epoch whose transmit times fall inside the SP3 interpolation window is solved.
+    assert!(stdout.contains("solved 2870"), "{stdout}");
+    // Against the output itself: |error| ≤ PL at every solved epoch, no NaN.
+    let csv = std::fs::read_to_string(&out).expect("output");
+    let mut lines = csv.lines();
+    let head: Vec<&str> = lines.next().expect("header").split(',').collect();
+    let col = |n: &str| head.iter().position(|h| *h == n).expect("column");
+    let (hpl, vpl, e, n, u) = (
+        col("hpl_m"),
+        col("vpl_m"),
+        col("err_e_m"),
+        col("err_n_m"),
+        col("err_u_m"),
+    );
+    let mut solved = 0;
+    let mut vpl_sum = 0.0;
+    for l in lines {
+        let f: Vec<&str> = l.split(',').collect();
+        let Ok(v) = f[vpl].parse::<f64>() else {
+            continue;
+        };
+        let num = |i: usize| f[i].parse::<f64>().expect("number");
+        assert!(num(hpl).is_finite() && v.is_finite());
+        assert!(num(e).hypot(num(n)) <= num(hpl) && num(u).abs() <= v, "{l}");
+        vpl_sum += v;
+        solved += 1;
+    }
+    assert_eq!(solved, 2870);
+    // Broadcast gives a VPL mean of 3.88 m on this day (docs/solve.md).
+    assert!(
+        vpl_sum / f64::from(solved) < 3.88,
+        "VPL mean {}",
+        vpl_sum / f64::from(solved)
+    );
+}
