@@ -147,7 +147,6 @@ struct Candidate {
     sigma_tropo_m: f64,
     sigma_iono_m: f64,
     sigma_nf_m: f64,
-    correlation_samples: f64,
 }
 
 impl Candidate {
@@ -255,90 +254,88 @@ fn row_residuals(
     result: &mut Vec<Residual>,
 ) {
     let g = ecef_to_geodetic(truth_ecef_m);
-    {
-        let t = row.result.time;
-        let tow_s = t.gps_week_tow_s().1;
-        let mut by_system: BTreeMap<Constellation, Vec<Candidate>> = BTreeMap::new();
-        for l in &row.result.lines {
-            // The solver's range model (pvt::lsq): the transmit-time position rotated by the
-            // Earth's rotation over the flight time, then the troposphere at the elevation.
-            let d = [
-                l.sat_pos_ecef_m[0] - truth_ecef_m[0],
-                l.sat_pos_ecef_m[1] - truth_ecef_m[1],
-                l.sat_pos_ecef_m[2] - truth_ecef_m[2],
-            ];
-            let tau_s = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt() / C_M_PER_S;
-            let sat = earth_rotation(l.sat_pos_ecef_m, tau_s, OMEGA_E_GPS_RAD_PER_S);
-            let rho = pvt::distance_m(truth_ecef_m, sat);
-            let (az, el) = azimuth_elevation(truth_ecef_m, sat);
-            if el < s.mask_rad {
-                skips.below_mask += 1;
-                continue;
-            }
-            let (iono_m, sigma_iono_m) = match s.klobuchar {
-                Some((a, b)) => {
-                    let d = klobuchar_l1_m(a, b, g, az, el, tow_s);
-                    (d, s.iono_residual_share * d)
-                }
-                None => (0.0, 0.0),
-            };
-            let c = Candidate {
-                sat: l.sat,
-                elevation_rad: el,
-                azimuth_rad: az,
-                k: l.k,
-                pre_clock_m: l.range_m - rho - troposphere_delay_m(g, el) - iono_m,
-                sigma_smoothed_m: l.sigma_propagated_m,
-                sigma_sis_m: l.sigma_sis_m,
-                sigma_tropo_m: s.tropo_zenith_sigma_m * tropo_mapping(el),
-                sigma_iono_m,
-                sigma_nf_m: 0.0,
-                correlation_samples: 1.0,
-            };
-            let c = with_model(c, model_at(&s.models, l.sat.system, el));
-            let v = c.variance_m2();
-            if !(c.pre_clock_m.is_finite() && v.is_finite() && v > 0.0) {
-                skips.invalid += 1;
-                continue;
-            }
-            by_system.entry(l.sat.system).or_default().push(c);
+    let t = row.result.time;
+    let tow_s = t.gps_week_tow_s().1;
+    let mut by_system: BTreeMap<Constellation, Vec<Candidate>> = BTreeMap::new();
+    for l in &row.result.lines {
+        // The solver's range model (pvt::lsq): the transmit-time position rotated by the
+        // Earth's rotation over the flight time, then the troposphere at the elevation.
+        let d = [
+            l.sat_pos_ecef_m[0] - truth_ecef_m[0],
+            l.sat_pos_ecef_m[1] - truth_ecef_m[1],
+            l.sat_pos_ecef_m[2] - truth_ecef_m[2],
+        ];
+        let tau_s = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt() / C_M_PER_S;
+        let sat = earth_rotation(l.sat_pos_ecef_m, tau_s, OMEGA_E_GPS_RAD_PER_S);
+        let rho = pvt::distance_m(truth_ecef_m, sat);
+        let (az, el) = azimuth_elevation(truth_ecef_m, sat);
+        if el < s.mask_rad {
+            skips.below_mask += 1;
+            continue;
         }
-        for lines in by_system.values() {
-            for (i, c) in lines.iter().enumerate() {
-                let others: Vec<(f64, f64)> = lines
-                    .iter()
-                    .enumerate()
-                    .filter(|(j, _)| *j != i)
-                    .map(|(_, o)| (o.pre_clock_m, o.variance_m2().sqrt()))
-                    .collect();
-                let Some(clock) = robust_clock(&others) else {
-                    skips.no_clock += 1;
-                    continue;
-                };
-                let line_var = c.variance_m2();
-                let var = line_var + clock.variance_m2;
-                let sigma_m = var.sqrt();
-                let residual_m = c.pre_clock_m - clock.clock_m;
-                let slow = c.sigma_sis_m.powi(2) + c.sigma_tropo_m.powi(2) + c.sigma_nf_m.powi(2);
-                result.push(Residual {
-                    time: t,
-                    sat: c.sat,
-                    elevation_rad: c.elevation_rad,
-                    azimuth_rad: c.azimuth_rad,
-                    k: c.k,
-                    residual_m,
-                    sigma_m,
-                    sigma_smoothed_m: c.sigma_smoothed_m,
-                    sigma_sis_m: c.sigma_sis_m,
-                    sigma_tropo_m: c.sigma_tropo_m,
-                    sigma_iono_m: c.sigma_iono_m,
-                    sigma_clock_m: clock.variance_m2.sqrt(),
-                    clock_lines: clock.used,
-                    slow_share: (slow / var).clamp(0.0, 1.0),
-                    correlation_samples: c.correlation_samples,
-                    alarm: residual_m.abs() > s.k_alarm * sigma_m,
-                });
+        let (iono_m, sigma_iono_m) = match s.klobuchar {
+            Some((a, b)) => {
+                let d = klobuchar_l1_m(a, b, g, az, el, tow_s);
+                (d, s.iono_residual_share * d)
             }
+            None => (0.0, 0.0),
+        };
+        let c = Candidate {
+            sat: l.sat,
+            elevation_rad: el,
+            azimuth_rad: az,
+            k: l.k,
+            pre_clock_m: l.range_m - rho - troposphere_delay_m(g, el) - iono_m,
+            sigma_smoothed_m: l.sigma_propagated_m,
+            sigma_sis_m: l.sigma_sis_m,
+            sigma_tropo_m: s.tropo_zenith_sigma_m * tropo_mapping(el),
+            sigma_iono_m,
+            sigma_nf_m: 0.0,
+        };
+        let c = with_model(c, model_at(&s.models, l.sat.system, el));
+        let v = c.variance_m2();
+        if !(c.pre_clock_m.is_finite() && v.is_finite() && v > 0.0) {
+            skips.invalid += 1;
+            continue;
+        }
+        by_system.entry(l.sat.system).or_default().push(c);
+    }
+    for lines in by_system.values() {
+        for (i, c) in lines.iter().enumerate() {
+            let others: Vec<(f64, f64)> = lines
+                .iter()
+                .enumerate()
+                .filter(|(j, _)| *j != i)
+                .map(|(_, o)| (o.pre_clock_m, o.variance_m2().sqrt()))
+                .collect();
+            let Some(clock) = robust_clock(&others) else {
+                skips.no_clock += 1;
+                continue;
+            };
+            let line_var = c.variance_m2();
+            let var = line_var + clock.variance_m2;
+            let sigma_m = var.sqrt();
+            let residual_m = c.pre_clock_m - clock.clock_m;
+            let slow = c.sigma_sis_m.powi(2) + c.sigma_tropo_m.powi(2) + c.sigma_nf_m.powi(2);
+            result.push(Residual {
+                time: t,
+                sat: c.sat,
+                elevation_rad: c.elevation_rad,
+                azimuth_rad: c.azimuth_rad,
+                k: c.k,
+                residual_m,
+                sigma_m,
+                sigma_smoothed_m: c.sigma_smoothed_m,
+                sigma_sis_m: c.sigma_sis_m,
+                sigma_tropo_m: c.sigma_tropo_m,
+                sigma_iono_m: c.sigma_iono_m,
+                sigma_clock_m: clock.variance_m2.sqrt(),
+                clock_lines: clock.used,
+                slow_share: (slow / var).clamp(0.0, 1.0),
+                // Set from the spill once the epoch spacing is known.
+                correlation_samples: 1.0,
+                alarm: residual_m.abs() > s.k_alarm * sigma_m,
+            });
         }
     }
 }
@@ -562,7 +559,7 @@ impl ArcSplitter {
 struct Correlation {
     c0: f64,
     n0: usize,
-    /// Per lag 1..=ACF_MAX_LAG (index 0 unused): Σ a[i]·a[i-lag] and its count.
+    /// Per lag 1..=ACF_MAX_LAG (index 0 unused): Σ `a[i]·a[i-lag]` and its count.
     lag_sums: Vec<(f64, usize)>,
 }
 
