@@ -927,3 +927,38 @@ fn issue_17_a_table_of_another_interval_or_time_constant() {
         "{err}"
     );
 }
+
+#[test]
+fn issue_17_compare_statistics_of_no_solved_epoch_are_na() {
+    // No satellite above an 89.9° mask: every mode solves nothing. Before: mean HPL, VPL and
+    // lines of sight printed and written as 0.
+    let dir = scratch("compare-na");
+    let truth = format!("--truth={POS_0759}");
+    let o = pvt_app(&[
+        "compare",
+        "--obs",
+        &rinex(OBS_0759),
+        "--nav",
+        &rinex(NAV_0759),
+        "--systems",
+        "G",
+        "--elevation-mask-deg",
+        "89.9",
+        &truth,
+        "--out",
+        &s(&dir),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let json: serde_json::Value =
+        serde_json::from_str(&read(&dir.join("report.json"))).expect("report.json");
+    for mode in ["propagated", "elevation", "equal"] {
+        let m = &json["modes"][mode];
+        assert_eq!(m["solved"], 0, "{mode}");
+        for key in ["hpl_mean_m", "vpl_mean_m", "sats_mean", "h95_m"] {
+            assert!(m[key].is_null(), "{mode}.{key} is {}", m[key]);
+        }
+    }
+    let table = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(table.contains("n/a"), "{table}");
+    assert!(!table.contains("| 0.00 |"), "{table}");
+}

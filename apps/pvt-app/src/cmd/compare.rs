@@ -593,6 +593,10 @@ fn report_md(
         );
     }
     let _ = writeln!(s, "\n## Plots\n");
+    if reports.values().all(|r| r.solved == 0) {
+        let _ = writeln!(s, "No epoch solved in any mode: no plots.");
+        return s;
+    }
     for (title, file) in [
         (
             "Stanford diagram, horizontal, propagated",
@@ -669,6 +673,14 @@ fn plots(
     outputs: &[(&str, ModeRun)],
     tracks: Option<&mut Tracks>,
 ) -> anyhow::Result<()> {
+    if outputs
+        .iter()
+        .all(|(_, out)| out.epochs.iter().all(|r| r.fix.is_none()))
+    {
+        // Nothing solved in any mode: no chart has a point (the report says so).
+        eprintln!("pvt-app: compare: no epoch solved in any mode, no plots");
+        return Ok(());
+    }
     let mut pl_series = Vec::new();
     let mut los_series = Vec::new();
     for (name, out) in outputs {
