@@ -493,3 +493,20 @@ fn issue_16_signals_follow_the_values_not_only_the_header() {
     // RTKLIB EX 2.5.1 G+E on the same file (shared/data/README.md): 3.17 / 5.61 m.
     assert!(h95 <= 3.17 && v95 <= 5.61, "H95/V95 {h95}/{v95}");
 }
+
+#[test]
+fn issue_16_nist_and_tlse_stay_at_or_below_the_figures_before() {
+    // The issue's bounds: H95/V95 at or below the figures before issue 16 (0.54/1.34 m NIST,
+    // 0.57/1.99 m TLSE). A satellite rising without C1W waits for it on NIST: with a per-pass
+    // fallback to C1C+C2W, NIST rose to 0.562/1.386 m.
+    let dir = scratch("bounds");
+    let cases = [
+        ("NIST00USA_R_20230010000_01D_30S_MO.crx.gz", "BRDC00IGS_R_20230010000_01D_MN.rnx.gz", 0.54, 1.342),
+        ("TLSE00FRA_R_20240011200_15M_01S_MO.crx.gz", "BRDC00IGS_R_20240010000_01D_MN.rnx.gz", 0.57, 1.995),
+    ];
+    for (obs, nav, h95_max, v95_max) in cases {
+        let (h95, v95, mh, mv, _, _) = solve(&rinex(obs), &rinex(nav), &[], &dir.join("o.csv"));
+        assert!(h95 <= h95_max && v95 <= v95_max, "{obs}: H95/V95 {h95}/{v95}");
+        assert_eq!((mh, mv), (0, 0), "{obs}");
+    }
+}

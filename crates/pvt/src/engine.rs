@@ -704,6 +704,8 @@ pub struct Engine<'a> {
     glonass_slots: BTreeMap<u8, i8>,
     /// Per constellation, the plans a satellite falls back to (none with `--signals`).
     fallbacks: BTreeMap<Constellation, Vec<SignalPlan>>,
+    /// Constellations whose plan has had values for some satellite: no fallback any more.
+    primary_seen: std::collections::BTreeSet<Constellation>,
     biases: Option<&'a crate::CodeBiases>,
 }
 
@@ -799,6 +801,7 @@ impl<'a> Engine<'a> {
             nominal_dt_s,
             glonass_slots: header.glonass_slots.iter().copied().collect(),
             fallbacks,
+            primary_seen: std::collections::BTreeSet::new(),
             direct_from_model,
             biases: None,
         })
@@ -823,6 +826,17 @@ impl<'a> Engine<'a> {
         }
         let t = epoch.epoch();
         let t_ns = t.gpst_ns();
+        // Once any satellite of a constellation has shown its plan's values, the plan is what
+        // the receiver tracks: new satellites wait for it instead of falling back.
+        for so in epoch.iter() {
+            if let Some(primary) = self.plans.get(&so.sat.system) {
+                if !self.primary_seen.contains(&so.sat.system)
+                    && extract(primary, so.obs).is_some()
+                {
+                    self.primary_seen.insert(so.sat.system);
+                }
+            }
+        }
         if self.prior_ecef_m.is_none() {
             self.prior_ecef_m = self.bootstrap(epoch);
         }
@@ -1074,9 +1088,11 @@ impl<'a> Engine<'a> {
     }
 
     /// The index of the first plan of the satellite's constellation (0: `primary`, i: fallback
-    /// i - 1) whose codes have values in `obs`; 0 when none has.
+    /// i - 1) whose codes have values in `obs`; 0 when none has, and 0 once the constellation's
+    /// plan has had values for any satellite (a rising satellite not yet tracking C1W waits for
+    /// it rather than taking C1C for its whole pass).
     fn first_plan_with_values(&self, primary: &SignalPlan, obs: &[obs::Obs]) -> usize {
-        if extract(primary, obs).is_some() {
+        if extract(primary, obs).is_some() || self.primary_seen.contains(&primary.system) {
             return 0;
         }
         self.fallbacks
