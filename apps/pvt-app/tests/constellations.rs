@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::{data, pvt_app, rinex, truth_csv};
+use common::{data, pvt_app, rinex, summary_number, truth_csv};
 
 /// (H95, V95, mean HPL, misleading H + V, lines of sight per epoch) of a run's summary.
 fn run(obs: &str, nav: &str, systems: &str) -> (f64, f64, f64, usize, f64, String) {
@@ -22,20 +22,9 @@ fn run(obs: &str, nav: &str, systems: &str) -> (f64, f64, f64, usize, f64, Strin
     ]);
     let stderr = String::from_utf8_lossy(&o.stderr).to_string();
     assert!(o.status.success(), "{systems}: {stderr}");
-    let summary = &stderr[stderr.find("\nepochs ").map_or(0, |i| i + 1)..];
-    let num = |key: &str| -> f64 {
-        let at = summary
-            .find(key)
-            .unwrap_or_else(|| panic!("{key} in {summary}"))
-            + key.len();
-        summary[at..]
-            .trim_start()
-            .split(|c: char| !(c.is_ascii_digit() || c == '.'))
-            .next()
-            .and_then(|v| v.parse().ok())
-            .unwrap_or_else(|| panic!("number after {key} in {summary}"))
-    };
-    let misleading = num("misleading H") as usize + num("0, V") as usize;
+    let num = |key: &str| summary_number(&stderr, key);
+    let from = stderr.rfind("misleading H").expect("misleading figures");
+    let misleading = num("misleading H") as usize + summary_number(&stderr[from..], ", V") as usize;
     (
         num("H95"),
         num("V95"),

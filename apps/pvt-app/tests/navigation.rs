@@ -6,7 +6,7 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use common::{data, pvt_app, rinex, truth_csv};
+use common::{data, pvt_app, rinex, summary_number, truth_csv};
 
 /// Tolerance on H95/V95 of an I/NAV-only or F/NAV-only file against the full one (issue 16
 /// acceptance (a), (b)).
@@ -71,30 +71,17 @@ fn data_source(rec: &[String]) -> u32 {
 
 /// (H95, V95, misleading H, misleading V, solved, epochs) from the summary on stderr.
 fn figures(stderr: &str) -> (f64, f64, usize, usize, usize, usize) {
-    let num = |key: &str, text: &str| -> f64 {
-        let at = text
-            .find(key)
-            .unwrap_or_else(|| panic!("{key:?} in {text}"))
-            + key.len();
-        text[at..]
-            .trim_start()
-            .split(|c: char| !(c.is_ascii_digit() || c == '.'))
-            .next()
-            .and_then(|v| v.parse().ok())
-            .unwrap_or_else(|| panic!("number after {key:?} in {text}"))
-    };
-    // The summary starts at its "epochs N, solved M" line (notes before it may say "epochs").
-    let stderr = &stderr[stderr.find("\nepochs ").map_or(0, |i| i + 1)..];
+    let n = |key: &str| summary_number(stderr, key);
     (
-        num("H95", stderr),
-        num("V95", stderr),
-        num("misleading H", stderr) as usize,
-        num(
-            ", V",
-            &stderr[stderr.find("misleading H").expect("misleading")..],
-        ) as usize,
-        num("solved", stderr) as usize,
-        num("epochs", stderr) as usize,
+        n("H95"),
+        n("V95"),
+        n("misleading H") as usize,
+        {
+            let from = stderr.rfind("misleading H").expect("misleading figures");
+            summary_number(&stderr[from..], ", V") as usize
+        },
+        n("solved") as usize,
+        n("epochs") as usize,
     )
 }
 
@@ -501,12 +488,25 @@ fn issue_16_nist_and_tlse_stay_at_or_below_the_figures_before() {
     // fallback to C1C+C2W, NIST rose to 0.562/1.386 m.
     let dir = scratch("bounds");
     let cases = [
-        ("NIST00USA_R_20230010000_01D_30S_MO.crx.gz", "BRDC00IGS_R_20230010000_01D_MN.rnx.gz", 0.54, 1.342),
-        ("TLSE00FRA_R_20240011200_15M_01S_MO.crx.gz", "BRDC00IGS_R_20240010000_01D_MN.rnx.gz", 0.57, 1.995),
+        (
+            "NIST00USA_R_20230010000_01D_30S_MO.crx.gz",
+            "BRDC00IGS_R_20230010000_01D_MN.rnx.gz",
+            0.54,
+            1.342,
+        ),
+        (
+            "TLSE00FRA_R_20240011200_15M_01S_MO.crx.gz",
+            "BRDC00IGS_R_20240010000_01D_MN.rnx.gz",
+            0.57,
+            1.995,
+        ),
     ];
     for (obs, nav, h95_max, v95_max) in cases {
         let (h95, v95, mh, mv, _, _) = solve(&rinex(obs), &rinex(nav), &[], &dir.join("o.csv"));
-        assert!(h95 <= h95_max && v95 <= v95_max, "{obs}: H95/V95 {h95}/{v95}");
+        assert!(
+            h95 <= h95_max && v95 <= v95_max,
+            "{obs}: H95/V95 {h95}/{v95}"
+        );
         assert_eq!((mh, mv), (0, 0), "{obs}");
     }
 }

@@ -830,8 +830,7 @@ impl<'a> Engine<'a> {
         // the receiver tracks: new satellites wait for it instead of falling back.
         for so in epoch.iter() {
             if let Some(primary) = self.plans.get(&so.sat.system) {
-                if !self.primary_seen.contains(&so.sat.system)
-                    && extract(primary, so.obs).is_some()
+                if !self.primary_seen.contains(&so.sat.system) && extract(primary, so.obs).is_some()
                 {
                     self.primary_seen.insert(so.sat.system);
                 }

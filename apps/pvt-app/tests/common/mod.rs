@@ -32,3 +32,19 @@ pub fn pvt_app(args: &[&str]) -> Output {
         .output()
         .expect("pvt-app runs")
 }
+
+/// The number after `key` in the run summary a command prints on stderr (the summary starts at
+/// its `epochs N, solved M` line; notes before it may say "epochs"). Panics naming the key.
+pub fn summary_number(stderr: &str, key: &str) -> f64 {
+    let summary = &stderr[stderr.find("\nepochs ").map_or(0, |i| i + 1)..];
+    let at = summary
+        .find(key)
+        .unwrap_or_else(|| panic!("{key:?} in {summary}"))
+        + key.len();
+    summary[at..]
+        .trim_start()
+        .split(|c: char| !(c.is_ascii_digit() || c == '.'))
+        .next()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("number after {key:?} in {summary}"))
+}
