@@ -1555,7 +1555,10 @@ pub struct MissingReport {
     missing: BTreeMap<obs::Sat, MissingSat>,
     unhealthy: BTreeMap<obs::Sat, (obs::Epoch, obs::Epoch, usize)>,
     served: BTreeMap<(Constellation, obs::nav::NavMessage), usize>,
+    /// Some satellite was outside the SP3 file.
     precise: bool,
+    /// Some satellite had no clock in the clock files.
+    precise_clock: bool,
 }
 
 struct MissingSat {
@@ -1570,11 +1573,10 @@ impl MissingReport {
     pub fn add(&mut self, result: &EpochResult) {
         let t = result.time;
         for (sat, reason) in result.no_ephemeris.iter().zip(&result.missing_reasons) {
-            if matches!(
-                reason,
-                pvt::MissingReason::OutsidePrecise | pvt::MissingReason::NoPreciseClock { .. }
-            ) {
-                self.precise = true;
+            match reason {
+                pvt::MissingReason::OutsidePrecise => self.precise = true,
+                pvt::MissingReason::NoPreciseClock { .. } => self.precise_clock = true,
+                _ => {}
             }
             let m = self.missing.entry(*sat).or_insert(MissingSat {
                 first: t,
@@ -1614,12 +1616,20 @@ impl MissingReport {
         self.has_unhealthy() && self.served.is_empty()
     }
 
-    /// The file to blame: the SP3 file when the precise orbits did not cover, else the
-    /// navigation files.
-    pub fn source_name(&self, navs: &str, sp3: Option<&Path>) -> String {
-        match (self.precise, sp3) {
-            (true, Some(p)) => p.display().to_string(),
-            _ => navs.to_string(),
+    /// The files to blame: the SP3 file when the precise orbits did not cover, the clock files
+    /// when they had no clock, else the navigation files.
+    pub fn source_name(&self, navs: &str, sp3: Option<&Path>, clk: &[PathBuf]) -> String {
+        let mut names = Vec::new();
+        if let (true, Some(p)) = (self.precise, sp3) {
+            names.push(p.display().to_string());
+        }
+        if self.precise_clock {
+            names.extend(clk.iter().map(|c| c.display().to_string()));
+        }
+        if names.is_empty() {
+            navs.to_string()
+        } else {
+            names.join(", ")
         }
     }
 

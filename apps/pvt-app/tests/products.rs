@@ -125,6 +125,15 @@ fn issue_19_clock_gaps_are_reported_per_satellite() {
         stderr.contains("E04: in a 1230 s gap of the clock files"),
         "{stderr}"
     );
+    // The file blamed is the clock file, not the SP3 or the navigation file.
+    let gap_line = stderr
+        .lines()
+        .find(|l| l.contains("gap of the clock files"))
+        .expect("gap line");
+    assert!(
+        gap_line.starts_with(&format!("pvt-app: {}: no usable ephemeris", clk.display())),
+        "{gap_line}"
+    );
     assert!(
         !stderr.contains("E10"),
         "E10's one missing record is bridged: {stderr}"

@@ -225,7 +225,7 @@ fn solve_into(
         sink.abandon();
         bail!(
             "{}: no usable ephemeris for the observations: {}",
-            missing.source_name(navs, args.run.sp3.as_deref()),
+            missing.source_name(navs, args.run.sp3.as_deref(), &args.run.clk),
             missing.text()
         );
     }
@@ -244,7 +244,7 @@ fn solve_into(
     if missing.has_missing() {
         notes.push(format!(
             "{}: no usable ephemeris for {}",
-            missing.source_name(navs, args.run.sp3.as_deref()),
+            missing.source_name(navs, args.run.sp3.as_deref(), &args.run.clk),
             missing.text()
         ));
     }
