@@ -896,7 +896,10 @@ impl<'a> Engine<'a> {
                     no_ephemeris.push(so.sat);
                     missing_reasons.push(match e {
                         crate::Error::UnsupportedSignal { .. } => MissingReason::NoGroupDelay,
-                        _ => self.store.why_missing(so.sat, t),
+                        // Asked at the transmit time, where the selection looked.
+                        _ => self
+                            .store
+                            .why_missing(so.sat, t.add_ns(-flight_ns(ob.code1_m))),
                     });
                     continue;
                 }

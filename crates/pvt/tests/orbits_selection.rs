@@ -436,3 +436,23 @@ R05 2023 01 01 00 15 00 1.054750755429e-04 9.094947017729e-13 0.000000000000e+00
         "{moved} vs {speed}"
     );
 }
+
+#[test]
+fn issue_16_why_missing_names_the_cause() {
+    let s = store(GAL);
+    let t = gpst("2023-01-01T00:20:00");
+    assert_eq!(
+        s.why_missing(sat("E30"), t),
+        pvt::MissingReason::NoneInFiles
+    );
+    // Two days later: outside every fit interval, with how far the nearest reference time is.
+    match s.why_missing(sat("E11"), gpst("2023-01-03T00:20:00")) {
+        pvt::MissingReason::OutsideFit { nearest_s } => {
+            assert!(
+                (1.9 * 86_400.0..2.1 * 86_400.0).contains(&nearest_s),
+                "{nearest_s}"
+            )
+        }
+        other => panic!("{other:?}"),
+    }
+}

@@ -339,7 +339,19 @@ impl EphemerisStore {
         if sent.iter().all(|k| !k.plausible) {
             return MissingReason::Implausible;
         }
-        MissingReason::Unhealthy
+        if sent.iter().all(|k| !k.healthy) {
+            return MissingReason::Unhealthy;
+        }
+        // A usable one exists at `t`: the selection asked at another instant (the edge of a fit
+        // interval between transmit and receive time) found none there.
+        let nearest_ns = sent
+            .iter()
+            .map(|k| t_ns.abs_diff(k.reference_ns))
+            .min()
+            .unwrap_or(0);
+        MissingReason::OutsideFit {
+            nearest_s: nearest_ns as f64 * 1e-9,
+        }
     }
 
     /// Satellites with at least one ephemeris.
