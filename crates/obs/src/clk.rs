@@ -230,25 +230,8 @@ fn report_stray(skipped: &mut Vec<ParseError>, stray: &mut Option<(u64, usize)>)
 pub fn read<R: BufRead>(mut reader: R) -> Result<ClockFile, Error> {
     let mut buf = Vec::new();
     let mut number = 0u64;
-    let mut next = |reader: &mut R, number: &mut u64| -> Result<Option<String>, Error> {
-        buf.clear();
-        let n = reader
-            .read_until(b'\n', &mut buf)
-            .map_err(|e| ParseError::new(*number, ParseErrorKind::Stream(e.to_string())))?;
-        if n == 0 {
-            return Ok(None);
-        }
-        *number += 1;
-        while matches!(buf.last(), Some(b'\n' | b'\r')) {
-            buf.pop();
-        }
-        // Comments may hold latin-1 or UTF-8 bytes: anything not ASCII reads as '?'.
-        Ok(Some(
-            buf.iter()
-                .map(|&b| if b.is_ascii() { char::from(b) } else { '?' })
-                .collect(),
-        ))
-    };
+    let mut next =
+        |reader: &mut R, number: &mut u64| crate::text::next_ascii_line(reader, &mut buf, number);
     let first = next(&mut reader, &mut number)?
         .ok_or_else(|| ParseError::new(1, ParseErrorKind::MissingHeaderEnd))?;
     let version = cols(&first, 0, 9).trim().parse::<f64>().ok();

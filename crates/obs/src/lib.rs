@@ -51,6 +51,7 @@ mod observation;
 mod reader;
 mod sat;
 pub mod sp3;
+mod text;
 pub mod time;
 mod writer;
 

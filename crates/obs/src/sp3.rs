@@ -180,24 +180,8 @@ pub fn read<R: BufRead>(mut reader: R) -> Result<Sp3, Error> {
     let mut buf = Vec::new();
     let mut number = 0u64;
     // A failing stream is a `Stream` error naming the last line read.
-    let mut next = |reader: &mut R, number: &mut u64| -> Result<Option<String>, Error> {
-        buf.clear();
-        let n = reader
-            .read_until(b'\n', &mut buf)
-            .map_err(|e| ParseError::new(*number, ParseErrorKind::Stream(e.to_string())))?;
-        if n == 0 {
-            return Ok(None);
-        }
-        *number += 1;
-        while matches!(buf.last(), Some(b'\n' | b'\r')) {
-            buf.pop();
-        }
-        Ok(Some(
-            buf.iter()
-                .map(|&b| if b.is_ascii() { char::from(b) } else { '?' })
-                .collect(),
-        ))
-    };
+    let mut next =
+        |reader: &mut R, number: &mut u64| crate::text::next_ascii_line(reader, &mut buf, number);
     let first = next(&mut reader, &mut number)?
         .ok_or_else(|| ParseError::new(1, ParseErrorKind::MissingHeaderEnd))?;
     let b = first.as_bytes();
