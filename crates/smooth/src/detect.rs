@@ -67,6 +67,33 @@ pub struct SlipConfig {
     /// ionospheric divergence of one 30 s step; catches gross slips the single-frequency filter
     /// cannot see otherwise (its only slip test besides the LLI).
     pub cmc_threshold_m: f64,
+    /// What a loss-of-lock flag on consecutive epochs means ([`LliRule`]).
+    pub lli: LliRule,
+}
+
+/// How the receiver's loss-of-lock indicator (RINEX LLI bit 0) resets a filter.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum LliRule {
+    /// Every flagged epoch restarts the filter.
+    EveryFlag,
+    /// The first flagged epoch of a run restarts the filter; a flag on the epoch right after a
+    /// flagged one restarts it only when the dual-frequency slip tests (geometry-free and
+    /// Melbourne-Wübbena, both needed) see a jump or cannot run. Some converters set the flag on
+    /// every epoch of long arcs (BNC writing RINEX from RTCM lock-time indicators that no longer
+    /// increase once saturated): under [`LliRule::EveryFlag`] those arcs are never smoothed.
+    /// A flag without the second frequency's phase always restarts.
+    #[default]
+    FirstOfRun,
+}
+
+impl LliRule {
+    /// The command-line name.
+    pub fn name(self) -> &'static str {
+        match self {
+            LliRule::EveryFlag => "every-flag",
+            LliRule::FirstOfRun => "first-of-run",
+        }
+    }
 }
 
 impl Default for SlipConfig {
@@ -77,6 +104,7 @@ impl Default for SlipConfig {
             mw_k_sigma: 5.0,
             mw_sigma_floor_m: 0.35,
             cmc_threshold_m: 15.0,
+            lli: LliRule::FirstOfRun,
         }
     }
 }
@@ -121,9 +149,18 @@ impl SlipDetector {
         t_ns: i64,
         gf_m: Option<f64>,
         mw_m: Option<f64>,
+        flagged: bool,
     ) -> Option<ResetReason> {
         if let Some(gf) = gf_m {
-            if self.gf_count >= 2 {
+            if flagged && self.gf_count == 1 {
+                // A repeated loss-of-lock flag right after a restart: only one previous value,
+                // so the test is on the difference (the ionospheric change over one interval,
+                // millimetres at 30 s in normal conditions, is inside the threshold).
+                let jump_m = (gf - self.gf[1].1).abs();
+                if jump_m > config.gf_threshold_m {
+                    return Some(ResetReason::GeometryFree { jump_m });
+                }
+            } else if self.gf_count >= 2 {
                 let (t1, g1) = self.gf[0];
                 let (t2, g2) = self.gf[1];
                 let span = t2.saturating_sub(t1) as f64;

@@ -43,7 +43,7 @@ mod los;
 mod propagator;
 
 pub use combination::{FrequencyPair, F_L1_HZ, F_L2_HZ, F_L5_HZ, SPEED_OF_LIGHT_M_S};
-pub use detect::{ResetReason, SlipConfig};
+pub use detect::{LliRule, ResetReason, SlipConfig};
 pub use error::Error;
 pub use hatch::{hatch_weight, HatchConfig, HatchFilter, HatchStep, DEFAULT_SMOOTHING_S};
 pub use los::{LineOfSight, Observation, Smoothed, SmootherConfig, Variant};

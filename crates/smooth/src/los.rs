@@ -3,7 +3,7 @@
 use stochastic::ErrorModel;
 
 use crate::combination::FrequencyPair;
-use crate::detect::{ResetReason, SlipConfig, SlipDetector};
+use crate::detect::{LliRule, ResetReason, SlipConfig, SlipDetector};
 use crate::error::Error;
 use crate::hatch::{ns_to_s, HatchConfig, HatchFilter};
 use crate::propagator::{Form, Propagator};
@@ -110,6 +110,9 @@ pub struct Smoothed {
     pub sigma_m: f64,
     /// `Some` when this epoch restarted the filter.
     pub reset: Option<ResetReason>,
+    /// The loss-of-lock flag was set, repeated from the previous epoch, and the slip tests saw
+    /// no jump: the filter continued ([`LliRule::FirstOfRun`]).
+    pub lli_overruled: bool,
 }
 
 /// Hatch filter, reset rules and error propagator of one line of sight (satellite, signal pair).
@@ -130,6 +133,8 @@ pub struct LineOfSight {
     requested: bool,
     /// Time and reason of the latest reset.
     last_reset: Option<(i64, ResetReason)>,
+    /// The previous update's loss-of-lock flag.
+    prev_lli: bool,
 }
 
 impl LineOfSight {
@@ -150,6 +155,7 @@ impl LineOfSight {
             max_gap_ns: (config.slips.max_gap_s * 1e9).min(i64::MAX as f64) as i64,
             requested: false,
             last_reset: None,
+            prev_lli: false,
         })
     }
 
@@ -196,6 +202,8 @@ impl LineOfSight {
         };
         let params = model.params_at(elevation_rad);
         self.t_prev_ns = Some(t_ns);
+        let repeated_flag = obs.lli && self.prev_lli;
+        self.prev_lli = obs.lli;
 
         let Some(phase_m) = phase_m else {
             // No carrier: the raw code, a reset, and nothing to continue from next epoch.
@@ -209,21 +217,28 @@ impl LineOfSight {
                 since_reset_s: 0.0,
                 sigma_m: var.sqrt(),
                 reset: Some(ResetReason::MissingPhase),
+                lli_overruled: false,
             });
         };
 
         let slips = &self.config.slips;
+        // A flag stands unless it repeats the previous epoch's and both slip tests can judge it.
+        let flag_stands = obs.lli
+            && (slips.lli == LliRule::EveryFlag
+                || !repeated_flag
+                || gf_m.is_none()
+                || mw_m.is_none());
         let reason = if !self.filter.is_started() {
             Some(ResetReason::Start)
         } else if self.requested {
             Some(ResetReason::Requested)
-        } else if obs.lli {
+        } else if flag_stands {
             Some(ResetReason::LossOfLock)
         } else if gap_ns > self.max_gap_ns {
             Some(ResetReason::Gap {
                 gap_s: gap_ns as f64 / 1e9,
             })
-        } else if let Some(r) = self.detector.test(slips, t_ns, gf_m, mw_m) {
+        } else if let Some(r) = self.detector.test(slips, t_ns, gf_m, mw_m, obs.lli) {
             Some(r)
         } else {
             let jump_m = (code_m - self.filter.predict_m(phase_m)).abs();
@@ -249,6 +264,7 @@ impl LineOfSight {
             since_reset_s: ns_to_s(t_ns.saturating_sub(self.filter.reset_time_ns())),
             sigma_m: var.sqrt(),
             reset: reason,
+            lli_overruled: obs.lli && reason.is_none(),
         })
     }
 

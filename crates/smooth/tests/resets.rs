@@ -212,3 +212,98 @@ fn bad_input_is_a_typed_error_and_leaves_the_state() {
     assert!(matches!(s.reset, Some(ResetReason::Gap { .. })));
     assert!(s.sigma_m.is_finite() && s.range_m.is_finite());
 }
+
+/// A 30 s dual-frequency arc with a quiet ionosphere (geometry-free change ≈ 3 mm per epoch),
+/// the loss-of-lock flag set on epochs `flagged`, and `slip(i)` cycles added from epoch i on.
+fn quiet_flagged_arc(
+    n: usize,
+    flagged: std::ops::Range<usize>,
+    slip: impl Fn(usize) -> (f64, f64),
+) -> Vec<(i64, Observation)> {
+    let pair = FrequencyPair::GPS_L1_L2;
+    let g = pair.gamma();
+    let (lambda1, lambda2) = (
+        SPEED_OF_LIGHT_M_S / pair.f1_hz(),
+        SPEED_OF_LIGHT_M_S / pair.f2_hz(),
+    );
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let code = Normal::new(0.0, 0.3).expect("valid σ");
+    let phase = Normal::new(0.0, 0.002).expect("valid σ");
+    (0..n)
+        .map(|i| {
+            let t = 30.0 * i as f64;
+            let rho = 2.2e7 + 250.0 * t;
+            let iono = 3.0 + 0.0002 * t;
+            let (n1, n2) = slip(i);
+            let mut obs = Observation::dual(
+                rho + iono + code.sample(&mut rng),
+                rho + g * iono + code.sample(&mut rng),
+                rho - iono + 1.0 + n1 * lambda1 + phase.sample(&mut rng),
+                rho - g * iono + 3.0 + n2 * lambda2 + phase.sample(&mut rng),
+            );
+            if flagged.contains(&i) {
+                obs = obs.with_lli();
+            }
+            (i as i64 * 30 * NS, obs)
+        })
+        .collect()
+}
+
+fn with_lli_rule(mut config: SmootherConfig, rule: smooth::LliRule) -> SmootherConfig {
+    config.slips.lli = rule;
+    config
+}
+
+#[test]
+fn a_flag_repeated_on_every_epoch_restarts_once_unless_the_slip_tests_see_a_jump() {
+    let none = |_: usize| (0.0, 0.0);
+    let arc = quiet_flagged_arc(60, 5..50, none);
+    let first = with_lli_rule(dual_config(), smooth::LliRule::FirstOfRun);
+    assert_eq!(
+        resets(first, &arc),
+        vec![(0, ResetReason::Start), (5, ResetReason::LossOfLock)]
+    );
+    // The same arc under every-flag: each flagged epoch restarts.
+    let every = with_lli_rule(dual_config(), smooth::LliRule::EveryFlag);
+    let r = resets(every, &arc);
+    assert_eq!(r.len(), 1 + 45);
+    assert!(r[1..]
+        .iter()
+        .all(|&(_, why)| why == ResetReason::LossOfLock));
+    // One L1 cycle inside the flagged run, and one right after its first (restarting) flag,
+    // where only the difference test can run: both restart.
+    for at in [20, 6] {
+        let slipped =
+            quiet_flagged_arc(60, 5..50, |i| if i >= at { (1.0, 0.0) } else { (0.0, 0.0) });
+        let r = resets(first, &slipped);
+        assert_eq!(r.len(), 3, "slip at {at}: {r:?}");
+        assert_eq!(r[2].0, at);
+        assert!(matches!(r[2].1, ResetReason::GeometryFree { .. }), "{r:?}");
+    }
+    // The filter reports each overruled flag.
+    let mut los = LineOfSight::new(first).expect("valid configuration");
+    let overruled = arc
+        .iter()
+        .filter(|(t, o)| {
+            los.update(*t, o, 0.3, &model())
+                .expect("valid")
+                .lli_overruled
+        })
+        .count();
+    assert_eq!(overruled, 44);
+}
+
+#[test]
+fn a_repeated_flag_without_the_second_phase_always_restarts() {
+    let arc: Vec<(i64, Observation)> = quiet_flagged_arc(20, 5..15, |_| (0.0, 0.0))
+        .into_iter()
+        .map(|(t, mut o)| {
+            o.phase2_m = None;
+            (t, o)
+        })
+        .collect();
+    let mut config = SmootherConfig::default();
+    config.pair = Some(FrequencyPair::GPS_L1_L2);
+    let r = resets(with_lli_rule(config, smooth::LliRule::FirstOfRun), &arc);
+    assert_eq!(r.len(), 1 + 10, "{r:?}");
+}
