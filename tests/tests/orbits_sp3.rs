@@ -21,7 +21,8 @@ use std::collections::BTreeMap;
 use std::sync::OnceLock;
 
 use obs::{Constellation, Sat};
-use pvt::{Band, EphemerisStore, PreciseOrbits, Selection, Signals};
+use pvt::engine::SisSigma;
+use pvt::{Band, BeiDouOrbit, EphemerisStore, PreciseClocks, PreciseOrbits, Selection, Signals};
 
 const C: f64 = 299_792_458.0;
 
@@ -34,7 +35,8 @@ enum Group {
     Glonass,
     Galileo,
     BeidouMeo,
-    BeidouIgsoGeo,
+    BeidouIgso,
+    BeidouGeo,
     Qzss,
 }
 
@@ -45,7 +47,8 @@ impl Group {
             Group::Glonass => "GLONASS",
             Group::Galileo => "Galileo",
             Group::BeidouMeo => "BeiDou MEO",
-            Group::BeidouIgsoGeo => "BeiDou IGSO/GEO",
+            Group::BeidouIgso => "BeiDou IGSO",
+            Group::BeidouGeo => "BeiDou GEO",
             Group::Qzss => "QZSS",
         }
     }
@@ -57,7 +60,7 @@ impl Group {
             Group::Glonass => (0.98, 1.0 / 45.0),
             Group::Galileo => (0.98, 1.0 / 61.0),
             Group::BeidouMeo => (0.98, 1.0 / 54.0),
-            Group::BeidouIgsoGeo | Group::Qzss => (0.99, 1.0 / 126.0),
+            Group::BeidouIgso | Group::BeidouGeo | Group::Qzss => (0.99, 1.0 / 126.0),
         }
     }
 }
@@ -114,13 +117,16 @@ fn std_dev(v: &[f64]) -> f64 {
     (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
 }
 
-fn group_of(sat: Sat, radius_m: f64) -> Option<Group> {
+fn group_of(sat: Sat, pos_ecef_m: [f64; 3]) -> Option<Group> {
     Some(match sat.system {
         Constellation::Gps => Group::Gps,
         Constellation::Glonass => Group::Glonass,
         Constellation::Galileo => Group::Galileo,
-        Constellation::BeiDou if radius_m < 30.0e6 => Group::BeidouMeo,
-        Constellation::BeiDou => Group::BeidouIgsoGeo,
+        Constellation::BeiDou => match BeiDouOrbit::of(sat.prn, pos_ecef_m) {
+            BeiDouOrbit::Meo => Group::BeidouMeo,
+            BeiDouOrbit::Igso => Group::BeidouIgso,
+            BeiDouOrbit::Geo => Group::BeidouGeo,
+        },
         Constellation::Qzss => Group::Qzss,
         _ => return None,
     })
@@ -140,12 +146,34 @@ fn selection(sat: Sat) -> Selection {
     }
 }
 
+/// The precise products the broadcast ones are compared with (2023-01-01, both MGEX finals).
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Reference {
+    /// CODE: SP3 orbits and its 5-min clocks.
+    Cod,
+    /// Wuhan University: SP3 orbits with the 30 s clock file.
+    Wum,
+}
+
 fn compare() -> &'static Comparison {
-    static CELL: OnceLock<Comparison> = OnceLock::new();
-    CELL.get_or_init(|| {
-        let dir = data_dir().join("rinex");
+    compare_with(Reference::Cod)
+}
+
+fn compare_with(reference: Reference) -> &'static Comparison {
+    static COD: OnceLock<Comparison> = OnceLock::new();
+    static WUM: OnceLock<Comparison> = OnceLock::new();
+    let cell = match reference {
+        Reference::Cod => &COD,
+        Reference::Wum => &WUM,
+    };
+    cell.get_or_init(|| {
+        let root = data_dir();
+        let dir = root.join("rinex");
         let nav_path = dir.join("BRDC00IGS_R_20230010000_01D_MN.rnx.gz");
-        let sp3_path = dir.join("COD0MGXFIN_20230010000_01D_05M_ORB.SP3.gz");
+        let sp3_path = match reference {
+            Reference::Cod => dir.join("COD0MGXFIN_20230010000_01D_05M_ORB.SP3.gz"),
+            Reference::Wum => root.join("products/WUM0MGXFIN_20230010000_01D_05M_ORB.SP3.gz"),
+        };
         let nav = obs::nav::read(obs::open_decompressed(&nav_path).expect("open BRDC"))
             .expect("read BRDC");
         let sp3 =
@@ -156,10 +184,21 @@ fn compare() -> &'static Comparison {
             &nav.skipped[..3.min(nav.skipped.len())]
         );
         assert!(sp3.skipped.is_empty(), "SP3 skipped: {:?}", sp3.skipped);
-        assert_eq!(sp3.epochs.len(), 289);
+        // CODE's day file closes with the next midnight, WUM's stops at 23:55.
+        let epochs = match reference {
+            Reference::Cod => 289,
+            Reference::Wum => 288,
+        };
+        assert_eq!(sp3.epochs.len(), epochs);
         let mut store = EphemerisStore::new();
         store.extend(&nav.ephemerides);
-        let precise = PreciseOrbits::new(&sp3, pvt::PRECISE_DEFAULT_NODES);
+        let mut precise = PreciseOrbits::new(&sp3, pvt::PRECISE_DEFAULT_NODES);
+        if reference == Reference::Wum {
+            let clk_path = root.join("products/WUM0MGXFIN_20230010000_01D_30S_CLK.CLK.gz");
+            let clk = obs::clk::read(obs::open_decompressed(&clk_path).expect("open CLK"))
+                .expect("read CLK");
+            precise = precise.with_clocks(PreciseClocks::new(&[clk]));
+        }
         let mut groups: BTreeMap<Group, GroupStats> = BTreeMap::new();
         for (k, &t) in sp3.epochs.iter().enumerate() {
             for sat in precise.satellites() {
@@ -167,8 +206,7 @@ fn compare() -> &'static Comparison {
                     continue;
                 };
                 let p = truth.pos_ecef_m;
-                let radius = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt();
-                let Some(group) = group_of(sat, radius) else {
+                let Some(group) = group_of(sat, p) else {
                     continue;
                 };
                 let stats = groups.entry(group).or_default();
@@ -227,27 +265,30 @@ fn compare() -> &'static Comparison {
         }
         // The radial-clock part of the range error, minus what all satellites of the system
         // share at an epoch (a receiver clock per constellation absorbs it: the common clock
-        // datum, and the mean antenna offset between centre of mass and phase centre).
-        for (group, stats) in groups.iter_mut() {
-            let (wr, _) = group.weights();
-            let rc = |s: &Sample| wr * s.radial_m - C * s.clock_s;
-            let mut by_epoch: BTreeMap<usize, Vec<f64>> = BTreeMap::new();
+        // datum, and the mean antenna offset between centre of mass and phase centre). One
+        // median per constellation and epoch: BeiDou's orbit types share one receiver clock.
+        let rc = |g: Group, s: &Sample| g.weights().0 * s.radial_m - C * s.clock_s;
+        let mut by_epoch: BTreeMap<(Constellation, usize), Vec<f64>> = BTreeMap::new();
+        for (&group, stats) in &groups {
             for s in &stats.samples {
-                by_epoch.entry(s.epoch).or_default().push(rc(s));
+                by_epoch
+                    .entry((s.sat.system, s.epoch))
+                    .or_default()
+                    .push(rc(group, s));
             }
-            let medians: BTreeMap<usize, f64> = by_epoch
-                .into_iter()
-                .map(|(k, mut v)| (k, median(&mut v)))
-                .collect();
+        }
+        let medians: BTreeMap<(Constellation, usize), f64> = by_epoch
+            .into_iter()
+            .map(|(k, mut v)| (k, median(&mut v)))
+            .collect();
+        for (&group, stats) in groups.iter_mut() {
             stats.radial_clock_resid_m = stats
                 .samples
                 .iter()
-                .map(|s| rc(s) - medians[&s.epoch])
+                .map(|s| rc(group, s) - medians[&(s.sat.system, s.epoch)])
                 .collect();
         }
-        let cmp = Comparison { groups };
-        print_table(&cmp);
-        cmp
+        Comparison { groups }
     })
 }
 
@@ -264,12 +305,17 @@ struct Figures {
     radial_mean_m: f64,
     clock_std_ns: f64,
     sisre_rms_m: f64,
+    sisre_p95_m: f64,
     sisre_sat_median_m: f64,
     sisre_orbit_rms_m: f64,
 }
 
 fn figures(group: Group) -> Figures {
-    let stats = &compare().groups[&group];
+    figures_against(Reference::Cod, group).expect("group compared")
+}
+
+fn figures_against(reference: Reference, group: Group) -> Option<Figures> {
+    let stats = compare_with(reference).groups.get(&group)?;
     assert!(!stats.samples.is_empty(), "{}: no samples", group.name());
     let mut d3: Vec<f64> = stats.samples.iter().map(|s| s.d3_m).collect();
     let worst = stats
@@ -282,8 +328,10 @@ fn figures(group: Group) -> Figures {
     let mut per_sat: BTreeMap<Sat, (f64, usize)> = BTreeMap::new();
     let mut sum2 = 0.0;
     let mut orbit2 = 0.0;
+    let mut sisre: Vec<f64> = Vec::with_capacity(stats.samples.len());
     for (s, rc) in stats.samples.iter().zip(&stats.radial_clock_resid_m) {
         let e2 = rc.powi(2) + wac2 * (s.along_m.powi(2) + s.cross_m.powi(2));
+        sisre.push(e2.sqrt());
         orbit2 += (wr * s.radial_m).powi(2) + wac2 * (s.along_m.powi(2) + s.cross_m.powi(2));
         sum2 += e2;
         let e = per_sat.entry(s.sat).or_insert((0.0, 0));
@@ -295,7 +343,7 @@ fn figures(group: Group) -> Figures {
         .values()
         .map(|(s, k)| (s / *k as f64).sqrt())
         .collect();
-    Figures {
+    Some(Figures {
         n,
         sats: per_sat.len(),
         missing: stats.missing,
@@ -306,13 +354,13 @@ fn figures(group: Group) -> Figures {
         radial_mean_m: stats.samples.iter().map(|s| s.radial_m).sum::<f64>() / n as f64,
         clock_std_ns: std_dev(&stats.clock_resid_s) * 1e9,
         sisre_rms_m: (sum2 / n as f64).sqrt(),
+        sisre_p95_m: percentile(&mut sisre, 0.95),
         sisre_sat_median_m: median(&mut sat_rms),
         sisre_orbit_rms_m: (orbit2 / n as f64).sqrt(),
-    }
+    })
 }
 
-fn print_table(cmp: &Comparison) {
-    let _ = cmp;
+fn print_table() {
     println!(
         "{:<16} {:>6} {:>4} {:>5} {:>8} {:>8} {:>8} {:>5} {:>8} {:>9} {:>9} {:>9} {:>9}",
         "system",
@@ -332,6 +380,7 @@ fn print_table(cmp: &Comparison) {
 }
 
 fn report(group: Group) -> Figures {
+    print_table();
     let f = figures(group);
     println!(
         "{:<16} {:>6} {:>4} {:>5} {:>8.3} {:>8.3} {:>8.3} {:>5} {:>8.3} {:>9.3} {:>9.3} {:>9.3} {:>9.3}",
@@ -391,11 +440,10 @@ fn orbits_beidou_meo_vs_sp3() {
 }
 
 #[test]
-fn orbits_beidou_igso_geo_vs_sp3() {
-    // No acceptance figure: a sanity bound (broadcast IGSO/GEO orbits are good to a few metres,
-    // GEO along-track worse).
+fn orbits_beidou_igso_vs_sp3() {
+    // No acceptance figure: a sanity bound (broadcast IGSO orbits are good to a few metres).
     const MEDIAN_MAX_M: f64 = 10.0;
-    let f = report(Group::BeidouIgsoGeo);
+    let f = report(Group::BeidouIgso);
     assert!(f.median_m <= MEDIAN_MAX_M, "{f:?}");
 }
 
@@ -537,4 +585,63 @@ fn orbits_galileo_e1_clock_same_from_inav_and_fnav() {
         s < STD_MAX_NS && m.abs() < MEDIAN_MAX_NS,
         "median {m} std {s}"
     );
+}
+
+/// The engine's broadcast σ_SIS per constellation and BeiDou orbit type
+/// ([`SisSigma::broadcast_default`]) against the measured SISRE of the broadcast orbits and
+/// clocks, with two analysis centres as references (CODE has no BeiDou GEO; WUM does): the σ
+/// must cover the RMS against either, and not exceed the larger by more than half (a table that
+/// stopped following the measurement fails either way). `--nocapture` prints the table of
+/// docs/algorithms/orbits.md.
+#[test]
+fn broadcast_sis_sigma_table_follows_the_measured_sisre() {
+    let table = SisSigma::broadcast_default();
+    println!(
+        "{:<16} {:>6} {:>9} {:>9} {:>6} {:>9} {:>9} {:>9}",
+        "group", "n_COD", "rms_COD", "p95_COD", "n_WUM", "rms_WUM", "p95_WUM", "sigma_m"
+    );
+    for group in [
+        Group::Gps,
+        Group::Glonass,
+        Group::Galileo,
+        Group::BeidouMeo,
+        Group::BeidouIgso,
+        Group::BeidouGeo,
+        Group::Qzss,
+    ] {
+        let cod = figures_against(Reference::Cod, group);
+        let wum = figures_against(Reference::Wum, group);
+        let (sat, pos) = match group {
+            Group::Gps => (Sat::new(Constellation::Gps, 1), [0.0, 0.0, 26.6e6]),
+            Group::Glonass => (Sat::new(Constellation::Glonass, 1), [0.0, 0.0, 25.5e6]),
+            Group::Galileo => (Sat::new(Constellation::Galileo, 1), [0.0, 0.0, 29.6e6]),
+            Group::BeidouMeo => (Sat::new(Constellation::BeiDou, 20), [0.0, 0.0, 27.9e6]),
+            Group::BeidouIgso => (Sat::new(Constellation::BeiDou, 7), [0.0, 0.0, 42.2e6]),
+            Group::BeidouGeo => (Sat::new(Constellation::BeiDou, 2), [42.2e6, 0.0, 0.0]),
+            Group::Qzss => (Sat::new(Constellation::Qzss, 2), [0.0, 0.0, 42.2e6]),
+        };
+        let sigma_m = table.for_line(sat, pos);
+        let cell = |f: &Option<Figures>| match f {
+            Some(f) => format!("{:>6} {:>9.3} {:>9.3}", f.n, f.sisre_rms_m, f.sisre_p95_m),
+            None => format!("{:>6} {:>9} {:>9}", 0, "-", "-"),
+        };
+        println!(
+            "{:<16} {} {} {:>9.2}",
+            group.name(),
+            cell(&cod),
+            cell(&wum),
+            sigma_m
+        );
+        let measured: Vec<f64> = [&cod, &wum]
+            .iter()
+            .filter_map(|f| f.as_ref().filter(|f| f.n >= 200).map(|f| f.sisre_rms_m))
+            .collect();
+        assert!(!measured.is_empty(), "{}: not measured", group.name());
+        let worst = measured.iter().copied().fold(0.0, f64::max);
+        assert!(
+            sigma_m >= 0.97 * worst && sigma_m <= 1.5 * worst,
+            "{}: σ_SIS {sigma_m} m against a measured SISRE RMS of {measured:?} m",
+            group.name()
+        );
+    }
 }

@@ -156,26 +156,62 @@ pub enum Weighting {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SisSigma {
     sigma_m: [f64; 7],
+    /// BeiDou IGSO and GEO satellites (MEO: `sigma_m`).
+    beidou_igso_geo_m: [f64; 2],
 }
 
 impl SisSigma {
-    /// From per-constellation values (index [`Constellation::index`]).
+    /// From per-constellation values (index [`Constellation::index`]); every BeiDou orbit type
+    /// takes the BeiDou value.
     pub fn new(sigma_m: [f64; 7]) -> SisSigma {
-        SisSigma { sigma_m }
+        let beidou = sigma_m[Constellation::BeiDou.index()];
+        SisSigma {
+            sigma_m,
+            beidou_igso_geo_m: [beidou; 2],
+        }
     }
-    /// σ for one constellation (m).
+    /// σ for one constellation (m); BeiDou: its MEO satellites.
     pub fn get(&self, system: Constellation) -> f64 {
         self.sigma_m[system.index()]
     }
-    /// Sets σ for one constellation (m).
+    /// Sets σ for one constellation (m), BeiDou: every orbit type.
     pub fn set(&mut self, system: Constellation, sigma_m: f64) {
         self.sigma_m[system.index()] = sigma_m;
+        if system == Constellation::BeiDou {
+            self.beidou_igso_geo_m = [sigma_m; 2];
+        }
+    }
+    /// σ for one BeiDou orbit type (m).
+    pub fn beidou(&self, orbit: crate::BeiDouOrbit) -> f64 {
+        match orbit {
+            crate::BeiDouOrbit::Meo => self.get(Constellation::BeiDou),
+            crate::BeiDouOrbit::Igso => self.beidou_igso_geo_m[0],
+            crate::BeiDouOrbit::Geo => self.beidou_igso_geo_m[1],
+        }
+    }
+    /// Sets σ for one BeiDou orbit type (m).
+    pub fn set_beidou(&mut self, orbit: crate::BeiDouOrbit, sigma_m: f64) {
+        match orbit {
+            crate::BeiDouOrbit::Meo => self.sigma_m[Constellation::BeiDou.index()] = sigma_m,
+            crate::BeiDouOrbit::Igso => self.beidou_igso_geo_m[0] = sigma_m,
+            crate::BeiDouOrbit::Geo => self.beidou_igso_geo_m[1] = sigma_m,
+        }
+    }
+    /// σ for the line of sight of `sat` at ECEF position `pos_ecef_m` (m): the constellation's,
+    /// for BeiDou its orbit type's ([`crate::BeiDouOrbit::of`]).
+    pub fn for_line(&self, sat: obs::Sat, pos_ecef_m: [f64; 3]) -> f64 {
+        if sat.system == Constellation::BeiDou {
+            self.beidou(crate::BeiDouOrbit::of(sat.prn, pos_ecef_m))
+        } else {
+            self.get(sat.system)
+        }
     }
 
-    /// Broadcast orbits and clocks: the SISRE RMS of this project's broadcast-versus-CODE-SP3
-    /// comparison on 2023-01-01 (docs/algorithms/orbits.md, test `e2e::orbits_sp3`), after
-    /// removing what a receiver clock per constellation absorbs: GPS 0.65 m, Galileo 0.15 m,
-    /// BeiDou 1.4 m, GLONASS 2.6 m, QZSS 1.0 m; 1 m for the others.
+    /// Broadcast orbits and clocks: the larger SISRE RMS of this project's broadcast-versus-
+    /// precise comparisons on 2023-01-01 (CODE SP3, WUM SP3 + clocks; docs/algorithms/orbits.md,
+    /// "The σ_SIS table", test `e2e::orbits_sp3`), after removing what a receiver clock per
+    /// constellation absorbs, rounded up: GPS 0.65 m, Galileo 0.15 m, BeiDou MEO 1.4 m, IGSO
+    /// 4.7 m, GEO 6.0 m, GLONASS 2.6 m, QZSS 1.0 m; 1 m for the others.
     pub fn broadcast_default() -> SisSigma {
         let mut s = SisSigma::new([1.0; 7]);
         for (system, sigma_m) in [
@@ -187,6 +223,8 @@ impl SisSigma {
         ] {
             s.set(system, sigma_m);
         }
+        s.set_beidou(crate::BeiDouOrbit::Igso, 4.7);
+        s.set_beidou(crate::BeiDouOrbit::Geo, 6.0);
         s
     }
 
@@ -245,6 +283,9 @@ pub struct EngineConfig {
     /// The nominal epoch interval (s), as [`obs::interval`] learnt it from the epochs; `None`
     /// takes the header's INTERVAL (and without one, each filter's smallest spacing).
     pub interval_s: Option<f64>,
+    /// What a loss-of-lock flag repeated on consecutive epochs means (default
+    /// [`smooth::LliRule::FirstOfRun`]).
+    pub lli: smooth::LliRule,
 }
 
 impl EngineConfig {
@@ -271,6 +312,7 @@ impl EngineConfig {
             klobuchar: None,
             beidou_geo: false,
             interval_s: None,
+            lli: smooth::LliRule::default(),
         }
     }
 }
@@ -638,6 +680,9 @@ pub struct LosReport {
     pub sat_pos_ecef_m: [f64; 3],
     /// Whether the filter restarted at this epoch.
     pub reset: bool,
+    /// The receiver's loss-of-lock flag was set again right after a flagged epoch and the
+    /// slip tests saw no jump: the filter continued ([`smooth::LliRule::FirstOfRun`]).
+    pub lli_overruled: bool,
     /// The broadcast message whose ephemeris served (`None` for precise orbits).
     pub message: Option<obs::nav::NavMessage>,
     /// Code-bias correction added to the range (m, docs/algorithms/biases.md); `None` without
@@ -926,6 +971,7 @@ impl<'a> Engine<'a> {
                         Combination::Single => Variant::SingleFrequency,
                     };
                     cfg.pair = plan.pair;
+                    cfg.slips.lli = self.config.lli;
                     cfg.hatch =
                         smooth::HatchConfig::new(self.config.smoothing_s, self.nominal_dt_s)
                             .unwrap_or_default();
@@ -944,7 +990,7 @@ impl<'a> Engine<'a> {
             let sis = self
                 .config
                 .sis
-                .get(so.sat.system)
+                .for_line(so.sat, state.pos_ecef_m)
                 .hypot(C_M_PER_S * state.group_delay_sigma_s);
             let tropo_sigma = self.config.tropo_zenith_sigma_m * tropo_mapping(el);
             let direct = match self.direct_from_model {
@@ -994,6 +1040,7 @@ impl<'a> Engine<'a> {
                 range_m,
                 sat_pos_ecef_m: state.pos_ecef_m,
                 reset: s.reset.is_some(),
+                lli_overruled: s.lli_overruled,
                 message: state.message,
                 code_bias_m,
             };

@@ -94,4 +94,4 @@ pub use orbit::store::{
     MissingReason, Selection, BEIDOU_MAX_AGE_S, GALILEO_MAX_AGE_S, GLONASS_MAX_AGE_S,
     MAX_CLOCK_OFFSET_S, NAVIC_MAX_AGE_S, ORBIT_RADIUS_RANGE_M,
 };
-pub use orbit::{distance_m, relativistic_from_state_s, SatState};
+pub use orbit::{distance_m, relativistic_from_state_s, BeiDouOrbit, SatState};

@@ -47,3 +47,41 @@ pub fn relativistic_from_state_s(pos_ecef_m: [f64; 3], vel_ecef_m_per_s: [f64; 3
         + pos_ecef_m[2] * vel_ecef_m_per_s[2];
     -2.0 * rv / (c * c)
 }
+
+/// The orbit type of a BeiDou satellite, whose broadcast signal-in-space errors differ
+/// (docs/algorithms/orbits.md, "Measured against precise orbits").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum BeiDouOrbit {
+    /// Medium Earth orbit (radius ≈ 27 900 km).
+    Meo,
+    /// Inclined geosynchronous orbit (radius ≈ 42 160 km, inclination ≈ 55°).
+    Igso,
+    /// Geostationary (C01-C05, C59-C63 in the BDS ICDs).
+    Geo,
+}
+
+impl BeiDouOrbit {
+    /// The type of BeiDou satellite `prn` at ECEF position `pos_ecef_m`: GEO by PRN (the
+    /// ICD's numbering), IGSO and MEO by the orbit radius (above or below 35 000 km, halfway
+    /// between the two families).
+    pub fn of(prn: u8, pos_ecef_m: [f64; 3]) -> BeiDouOrbit {
+        const IGSO_MIN_RADIUS_M: f64 = 35.0e6;
+        let r = (pos_ecef_m[0].powi(2) + pos_ecef_m[1].powi(2) + pos_ecef_m[2].powi(2)).sqrt();
+        if obs::nav::is_beidou_geo(prn) {
+            BeiDouOrbit::Geo
+        } else if r > IGSO_MIN_RADIUS_M {
+            BeiDouOrbit::Igso
+        } else {
+            BeiDouOrbit::Meo
+        }
+    }
+
+    /// `MEO`, `IGSO`, `GEO`.
+    pub fn name(self) -> &'static str {
+        match self {
+            BeiDouOrbit::Meo => "MEO",
+            BeiDouOrbit::Igso => "IGSO",
+            BeiDouOrbit::Geo => "GEO",
+        }
+    }
+}
