@@ -41,6 +41,11 @@ pub struct RunArgs {
     /// value: a bias file of another day; satellite code biases drift slowly).
     #[arg(long, requires = "bias")]
     pub bias_outside_validity: bool,
+    /// The --obs files are consecutive parts of one session (hourly or 15-min files of one
+    /// station, in time order): one stream, the filters carried across the file boundaries.
+    /// Each file must have the first one's marker, antenna offset and observation codes.
+    #[arg(long)]
+    pub continuous: bool,
     /// Calibration table (JSON, docs/calibration-table.md); the built-in generic table if absent.
     #[arg(long)]
     pub calibration: Option<PathBuf>,
@@ -70,7 +75,14 @@ pub struct RunArgs {
     /// ephemerides already transmitted at the epoch).
     #[arg(long, default_value = "transmitted-first", value_parser = ["transmitted-first", "nearest", "transmitted"])]
     pub ephemeris: String,
-    /// Signal-in-space σ per constellation (m, within [0, 100]), e.g. `G=0.6,E=0.25`.
+    /// Loss-of-lock flags (LLI): `first-of-run` restarts a filter at the first flagged epoch of a
+    /// run and, on the epochs right after, only when the geometry-free or Melbourne-Wübbena test
+    /// sees a jump (some converters flag every epoch of long arcs); `every-flag` restarts at
+    /// each flag (docs/solve.md, "Loss-of-lock flags").
+    #[arg(long, default_value = "first-of-run", value_parser = ["first-of-run", "every-flag"])]
+    pub lli: String,
+    /// Signal-in-space σ per constellation (m, within [0, 100]), e.g. `G=0.6,E=0.25`; BeiDou per
+    /// orbit type with `C:MEO=`, `C:IGSO=`, `C:GEO=` (`C=` sets all three).
     #[arg(long, value_delimiter = ',')]
     pub sis_sigma: Vec<String>,
     /// Single-frequency ionosphere residual σ as a share of the Klobuchar delay, within [0, 2].
@@ -114,6 +126,7 @@ impl RunArgs {
     pub fn obs_path(&self) -> anyhow::Result<&Path> {
         match self.obs.as_slice() {
             [one] => Ok(one),
+            [first, ..] if self.continuous => Ok(first),
             _ => bail!(
                 "--obs: this command takes one observation file, got {} (batches of files: \
                  solve and calibrate)",
@@ -696,16 +709,38 @@ pub fn engine_config(
     } else {
         SisSigma::precise_default()
     };
-    for (s, v) in parse_kv(&args.sis_sigma, "--sis-sigma")? {
+    // `C:IGSO=4.7` sets one BeiDou orbit type; `C=...` every type.
+    let (orbit_items, system_items): (Vec<String>, Vec<String>) = args
+        .sis_sigma
+        .iter()
+        .cloned()
+        .partition(|item| item.split_once('=').is_some_and(|(k, _)| k.contains(':')));
+    let sis_value = |key: &str, v: &str| -> anyhow::Result<f64> {
         let x: f64 = v
             .parse()
             .with_context(|| format!("--sis-sigma: cannot read {v:?} as metres"))?;
         check_range(
-            &format!("--sis-sigma {s}"),
+            &format!("--sis-sigma {key}"),
             x,
             Range::closed(0.0, MAX_SIS_SIGMA_M),
         )?;
-        sis.set(s, x);
+        Ok(x)
+    };
+    for (s, v) in parse_kv(&system_items, "--sis-sigma")? {
+        sis.set(s, sis_value(&s.to_string(), &v)?);
+    }
+    for item in &orbit_items {
+        let (k, v) = item.split_once('=').unwrap_or((item, ""));
+        let orbit = match k.trim() {
+            "C:MEO" => pvt::BeiDouOrbit::Meo,
+            "C:IGSO" => pvt::BeiDouOrbit::Igso,
+            "C:GEO" => pvt::BeiDouOrbit::Geo,
+            other => bail!(
+                "--sis-sigma: unknown orbit type {other:?} (valid: C:MEO, C:IGSO, C:GEO, or a \
+                 constellation letter)"
+            ),
+        };
+        sis.set_beidou(orbit, sis_value(k.trim(), v)?);
     }
     let systems = parse_systems(&args.systems)?;
     let combination = parse_combination(&args.combination)?;
@@ -752,6 +787,10 @@ pub fn engine_config(
     config.signal_override = signal_override;
     config.klobuchar = klobuchar;
     config.beidou_geo = args.beidou_geo;
+    config.lli = match args.lli.as_str() {
+        "every-flag" => smooth::LliRule::EveryFlag,
+        _ => smooth::LliRule::FirstOfRun,
+    };
     Ok(config)
 }
 
@@ -842,33 +881,85 @@ impl EpochStream {
     /// [`EpochStream::open`] with up to `in_flight` decoded epochs waiting (a batch's first
     /// jobs decode far ahead while the navigation files are read).
     pub fn open_ahead(path: &Path, in_flight: usize) -> anyhow::Result<EpochStream> {
+        EpochStream::open_files(&[path.to_path_buf()], in_flight)
+    }
+
+    /// The files of one session (`--continuous`) as one stream, in the order given: each file
+    /// must have the first one's marker, antenna offset and observation codes (else the stream
+    /// ends with an error naming the file), and its epochs must follow the previous file's.
+    pub fn open_session(paths: &[PathBuf]) -> anyhow::Result<EpochStream> {
+        EpochStream::open_files(paths, EPOCHS_IN_FLIGHT)
+    }
+
+    fn open_files(paths: &[PathBuf], in_flight: usize) -> anyhow::Result<EpochStream> {
         use std::sync::atomic::{AtomicUsize, Ordering};
-        crate::output::protect([path]);
+        let Some(path) = paths.first() else {
+            bail!("--obs: no observation file");
+        };
+        crate::output::protect(paths.iter().map(PathBuf::as_path));
         let mut reader = obs::open(path).with_context(|| format!("reading {}", path.display()))?;
         let header = reader.header().clone();
+        let first_header = header.clone();
+        let rest: Vec<PathBuf> = paths[1..].to_vec();
+        let first_shown = path.display().to_string();
         let (tx, epochs) = std::sync::mpsc::sync_channel(in_flight.max(1));
         let (recycle, spare) = std::sync::mpsc::sync_channel::<ObsEpoch>(in_flight.max(1) + 2);
         let skipped = std::sync::Arc::new(AtomicUsize::new(0));
         let counter = skipped.clone();
-        let shown = path.display().to_string();
-        let handle = std::thread::spawn(move || loop {
-            let mut epoch = spare.try_recv().unwrap_or_default();
-            match reader.next_epoch(&mut epoch) {
-                Ok(true) => {
-                    if tx.send(Ok(epoch)).is_err() {
+        let handle = std::thread::spawn(move || {
+            let mut shown = first_shown.clone();
+            let mut earlier_skips = 0;
+            let mut last: Option<obs::Epoch> = None;
+            let mut next_files = rest.into_iter();
+            loop {
+                let mut epoch = spare.try_recv().unwrap_or_default();
+                match reader.next_epoch(&mut epoch) {
+                    Ok(true) => {
+                        last = Some(epoch.epoch());
+                        if tx.send(Ok(epoch)).is_err() {
+                            return;
+                        }
+                    }
+                    Ok(false) => {
+                        earlier_skips += reader.skipped().len();
+                        counter.store(earlier_skips, Ordering::Relaxed);
+                        let Some(next) = next_files.next() else {
+                            return;
+                        };
+                        let opened = obs::open(&next)
+                            .with_context(|| format!("reading {}", next.display()))
+                            .and_then(|r| {
+                                session_mismatch(&first_header, r.header(), &first_shown, &next)
+                                    .map_or(Ok(r), Err)
+                            })
+                            .and_then(|r| match (last, r.header().time_of_first_obs) {
+                                (Some(a), Some(b)) if b <= a => Err(anyhow::anyhow!(
+                                    "--continuous: {} starts at {}, not after the end of \
+                                         {shown} ({}): give the files in time order",
+                                    next.display(),
+                                    b.iso8601(),
+                                    a.iso8601()
+                                )),
+                                _ => Ok(r),
+                            });
+                        match opened {
+                            Ok(r) => {
+                                reader = r;
+                                shown = next.display().to_string();
+                            }
+                            Err(e) => {
+                                let _ = tx.send(Err(e));
+                                return;
+                            }
+                        }
+                    }
+                    Err(e) => {
+                        counter.store(earlier_skips + reader.skipped().len(), Ordering::Relaxed);
+                        let _ = tx.send(Err(
+                            anyhow::Error::new(e).context(format!("reading {shown}"))
+                        ));
                         return;
                     }
-                }
-                Ok(false) => {
-                    counter.store(reader.skipped().len(), Ordering::Relaxed);
-                    return;
-                }
-                Err(e) => {
-                    counter.store(reader.skipped().len(), Ordering::Relaxed);
-                    let _ = tx.send(Err(
-                        anyhow::Error::new(e).context(format!("reading {shown}"))
-                    ));
-                    return;
                 }
             }
         });
@@ -958,6 +1049,44 @@ impl EpochStream {
             Source::Inline { reader, .. } => reader.skipped().len(),
         }
     }
+}
+
+/// Why `next` cannot continue the session of `first` (`--continuous`): another marker, antenna
+/// offset or observation codes would change what the filters and the truth mean.
+fn session_mismatch(
+    first: &ObsHeader,
+    next: &ObsHeader,
+    first_shown: &str,
+    next_path: &Path,
+) -> Option<anyhow::Error> {
+    let what = if !first
+        .marker_name
+        .trim()
+        .eq_ignore_ascii_case(next.marker_name.trim())
+    {
+        format!(
+            "marker {:?}, not {:?}",
+            next.marker_name.trim(),
+            first.marker_name.trim()
+        )
+    } else if first.antenna_delta_hen_m != next.antenna_delta_hen_m {
+        format!(
+            "antenna offset {:?}, not {:?}",
+            next.antenna_delta_hen_m, first.antenna_delta_hen_m
+        )
+    } else if let Some(sys) = Constellation::ALL
+        .iter()
+        .find(|&&sys| first.codes(sys) != next.codes(sys))
+    {
+        format!("other {sys} observation codes")
+    } else {
+        return None;
+    };
+    Some(anyhow::anyhow!(
+        "--continuous: {} has {what} than {first_shown}: one session needs one station, \
+         antenna offset and set of codes",
+        next_path.display()
+    ))
 }
 
 /// The observation epochs of a stream in time order, the first ones held back until the
@@ -1239,7 +1368,11 @@ pub fn run_streaming(
 ) -> anyhow::Result<RunMeta> {
     let obs_path = args.obs_path()?;
     // Decoding starts before the navigation files are read.
-    let stream = EpochStream::open(obs_path)?;
+    let stream = if args.continuous {
+        EpochStream::open_session(&expand_inputs(&args.obs, FileKind::Observation)?)?
+    } else {
+        EpochStream::open(obs_path)?
+    };
     let nav = expand_inputs(&args.nav, FileKind::Navigation)?;
     let inputs = Inputs::load(args, &nav)?;
     let progress = if progress {
@@ -1358,6 +1491,7 @@ pub fn run_stream(
     };
     // Lines used without a code bias although --bias was given, per satellite.
     let mut unbiased: BTreeMap<obs::Sat, usize> = BTreeMap::new();
+    let mut lli_overruled: BTreeMap<obs::Sat, usize> = BTreeMap::new();
     while let Some(epoch) = stream.next() {
         let epoch = epoch?;
         let result = engine.process(&epoch);
@@ -1369,6 +1503,9 @@ pub fn run_stream(
                     *unbiased.entry(l.sat).or_default() += 1;
                 }
             }
+        }
+        for line in result.lines.iter().filter(|l| l.lli_overruled) {
+            *lli_overruled.entry(line.sat).or_default() += 1;
         }
         let error_enu_m = match (truth_ecef_m, &result.solution) {
             (Some(t), Some(s)) => Some(enu_error(t, s.pos_ecef_m)),
@@ -1403,6 +1540,9 @@ pub fn run_stream(
             }
         ));
     }
+    if let Some(note) = lli_note(&lli_overruled) {
+        meta.notes.push(format!("{}: {note}", obs_path.display()));
+    }
     meta.skipped = stream.skipped();
     if stream.observation_epochs() == 0 {
         bail!(
@@ -1431,6 +1571,21 @@ pub fn run_stream(
         }
     }
     Ok(meta)
+}
+
+/// The satellites whose loss-of-lock flag repeated on consecutive epochs without a jump in the
+/// slip tests (the filters continued), with their epoch counts.
+fn lli_note(overruled: &BTreeMap<obs::Sat, usize>) -> Option<String> {
+    let total: usize = overruled.values().sum();
+    (total > 0).then(|| {
+        let sats: Vec<String> = overruled.iter().map(|(s, n)| format!("{s} {n}")).collect();
+        format!(
+            "loss-of-lock flag repeated on consecutive epochs with no jump in the geometry-free \
+             and Melbourne-Wübbena tests: filters continued at {total} line-epochs ({}); \
+             --lli every-flag restarts at each",
+            sats.join(", ")
+        )
+    })
 }
 
 /// What [`expand_inputs`] looks for in a directory or a glob.

@@ -6,20 +6,39 @@ use common::{data, pvt_app, rinex, summary_number, truth_csv};
 
 /// (H95, V95, mean HPL, misleading H + V, lines of sight per epoch) of a run's summary.
 fn run(obs: &str, nav: &str, systems: &str) -> (f64, f64, f64, usize, f64, String) {
-    let out = std::env::temp_dir().join(format!("pvt-gnss-{}-{systems}.csv", std::process::id()));
-    let o = pvt_app(&[
-        "solve",
-        "--obs",
-        obs,
+    run_files(&[obs], nav, systems, &[])
+}
+
+/// [`run`] over the observation files `obs` with the `extra` options.
+fn run_files(
+    obs: &[&str],
+    nav: &str,
+    systems: &str,
+    extra: &[&str],
+) -> (f64, f64, f64, usize, f64, String) {
+    let tag: String = systems.chars().filter(char::is_ascii_alphabetic).collect();
+    let out = std::env::temp_dir().join(format!(
+        "pvt-gnss-{}-{tag}-{}.csv",
+        std::process::id(),
+        obs.len()
+    ));
+    let truth = truth_csv();
+    let out_text = out.display().to_string();
+    let mut args = vec!["solve", "--obs"];
+    args.extend_from_slice(obs);
+    args.extend_from_slice(&[
         "--nav",
         nav,
         "--systems",
         systems,
         "--truth-csv",
-        &truth_csv(),
+        &truth,
         "--out",
-        &out.display().to_string(),
+        &out_text,
     ]);
+    args.extend_from_slice(extra);
+    let o = pvt_app(&args);
+    let _ = std::fs::remove_file(&out);
     let stderr = String::from_utf8_lossy(&o.stderr).to_string();
     assert!(o.status.success(), "{systems}: {stderr}");
     let num = |key: &str| summary_number(&stderr, key);
@@ -161,4 +180,45 @@ fn issue_18_beidou_geo_is_optional() {
     let without = used(&[]);
     let with = used(&["--beidou-geo"]);
     assert!(with > without, "GEO lines {with} vs {without}");
+}
+
+/// The acceptance of issue 18 on one pair of runs: H95 and V95 within 5 % of the reference
+/// constellations' (or better), mean HPL lower, no misleading epoch.
+fn helps_or_is_neutral(
+    all: &(f64, f64, f64, usize, f64, String),
+    reference: &(f64, f64, f64, usize, f64, String),
+) {
+    assert!(
+        all.0 <= 1.05 * reference.0 && all.1 <= 1.05 * reference.1,
+        "H95/V95 {:?} vs {:?}",
+        (all.0, all.1),
+        (reference.0, reference.1)
+    );
+    assert!(all.2 < reference.2, "mean HPL {} vs {}", all.2, reference.2);
+    assert_eq!((all.3, reference.3), (0, 0), "misleading epochs");
+}
+
+#[test]
+fn issue_18_glonass_helps_on_brux_as_one_session() {
+    // BRUX 2012-350 00:00-00:30 in two 15-min files, GPS + GLONASS navigation only: G,R
+    // against G over the half hour (`--continuous`).
+    let stations = data().join("stations");
+    let a = stations.join("brux350a00.12o").display().to_string();
+    let b = stations.join("brux350a15.12o").display().to_string();
+    let nav = stations.join("brdc350a.12p").display().to_string();
+    let g = run_files(&[&a, &b], &nav, "G", &["--continuous"]);
+    let gr = run_files(&[&a, &b], &nav, "G,R", &["--continuous"]);
+    assert!(gr.4 > g.4 + 5.0, "lines of sight {} vs {}", gr.4, g.4);
+    helps_or_is_neutral(&gr, &g);
+}
+
+#[test]
+fn issue_18_every_constellation_helps_on_cut0() {
+    // CUT0 2015-194: GPS, GLONASS, Galileo, BeiDou, QZSS in a BNC-written RINEX 3.03 file.
+    let stations = data().join("stations");
+    let obs = stations.join("CUT0194M.15O").display().to_string();
+    let nav = stations.join("BRDC194M.15P").display().to_string();
+    let ge = run(&obs, &nav, "G,E");
+    let all = run(&obs, &nav, "all");
+    helps_or_is_neutral(&all, &ge);
 }

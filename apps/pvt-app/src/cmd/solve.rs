@@ -138,11 +138,18 @@ pub fn run_cmd(args: Args) -> anyhow::Result<()> {
     let weighting = parse_weighting(&args.weighting)?;
     let inputs = expand_inputs(&args.run.obs, FileKind::Observation)?;
     if args.out_dir.is_some() {
+        if args.run.continuous {
+            bail!(
+                "--continuous: the --obs files are one session with one output; --out-dir is \
+                 for independent files"
+            );
+        }
         return run_batch(&args, weighting, &inputs);
     }
-    if inputs.len() != 1 {
+    if inputs.len() != 1 && !args.run.continuous {
         bail!(
-            "--obs: {} observation files: give --out-dir DIR for one output each and a summary",
+            "--obs: {} observation files: give --out-dir DIR for one output each and a summary, \
+             or --continuous when they are consecutive parts of one session",
             inputs.len()
         );
     }
