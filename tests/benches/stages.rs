@@ -14,7 +14,9 @@
 //! - `nist/lsq_pl`: weighted least squares + fault detection + protection levels per epoch,
 //!   from the lines the engine gave the solver;
 //! - `nist/engine`: the engine per epoch (all of orbits, smoothing, corrections, least
-//!   squares) on decoded epochs.
+//!   squares) on decoded epochs;
+//! - `nist/engine_all`: the same with every constellation of the file (G, R, E, C; the
+//!   navigation store with all of theirs): issue 18 asks for ≤ 1.6 × `nist/engine`.
 //!
 //! The end-to-end figure (the CLI on the compressed file) is apps/pvt-app/benches.
 
@@ -35,6 +37,13 @@ use stochastic::{CalibrationTable, Combination, ModelParams};
 const OBS: &str = "rinex/NIST00USA_R_20230010000_01D_30S_MO.crx.gz";
 const NAV: &str = "rinex/BRDC00IGS_R_20230010000_01D_MN.rnx.gz";
 const SYSTEMS: [Constellation; 2] = [Constellation::Gps, Constellation::Galileo];
+/// Every constellation NIST's file has signals of (no QZSS: `--systems all` leaves J out).
+const ALL_SYSTEMS: [Constellation; 4] = [
+    Constellation::Gps,
+    Constellation::Glonass,
+    Constellation::Galileo,
+    Constellation::BeiDou,
+];
 
 /// A data file, kept for the whole run (the readers want `'static` input).
 fn file(name: &str) -> &'static [u8] {
@@ -81,10 +90,10 @@ fn count_values(rinex: &[u8]) -> usize {
     n
 }
 
-fn nav_store(nav_gz: &'static [u8]) -> EphemerisStore {
+fn nav_store(nav_gz: &'static [u8], systems: &[Constellation]) -> EphemerisStore {
     let nav = obs::nav::read_with(
         obs::decompress(std::io::Cursor::new(nav_gz)).expect("gzip header"),
-        &ReadOptions::systems(&SYSTEMS),
+        &ReadOptions::systems(systems),
     )
     .expect("nav reads");
     let mut store = EphemerisStore::new();
@@ -106,7 +115,8 @@ fn bench(c: &mut Criterion) {
     let rinex = decode_all(compressed);
     let nav_gz = file(NAV);
     let (header, epochs) = read_epochs(&rinex);
-    let store = nav_store(nav_gz);
+    let store = nav_store(nav_gz, &SYSTEMS);
+    let store_all = nav_store(nav_gz, &ALL_SYSTEMS);
     let table = CalibrationTable::builtin_default();
     let config = EngineConfig::new(
         SYSTEMS.to_vec(),
@@ -115,6 +125,16 @@ fn bench(c: &mut Criterion) {
     );
     let engine_pass = || -> Vec<EpochResult> {
         let mut engine = Engine::new(&header, &store, &table, config.clone()).expect("engine");
+        epochs.iter().filter_map(|e| engine.process(e)).collect()
+    };
+    let config_all = EngineConfig::new(
+        ALL_SYSTEMS.to_vec(),
+        Combination::IonoFree,
+        Weighting::Propagated,
+    );
+    let engine_all_pass = || -> Vec<EpochResult> {
+        let mut engine =
+            Engine::new(&header, &store_all, &table, config_all.clone()).expect("engine");
         epochs.iter().filter_map(|e| engine.process(e)).collect()
     };
     let results = engine_pass();
@@ -234,7 +254,7 @@ fn bench(c: &mut Criterion) {
     });
     g.throughput(Throughput::Bytes(nav_gz.len() as u64));
     g.bench_function("nav_read_ge", |b| {
-        b.iter(|| nav_store(black_box(nav_gz)).satellites().count())
+        b.iter(|| nav_store(black_box(nav_gz), &SYSTEMS).satellites().count())
     });
     g.throughput(Throughput::Elements(orbit_inputs.len() as u64));
     g.bench_function("orbits", |b| {
@@ -281,6 +301,7 @@ fn bench(c: &mut Criterion) {
     });
     g.throughput(Throughput::Elements(epochs.len() as u64));
     g.bench_function("engine", |b| b.iter(|| engine_pass().len()));
+    g.bench_function("engine_all", |b| b.iter(|| engine_all_pass().len()));
     g.finish();
 }
 

@@ -4,6 +4,8 @@
 //! - `e2e/solve_nist_day`: `pvt-app solve` on the NIST day from its compressed file
 //!   (CRINEX 3 + gzip, 16 MB of RINEX, 2880 epochs) with its broadcast navigation file;
 //!   target ≤ 0.15 s on the 2-core machine.
+//! - `e2e/solve_nist_day_all`: the same with `--systems all` (G, R, E, C: NIST has no QZSS);
+//!   issue 18's target ≤ 1.6 × `e2e/solve_nist_day`.
 //! - `e2e/batch8_one_core` and `e2e/batch8_two_cores`: a batch of 8 station-days (four links
 //!   each to the NIST 2023-001 and ZIMM 2021-001 days, with both navigation files merged),
 //!   `--jobs 1` pinned to one core with `taskset -c 0`, against `--jobs 2` on both cores;
@@ -70,6 +72,18 @@ fn bench(c: &mut Criterion) {
         b.iter(|| {
             run(Command::new(BIN)
                 .args(["solve", "--obs"])
+                .arg(&nist)
+                .arg("--nav")
+                .arg(&brdc)
+                .arg("--out")
+                .arg(&out))
+        })
+    });
+
+    g.bench_function("solve_nist_day_all", |b| {
+        b.iter(|| {
+            run(Command::new(BIN)
+                .args(["solve", "--systems", "all", "--obs"])
                 .arg(&nist)
                 .arg("--nav")
                 .arg(&brdc)
