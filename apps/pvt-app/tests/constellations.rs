@@ -222,3 +222,48 @@ fn issue_18_every_constellation_helps_on_cut0() {
     let all = run(&obs, &nav, "all");
     helps_or_is_neutral(&all, &ge);
 }
+
+#[test]
+fn issue_18_calibrate_pools_glonass_channels_and_checks_the_pool() {
+    // NIST 2023-001: GLONASS arcs on each satellite's own wavelengths, pooled under one model
+    // per signal pair, with the per-channel consistency line; the table then positions G,R,E.
+    let obs = rinex("NIST00USA_R_20230010000_01D_30S_MO.crx.gz");
+    let nav = rinex("BRDC00IGS_R_20230010000_01D_MN.rnx.gz");
+    let table = std::env::temp_dir().join(format!("pvt-gnss-{}-gre.json", std::process::id()));
+    let table_text = table.display().to_string();
+    let o = pvt_app(&[
+        "calibrate", "--obs", &obs, "--nav", &nav, "--systems", "G,R,E", "--out", &table_text,
+    ]);
+    let stderr = String::from_utf8_lossy(&o.stderr).to_string();
+    assert!(o.status.success(), "{stderr}");
+    let line = stderr
+        .lines()
+        .find(|l| l.starts_with("R channels pooled"))
+        .unwrap_or_else(|| panic!("pooling line in {stderr}"));
+    assert!(line.contains("consistent:"), "{line}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&table).expect("table")).expect("JSON");
+    let text = json.to_string();
+    assert!(text.contains("\"R\""), "a GLONASS model in {text:.300}");
+    let out = std::env::temp_dir().join(format!("pvt-gnss-{}-gre.csv", std::process::id()));
+    let o = pvt_app(&[
+        "solve",
+        "--obs",
+        &obs,
+        "--nav",
+        &nav,
+        "--systems",
+        "G,R,E",
+        "--calibration",
+        &table_text,
+        "--truth-csv",
+        &truth_csv(),
+        "--out",
+        &out.display().to_string(),
+    ]);
+    let stderr = String::from_utf8_lossy(&o.stderr).to_string();
+    let _ = std::fs::remove_file(&table);
+    let _ = std::fs::remove_file(&out);
+    assert!(o.status.success(), "{stderr}");
+    assert_eq!(summary_number(&stderr, "misleading H"), 0.0, "{stderr}");
+}

@@ -83,6 +83,9 @@ pub struct CmcArc {
     pub key: ModelKey,
     /// Why the arc started (the filter reset at its first sample).
     pub start: ResetReason,
+    /// GLONASS: the satellite's FDMA frequency channel (its arcs pool with the other
+    /// channels' under one model; [`glonass_channel_spread`] checks that).
+    pub channel: Option<i8>,
     /// Samples, times strictly increasing (GPS time in ns).
     pub samples: Vec<CmcSample>,
 }
@@ -116,6 +119,9 @@ pub struct CmcStats {
     pub melbourne_wubbena_slips: u64,
     /// Arc starts on a code-carrier jump.
     pub code_carrier_jumps: u64,
+    /// GLONASS records of satellites whose frequency channel neither the header's
+    /// `GLONASS SLOT / FRQ #` nor the navigation records give.
+    pub no_frequency_channel: u64,
 }
 
 /// What [`CmcArcs::finish`] returns.
@@ -133,10 +139,16 @@ pub struct CmcOutput {
 struct Track {
     filter: LineOfSight,
     current: Option<CmcArc>,
+    /// The satellite's plan: its constellation's, for GLONASS on its frequency channel.
+    plan: SignalPlan,
+    /// GLONASS: the frequency channel.
+    channel: Option<i8>,
 }
 
 /// Builds code-minus-carrier arcs from a stream of observation epochs of one receiver.
 pub struct CmcArcs<'a> {
+    /// The header's GLONASS frequency channels by slot (the navigation records' otherwise).
+    glonass_slots: BTreeMap<u8, i8>,
     orbits: &'a dyn OrbitSource,
     plans: BTreeMap<Constellation, SignalPlan>,
     smoother: BTreeMap<Constellation, SmootherConfig>,
@@ -173,15 +185,6 @@ impl<'a> CmcArcs<'a> {
         let mut plans = BTreeMap::new();
         let mut smoother = BTreeMap::new();
         for &system in &config.systems {
-            if system == Constellation::Glonass {
-                // FDMA: each satellite's wavelengths differ; the arcs here use one plan per
-                // constellation.
-                return Err(EngineError::Invalid(
-                    "GLONASS (FDMA) code-minus-carrier calibration is not supported yet; \
-                     calibrate G, E, C, J and let GLONASS take the built-in model"
-                        .to_string(),
-                ));
-            }
             let wanted = config.signal_override.get(&system).map(String::as_str);
             let plan = plan_signals(header, system, config.combination, wanted).ok_or(
                 EngineError::NoSignals {
@@ -207,6 +210,7 @@ impl<'a> CmcArcs<'a> {
             .filter(|p| p.iter().map(|v| v * v).sum::<f64>() > 1e12));
         Ok(CmcArcs {
             orbits,
+            glonass_slots: header.glonass_slots.iter().copied().collect(),
             plans,
             smoother,
             combination: config.combination,
@@ -274,19 +278,47 @@ impl<'a> CmcArcs<'a> {
             let track = match self.tracks.get_mut(&so.sat) {
                 Some(t) => t,
                 None => {
-                    let Ok(filter) = LineOfSight::new(*cfg) else {
+                    // GLONASS FDMA: the satellite's own wavelengths and frequency pair; its
+                    // arcs pool with the other channels' under the constellation's signals.
+                    let mut cfg = *cfg;
+                    let mut channel = None;
+                    let plan = if so.sat.system == Constellation::Glonass {
+                        let known = self
+                            .glonass_slots
+                            .get(&so.sat.prn)
+                            .copied()
+                            .or_else(|| self.orbits.glonass_channel(so.sat));
+                        let Some(k) = known else {
+                            self.stats.no_frequency_channel += 1;
+                            continue;
+                        };
+                        let on = plan.on_channel(k);
+                        cfg.pair = on.frequency_pair();
+                        channel = Some(k);
+                        on
+                    } else {
+                        plan.clone()
+                    };
+                    let Ok(filter) = LineOfSight::new(cfg) else {
                         continue;
                     };
                     self.tracks.entry(so.sat).or_insert(Track {
                         filter,
                         current: None,
+                        plan,
+                        channel,
                     })
                 }
+            };
+            // The observation in the satellite's own wavelengths.
+            let Some(ob) = observation(&track.plan, so.obs) else {
+                self.stats.missing_code += 1;
+                continue;
             };
             let Ok(out) = track.filter.update(t_ns, &ob, el, &model) else {
                 continue;
             };
-            let Some(cmc_m) = code_minus_carrier(self.combination, plan, &ob) else {
+            let Some(cmc_m) = code_minus_carrier(self.combination, &track.plan, &ob) else {
                 // Missing phase: the filter reset and gave the raw code; the arc ends here.
                 self.stats.missing_phase += 1;
                 if let Some(a) = track.current.take() {
@@ -307,6 +339,7 @@ impl<'a> CmcArcs<'a> {
                         plan.combination,
                     ),
                     start: reason,
+                    channel: track.channel,
                     samples: Vec::new(),
                 });
             }
@@ -382,6 +415,82 @@ impl<'a> CmcArcs<'a> {
 }
 
 /// y = code − phase of the combination (m); `None` when a phase it needs is absent.
+/// How one GLONASS frequency channel's code-minus-carrier noise compares with the pool of all
+/// channels ([`glonass_channel_spread`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub struct ChannelSpread {
+    /// The FDMA channel k.
+    pub channel: i8,
+    /// Arcs of at least the minimum length.
+    pub arcs: usize,
+    /// Their samples above [`SPREAD_MIN_ELEVATION_DEG`].
+    pub samples: usize,
+    /// RMS of code-minus-carrier about each arc's mean, those samples (m).
+    pub rms_m: f64,
+    /// `rms_m` over the pooled channels' RMS.
+    pub ratio: f64,
+}
+
+/// Elevation above which [`glonass_channel_spread`] compares the channels: the noise there
+/// changes little with elevation, so channels seen at different elevations compare fairly.
+pub const SPREAD_MIN_ELEVATION_DEG: f64 = 30.0;
+
+/// Whether pooling GLONASS's channels under one model is consistent: per channel, the RMS of
+/// code-minus-carrier about each arc's mean (arcs of at least `min_samples` samples, samples
+/// above [`SPREAD_MIN_ELEVATION_DEG`]) and its ratio to the pooled RMS. Returns the pooled RMS
+/// (m) and the channels in increasing order; empty without GLONASS arcs. The inter-frequency
+/// code biases are constant per channel and leave the arcs' means, not this spread.
+pub fn glonass_channel_spread(arcs: &[CmcArc], min_samples: usize) -> (f64, Vec<ChannelSpread>) {
+    let min_el = SPREAD_MIN_ELEVATION_DEG.to_radians();
+    // Per channel: arcs, samples, sum of squares.
+    let mut per: BTreeMap<i8, (usize, usize, f64)> = BTreeMap::new();
+    for arc in arcs {
+        let Some(k) = arc.channel else {
+            continue;
+        };
+        if arc.samples.len() < min_samples.max(2) {
+            continue;
+        }
+        let n = arc.samples.len() as f64;
+        let mean = arc.samples.iter().map(|s| s.cmc_m).sum::<f64>() / n;
+        let high: Vec<f64> = arc
+            .samples
+            .iter()
+            .filter(|s| s.elevation_rad >= min_el)
+            .map(|s| s.cmc_m - mean)
+            .collect();
+        if high.is_empty() {
+            continue;
+        }
+        let e = per.entry(k).or_insert((0, 0, 0.0));
+        e.0 += 1;
+        e.1 += high.len();
+        e.2 += high.iter().map(|d| d * d).sum::<f64>();
+    }
+    let (n_all, ss_all) = per
+        .values()
+        .fold((0usize, 0.0), |(n, ss), e| (n + e.1, ss + e.2));
+    if n_all == 0 {
+        return (0.0, Vec::new());
+    }
+    let pooled = (ss_all / n_all as f64).sqrt();
+    let channels = per
+        .into_iter()
+        .map(|(channel, (arcs, samples, ss))| {
+            let rms_m = (ss / samples as f64).sqrt();
+            ChannelSpread {
+                channel,
+                arcs,
+                samples,
+                rms_m,
+                ratio: if pooled > 0.0 { rms_m / pooled } else { 1.0 },
+            }
+        })
+        .collect();
+    (pooled, channels)
+}
+
 fn code_minus_carrier(
     combination: Combination,
     plan: &SignalPlan,
@@ -543,5 +652,58 @@ G    4 C1C C2W L1C L2W                                      SYS / # / OBS TYPES
             assert!((s.cmc_m - want).abs() < 1e-6, "{} vs {want}", s.cmc_m);
             assert!((s.elevation_rad.to_degrees() - 90.0).abs() < 1e-6);
         }
+    }
+
+    /// Arcs of GLONASS satellites on channels `k`, each with white noise σ `sigma_m(k)` about
+    /// an arc-specific offset (an inter-frequency bias, which the spread must ignore).
+    fn glonass_arcs(sigma_m: impl Fn(i8) -> f64) -> Vec<CmcArc> {
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, Normal};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let mut arcs = Vec::new();
+        for k in -3i8..=3 {
+            for a in 0..4u8 {
+                let noise = Normal::new(0.0, sigma_m(k)).expect("valid σ");
+                let offset = 3.0 * f64::from(k) + f64::from(a);
+                arcs.push(CmcArc {
+                    sat: Sat::new(Constellation::Glonass, (k + 4) as u8 * 3 + a),
+                    key: ModelKey::new('R', "C1C+C2P".to_string(), Combination::IonoFree),
+                    start: ResetReason::Start,
+                    channel: Some(k),
+                    samples: (0..60)
+                        .map(|i| CmcSample {
+                            t_ns: i64::from(i) * 30_000_000_000,
+                            cmc_m: offset + noise.sample(&mut rng),
+                            // Half the arc below the 30° the comparison starts at.
+                            elevation_rad: (10.0 + f64::from(i)).to_radians(),
+                        })
+                        .collect(),
+                });
+            }
+        }
+        arcs
+    }
+
+    #[test]
+    fn glonass_channel_spread_finds_the_channel_that_does_not_pool() {
+        let (pooled, even) = glonass_channel_spread(&glonass_arcs(|_| 0.5), 30);
+        assert!((pooled - 0.5).abs() < 0.05, "{pooled}");
+        assert_eq!(even.len(), 7);
+        assert!(
+            even.iter().all(|c| (0.85..1.15).contains(&c.ratio)),
+            "{even:?}"
+        );
+        assert!(
+            even.iter().all(|c| c.arcs == 4 && c.samples == 4 * 40),
+            "{even:?}"
+        );
+        let (_, odd) =
+            glonass_channel_spread(&glonass_arcs(|k| if k == 2 { 1.0 } else { 0.5 }), 30);
+        let k2 = odd.iter().find(|c| c.channel == 2).expect("k = 2");
+        assert!(k2.ratio > 1.4, "{k2:?}");
+        // Arcs shorter than the minimum are left out.
+        assert!(glonass_channel_spread(&glonass_arcs(|_| 0.5), 61)
+            .1
+            .is_empty());
     }
 }

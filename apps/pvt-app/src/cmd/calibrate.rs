@@ -215,6 +215,7 @@ fn calibrate_files(
     let json = serde_json::to_string_pretty(&calibration.table).context("encoding the table")?;
     write_atomically(outputs.table, format!("{json}\n").as_bytes())?;
     log.push_str(&table_report(&calibration, &per_key, &config));
+    log.push_str(&glonass_pooling_report(&arcs, &config));
 
     let check = if args.check {
         let c = run_check(&calibration.table, &used, &config, args.check_epochs)?;
@@ -584,6 +585,59 @@ fn file_summary(
         );
     }
     t
+}
+
+/// Channels with at least this many arcs are judged by [`glonass_pooling_report`].
+const POOLING_MIN_ARCS: usize = 3;
+/// A judged channel's noise ratio to the pool within this band: pooling is consistent.
+const POOLING_RATIO_BAND: (f64, f64) = (0.80, 1.25);
+
+/// GLONASS's channels pooled under one model: each channel's code-minus-carrier noise against
+/// the pool's ([`pvt::cmc::glonass_channel_spread`]); empty without GLONASS arcs.
+fn glonass_pooling_report(arcs: &[CmcArc], config: &CalibrationConfig) -> String {
+    let min_samples = (config.min_arc_s / config.interval_s).ceil().max(2.0) as usize;
+    let (pooled_m, channels) = pvt::cmc::glonass_channel_spread(arcs, min_samples);
+    if channels.is_empty() {
+        return String::new();
+    }
+    let judged: Vec<_> = channels
+        .iter()
+        .filter(|c| c.arcs >= POOLING_MIN_ARCS)
+        .collect();
+    let off: Vec<String> = judged
+        .iter()
+        .filter(|c| !(POOLING_RATIO_BAND.0..=POOLING_RATIO_BAND.1).contains(&c.ratio))
+        .map(|c| format!("k={} ({:.2})", c.channel, c.ratio))
+        .collect();
+    let list: Vec<String> = channels
+        .iter()
+        .map(|c| format!("k={} {:.3} m/{} arcs", c.channel, c.rms_m, c.arcs))
+        .collect();
+    let verdict = if judged.is_empty() {
+        format!("no channel has {POOLING_MIN_ARCS} arcs: not judged")
+    } else if off.is_empty() {
+        format!(
+            "consistent: the {} channels with ≥ {POOLING_MIN_ARCS} arcs within [{:.2}, {:.2}] \
+             of the pool",
+            judged.len(),
+            POOLING_RATIO_BAND.0,
+            POOLING_RATIO_BAND.1
+        )
+    } else {
+        format!(
+            "warning: {} outside [{:.2}, {:.2}] of the pool: one model for every channel \
+             misstates them",
+            off.join(", "),
+            POOLING_RATIO_BAND.0,
+            POOLING_RATIO_BAND.1
+        )
+    };
+    format!(
+        "R channels pooled under one model (code-minus-carrier RMS about each arc's mean above \
+         {}°; pool {pooled_m:.3} m): {}; {verdict}\n",
+        pvt::cmc::SPREAD_MIN_ELEVATION_DEG,
+        list.join(", ")
+    )
 }
 
 fn fmt_opt(v: Option<f64>, width: usize, prec: usize) -> String {
