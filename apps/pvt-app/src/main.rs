@@ -6,12 +6,16 @@
 
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
 mod batch;
 mod cmd;
+mod config;
+mod export;
+mod figures;
 mod output;
 mod plot;
+mod report;
 mod run;
 mod spill;
 mod stats;
@@ -23,6 +27,11 @@ mod truth;
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Options from a TOML file (keys: the long option names with `_` for `-`, top level or in a
+    /// `[solve]`/`[compare]`/`[monitor]`/`[calibrate]` section); the command line overrides it
+    /// (docs/config.md).
+    #[arg(long, global = true)]
+    config: Option<std::path::PathBuf>,
 }
 
 #[derive(Subcommand)]
@@ -45,10 +54,20 @@ enum Command {
     Simulate(cmd::simulate::Args),
     /// The embedded default: simulate, calibrate, solve with both weightings, compare.
     Demo(cmd::demo::Args),
+    /// Configuration files: `config --print COMMAND [OPTIONS]` writes the effective one.
+    Config(config::Args),
 }
 
 fn main() -> ExitCode {
-    let cli = match Cli::try_parse() {
+    let cli = match parse(std::env::args_os().collect()) {
+        Err(Parsed::Config(e)) => {
+            eprintln!("pvt-app: {e:#}");
+            return ExitCode::from(2);
+        }
+        Err(Parsed::Clap(e)) => Err(e),
+        Ok(cli) => Ok(cli),
+    };
+    let cli = match cli {
         Ok(cli) => cli,
         Err(e) if e.kind() == clap::error::ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => {
             // `pvt-app` alone: the help, on stderr (a usage error all the same).
@@ -117,8 +136,95 @@ where
 {
     let argv = std::iter::once(std::ffi::OsString::from("pvt-app"))
         .chain(args.into_iter().map(Into::into));
-    let cli = Cli::try_parse_from(argv).map_err(|e| anyhow::anyhow!("{}", e.to_string().trim()))?;
+    let cli = parse(argv.collect()).map_err(|e| match e {
+        Parsed::Clap(e) => anyhow::anyhow!("{}", e.to_string().trim()),
+        Parsed::Config(e) => e,
+    })?;
     dispatch(cli)
+}
+
+/// Parses a command line (with the program name) and records its options for the report
+/// ([`report::record_settings`]).
+fn parse(argv: Vec<std::ffi::OsString>) -> Result<Cli, Parsed> {
+    let command = Cli::command();
+    let (argv, from_file) = config::expand(argv, &command).map_err(Parsed::Config)?;
+    let matches = command
+        .clone()
+        .try_get_matches_from(argv)
+        .map_err(Parsed::Clap)?;
+    if let Some((name, sub)) = matches.subcommand() {
+        if let Some(sub_command) = command.find_subcommand(name) {
+            report::record_settings(settings_of(sub_command, sub, &from_file));
+        }
+    }
+    Cli::from_arg_matches(&matches).map_err(Parsed::Clap)
+}
+
+/// Why a command line was not parsed.
+enum Parsed {
+    /// A usage error.
+    Clap(clap::Error),
+    /// A bad `--config` file (one line, exit 2).
+    Config(anyhow::Error),
+}
+
+/// `config --print COMMAND [OPTIONS]`: the effective configuration of that command line.
+fn config_command(a: config::Args) -> anyhow::Result<()> {
+    if !a.print || a.command.is_empty() {
+        anyhow::bail!("config: give --print COMMAND [OPTIONS], e.g. `pvt-app config --print solve --obs A --nav B`");
+    }
+    let argv: Vec<std::ffi::OsString> = std::iter::once("pvt-app".to_string())
+        .chain(a.command)
+        .map(Into::into)
+        .collect();
+    let command = Cli::command();
+    let (argv, _) = config::expand(argv, &command)?;
+    let matches = command
+        .clone()
+        .try_get_matches_from(argv)
+        .map_err(|e| anyhow::anyhow!("{}", usage_error_line(&e.to_string())))?;
+    let Some((name, sub)) = matches.subcommand() else {
+        anyhow::bail!("config --print: name a command");
+    };
+    let sub_command = command
+        .find_subcommand(name)
+        .ok_or_else(|| anyhow::anyhow!("config --print: unknown command {name}"))?;
+    use std::io::Write as _;
+    write!(
+        std::io::stdout().lock(),
+        "{}",
+        config::print(name, sub_command, sub)
+    )?;
+    Ok(())
+}
+
+/// Every option of a subcommand with its value (as given or the default) and its source.
+fn settings_of(
+    command: &clap::Command,
+    matches: &clap::ArgMatches,
+    from_file: &[String],
+) -> Vec<report::Setting> {
+    let mut out = Vec::new();
+    for arg in command.get_arguments() {
+        let id = arg.get_id().as_str();
+        let Some(long) = arg.get_long() else { continue };
+        if matches!(id, "help" | "version") {
+            continue;
+        }
+        let values: Vec<String> = matches
+            .get_raw(id)
+            .map(|v| v.map(|x| x.to_string_lossy().into_owned()).collect())
+            .unwrap_or_default();
+        let source = match matches.value_source(id) {
+            Some(_) if from_file.iter().any(|f| *f == format!("--{long}")) => "config file",
+            Some(clap::parser::ValueSource::CommandLine) => "command line",
+            Some(clap::parser::ValueSource::DefaultValue) => "default",
+            Some(_) => "environment",
+            None => "not set",
+        };
+        out.push((format!("--{long}"), values.join(" "), source));
+    }
+    out
 }
 
 fn dispatch(cli: Cli) -> anyhow::Result<()> {
@@ -132,5 +238,6 @@ fn dispatch(cli: Cli) -> anyhow::Result<()> {
         Command::Monitor(a) => cmd::monitor::run(a),
         Command::Simulate(a) => cmd::simulate::run(a),
         Command::Demo(a) => cmd::demo::run(a),
+        Command::Config(a) => config_command(a),
     }
 }

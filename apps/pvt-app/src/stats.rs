@@ -19,6 +19,58 @@ pub struct Accuracy {
     pub misleading_v: usize,
 }
 
+/// Whether an epoch's error (m) is misleading: larger than its protection level (m).
+pub fn misleading(error_m: f64, pl_m: f64) -> bool {
+    error_m > pl_m
+}
+
+/// The regions of a Stanford diagram (gLAB's Stanford-ESA), by protection level, error and
+/// alert limit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Region {
+    /// Error within the protection level, which is below the alert limit.
+    Nominal,
+    /// Misleading information: error above the protection level, below the alert limit.
+    Misleading,
+    /// Hazardously misleading: protection level below the alert limit, error at or above it.
+    Hazardous,
+    /// Unavailable: protection level at or above the alert limit.
+    Unavailable,
+}
+
+impl Region {
+    /// The four regions in the order of the tables.
+    pub const ALL: [Region; 4] = [
+        Region::Nominal,
+        Region::Misleading,
+        Region::Hazardous,
+        Region::Unavailable,
+    ];
+
+    /// The region of an epoch with protection level `pl_m`, error `error_m`, alert limit `al_m`.
+    pub fn of(pl_m: f64, error_m: f64, al_m: f64) -> Region {
+        if pl_m >= al_m {
+            Region::Unavailable
+        } else if error_m >= al_m {
+            Region::Hazardous
+        } else if misleading(error_m, pl_m) {
+            Region::Misleading
+        } else {
+            Region::Nominal
+        }
+    }
+
+    /// Its short name ("nominal", "MI", "HMI", "unavailable").
+    pub fn name(self) -> &'static str {
+        match self {
+            Region::Nominal => "nominal",
+            Region::Misleading => "MI",
+            Region::Hazardous => "HMI",
+            Region::Unavailable => "unavailable",
+        }
+    }
+}
+
 /// Nearest-rank percentile (`p` in 0..=100) of unsorted values; 0 for an empty slice.
 pub fn percentile(values: &[f64], p: f64) -> f64 {
     if values.is_empty() {
@@ -46,8 +98,16 @@ pub fn accuracy(errors_enu_m: &[[f64; 3]], pls_m: &[(f64, f64)]) -> Option<Accur
     }
     let h: Vec<f64> = errors_enu_m.iter().map(|e| e[0].hypot(e[1])).collect();
     let v: Vec<f64> = errors_enu_m.iter().map(|e| e[2].abs()).collect();
-    let misleading_h = h.iter().zip(pls_m).filter(|(h, pl)| **h > pl.0).count();
-    let misleading_v = v.iter().zip(pls_m).filter(|(v, pl)| **v > pl.1).count();
+    let misleading_h = h
+        .iter()
+        .zip(pls_m)
+        .filter(|(h, pl)| misleading(**h, pl.0))
+        .count();
+    let misleading_v = v
+        .iter()
+        .zip(pls_m)
+        .filter(|(v, pl)| misleading(**v, pl.1))
+        .count();
     Some(Accuracy {
         n: h.len(),
         h_rms_m: rms(&h),
@@ -70,6 +130,17 @@ mod tests {
         assert_eq!(percentile(&v, 100.0), 100.0);
         assert_eq!(percentile(&[3.0], 95.0), 3.0);
         assert_eq!(percentile(&[], 95.0), 0.0);
+    }
+
+    #[test]
+    fn stanford_regions() {
+        let al = 40.0;
+        assert_eq!(Region::of(10.0, 1.0, al), Region::Nominal);
+        assert_eq!(Region::of(10.0, 10.0, al), Region::Nominal);
+        assert_eq!(Region::of(10.0, 12.0, al), Region::Misleading);
+        assert_eq!(Region::of(10.0, 40.0, al), Region::Hazardous);
+        assert_eq!(Region::of(40.0, 1.0, al), Region::Unavailable);
+        assert_eq!(Region::of(45.0, 50.0, al), Region::Unavailable);
     }
 
     #[test]

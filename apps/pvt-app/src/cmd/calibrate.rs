@@ -19,7 +19,7 @@ use stochastic::{
 
 use crate::batch;
 use crate::output::write_atomically;
-use crate::plot::{line_chart, Series, Style};
+use crate::plot::{Axis, Chart, Frame, Series};
 use crate::run::{expand_inputs, parse_systems, FileKind, Navigation};
 
 /// The paper's acceptance band of empirical over predicted σ (issue 5).
@@ -97,6 +97,8 @@ pub struct Args {
     /// Also write the --check tables as JSON to this file.
     #[arg(long, requires = "check", conflicts_with = "out_dir")]
     check_out: Option<PathBuf>,
+    #[command(flatten)]
+    pictures: crate::report::Args,
 }
 
 /// Where one calibration writes.
@@ -140,14 +142,30 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .out
         .as_deref()
         .context("--out FILE for one pooled table, or --out-dir DIR for one table per file")?;
+    let plot_dir = args.pictures.plot_dir(args.plots.as_deref());
     let outputs = Outputs {
         table: out,
         check: args.check_out.as_deref(),
-        plots: args.plots.as_deref(),
+        plots: plot_dir.as_deref(),
     };
     let outcome = calibrate_files(&args, &obs_files, orbits, &systems, combination, &outputs)?;
     eprint!("{}", outcome.log);
     eprintln!("pvt-app: wrote {}", out.display());
+    if let Some(dir) = &args.pictures.report {
+        let frame = Frame::new(
+            outcome.header.marker_name.trim(),
+            outcome.header.time_of_first_obs,
+            args.pictures.time_system()?,
+        );
+        crate::figures::calibrate_report(
+            dir,
+            &frame,
+            &outcome.calibration.table,
+            &outcome.log,
+            &obs_files,
+            plot_dir.as_deref(),
+        )?;
+    }
     Ok(())
 }
 
@@ -229,7 +247,21 @@ fn calibrate_files(
         None
     };
     if let Some(dir) = outputs.plots {
-        plots(dir, &calibration.table, check.as_ref())?;
+        let station = if paths.len() > 1 {
+            format!(
+                "{} files pooled, the first {}",
+                paths.len(),
+                header.marker_name.trim()
+            )
+        } else {
+            header.marker_name.trim().to_string()
+        };
+        let frame = Frame::new(
+            &station,
+            header.time_of_first_obs,
+            args.pictures.time_system()?,
+        );
+        plots(dir, &calibration.table, check.as_ref(), &frame)?;
     }
     Ok(Outcome {
         log,
@@ -259,6 +291,7 @@ fn run_batch(
 ) -> anyhow::Result<()> {
     let jobs = batch::jobs(obs_files)?;
     batch::prepare_out_dir(dir)?;
+    let batch_plots = args.pictures.plot_dir(args.plots.as_deref());
     let reports = batch::run_jobs(
         &jobs,
         args.jobs,
@@ -266,7 +299,7 @@ fn run_batch(
             let started = std::time::Instant::now();
             let table = dir.join(format!("{}.json", job.name));
             let check = dir.join(format!("{}.check.json", job.name));
-            let plot_dir = args.plots.as_ref().map(|p| p.join(&job.name));
+            let plot_dir = batch_plots.as_ref().map(|p| p.join(&job.name));
             let outputs = Outputs {
                 table: &table,
                 check: args.check.then_some(check.as_path()),
@@ -286,6 +319,16 @@ fn run_batch(
         },
     )?;
     let table = summary_table(&jobs, &reports, args.check);
+    if let Some(report) = &args.pictures.report {
+        crate::figures::batch_report(
+            report,
+            "calibrate",
+            &table,
+            None,
+            batch_plots.as_deref(),
+            args.pictures.time_system()?,
+        )?;
+    }
     batch::finish(dir, &jobs, &reports, &table, "tables")
 }
 
@@ -900,23 +943,8 @@ fn spread(len: usize, n: usize) -> Vec<usize> {
     v
 }
 
-/// Data series at indices 0..m and the matching model series at 6..6+m, so that each pair
-/// shares a colour of the six-colour palette (blank fillers when m < 6).
-fn paired(data: Vec<Series>, model: Vec<Series>) -> Vec<Series> {
-    let m = data.len();
-    let mut out = data;
-    if m < PALETTE_LEN {
-        out.extend((m..PALETTE_LEN).map(|_| Series {
-            name: String::new(),
-            points: Vec::new(),
-            style: Style::Line,
-        }));
-    }
-    out.extend(model);
-    out
-}
-
-const PALETTE_LEN: usize = 6;
+/// Elevation bins shown in the ACF and first-guess figures (one legend entry each).
+const PLOT_BINS: usize = 5;
 /// Figure 2 shows lags up to this many intervals.
 const ACF_PLOT_LAGS: f64 = 16.0 * (1.0 + 1e-9);
 
@@ -924,6 +952,7 @@ fn plots(
     dir: &Path,
     table: &CalibrationTable,
     check: Option<&Vec<CheckTables>>,
+    frame: &Frame,
 ) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     for m in table.models() {
@@ -936,12 +965,12 @@ fn plots(
         );
         let bins = m.bins();
         let table_dt = table.interval_s().unwrap_or(30.0);
-        let pick = spread(bins.len(), PALETTE_LEN);
+        let pick = spread(bins.len(), PLOT_BINS);
 
-        // Figure 2: reconstructed ACF (points, R(0) at lag 0) and the fitted model.
-        let mut data = Vec::new();
-        let mut model = Vec::new();
-        for &i in &pick {
+        // Figure 2: reconstructed ACF (markers, R(0) at lag 0) and the fitted model (the line of
+        // the same colour; one legend entry for both).
+        let mut series = Vec::new();
+        for (j, &i) in pick.iter().enumerate() {
             let b = &bins[i];
             let mut pts: Vec<(f64, f64)> =
                 b.sigma_total_m.map(|s| (0.0, s * s)).into_iter().collect();
@@ -957,35 +986,34 @@ fn plots(
                     (lag, gm2 * (-lag / p.tau_s()).exp() + nf2)
                 })
                 .collect();
-            data.push(Series {
-                name: format!("{:.1}° data", b.elevation_deg),
-                points: pts,
-                style: Style::Points,
-            });
-            model.push(Series {
-                name: format!(
-                    "{:.1}°: σ_GM {:.2} m, τ {:.0} s, σ_WN {:.2} m",
-                    b.elevation_deg,
-                    p.sigma_gm_m(),
-                    p.tau_s(),
-                    p.sigma_wn_m()
-                ),
-                points: curve,
-                style: Style::Line,
-            });
+            series.push(Series::points("", pts).index(j));
+            series.push(
+                Series::line(
+                    format!(
+                        "{:.1}°: σ_GM {:.2} m, τ {:.0} s, σ_WN {:.2} m",
+                        b.elevation_deg,
+                        p.sigma_gm_m(),
+                        p.tau_s(),
+                        p.sigma_wn_m()
+                    ),
+                    curve,
+                )
+                .index(j),
+            );
         }
-        line_chart(
-            &dir.join(format!("{stem}_acf.svg")),
-            &format!("{k}: reconstructed ACF R(τ') = R(0) - D(τ') and fitted model"),
-            "lag τ' (s)",
-            "R(τ') (m²)",
-            &paired(data, model),
-        )?;
+        Chart::new(
+            &format!("{k}: reconstructed ACF R(τ') = R(0) − D(τ') and fitted model"),
+            frame,
+            Axis::linear("lag τ' (s)"),
+            Axis::linear("R(τ') (m²)"),
+        )
+        .series(series)
+        .note("markers: the data of each elevation bin; lines: the fitted model, same colour")
+        .write(&dir.join(format!("{stem}_acf.svg")))?;
 
         // Figure 3: the straight-line first guess through R(τ') - σ_NF² at the smallest lags.
-        let mut data = Vec::new();
-        let mut lines = Vec::new();
-        for &i in &pick {
+        let mut series = Vec::new();
+        for (j, &i) in pick.iter().enumerate() {
             let b = &bins[i];
             let Some(l) = b.first_guess else { continue };
             let nf2 = b.params.sigma_nf_m().powi(2);
@@ -1002,31 +1030,31 @@ fn plots(
             } else {
                 1.5 * l.max_lag_s
             };
-            data.push(Series {
-                name: format!("{:.1}° R(τ') - σ_NF²", b.elevation_deg),
-                points: pts,
-                style: Style::Points,
-            });
-            lines.push(Series {
-                name: format!(
-                    "{:.1}°: line {:.3} m² {:+.5} m²/s·τ'",
-                    b.elevation_deg, l.intercept_m2, l.slope_m2_s
-                ),
-                points: vec![
-                    (0.0, l.intercept_m2),
-                    (x_end, l.intercept_m2 + l.slope_m2_s * x_end),
-                ],
-                style: Style::Dashed,
-            });
+            series.push(Series::points("", pts).index(j));
+            series.push(
+                Series::dashed(
+                    format!(
+                        "{:.1}°: line {:.3} m² {:+.5} m²/s·τ'",
+                        b.elevation_deg, l.intercept_m2, l.slope_m2_s
+                    ),
+                    vec![
+                        (0.0, l.intercept_m2),
+                        (x_end, l.intercept_m2 + l.slope_m2_s * x_end),
+                    ],
+                )
+                .index(j),
+            );
         }
-        if !data.is_empty() {
-            line_chart(
-                &dir.join(format!("{stem}_first_guess.svg")),
-                &format!("{k}: straight-line first guess (intercept ≈ σ_GM², slope ≈ -σ_GM²/τ)"),
-                "lag τ' (s)",
-                "R(τ') - σ_NF² (m²)",
-                &paired(data, lines),
-            )?;
+        if !series.is_empty() {
+            Chart::new(
+                &format!("{k}: straight-line first guess (intercept ≈ σ_GM², slope ≈ −σ_GM²/τ)"),
+                frame,
+                Axis::linear("lag τ' (s)"),
+                Axis::linear("R(τ') − σ_NF² (m²)"),
+            )
+            .series(series)
+            .note("markers: R(τ') − σ_NF² of each elevation bin; dashed: its line, same colour")
+            .write(&dir.join(format!("{stem}_first_guess.svg")))?;
         }
 
         // σ against elevation.
@@ -1035,56 +1063,38 @@ fn plots(
                 .filter_map(|b| f(b).map(|v| (b.elevation_deg, v)))
                 .collect()
         };
-        line_chart(
-            &dir.join(format!("{stem}_sigma.svg")),
+        Chart::new(
             &format!("{k}: σ of raw code-minus-carrier and of the converged smoothed range"),
-            "elevation (deg)",
-            "σ (m)",
-            &[
-                Series {
-                    name: "σ_total".into(),
-                    points: col(&|b| b.sigma_total_m),
-                    style: Style::Line,
-                },
-                Series {
-                    name: "σ_WN (white)".into(),
-                    points: col(&|b| Some(b.params.sigma_wn_m())),
-                    style: Style::Line,
-                },
-                Series {
-                    name: "σ_GM (Gauss-Markov)".into(),
-                    points: col(&|b| Some(b.params.sigma_gm_m())),
-                    style: Style::Line,
-                },
-                Series {
-                    name: format!("σ smoothed, direct (T = {} s)", table.smoothing_s()),
-                    points: col(&|b| b.sigma_smoothed_m),
-                    style: Style::Dashed,
-                },
-            ],
-        )?;
-        line_chart(
-            &dir.join(format!("{stem}_tau.svg")),
+            frame,
+            Axis::linear("elevation (deg)"),
+            Axis::linear("σ (m)").from_zero(),
+        )
+        .series(vec![
+            Series::line("σ_total", col(&|b| b.sigma_total_m)),
+            Series::line("σ_WN (white)", col(&|b| Some(b.params.sigma_wn_m()))),
+            Series::line("σ_GM (Gauss-Markov)", col(&|b| Some(b.params.sigma_gm_m()))),
+            Series::dashed(
+                format!("σ smoothed, direct (T = {} s)", table.smoothing_s()),
+                col(&|b| b.sigma_smoothed_m),
+            ),
+        ])
+        .write(&dir.join(format!("{stem}_sigma.svg")))?;
+        Chart::new(
             &format!("{k}: Gauss-Markov correlation time"),
-            "elevation (deg)",
-            "τ (s)",
-            &[Series {
-                name: "τ".into(),
-                points: col(&|b| Some(b.params.tau_s())),
-                style: Style::Line,
-            }],
-        )?;
-        line_chart(
-            &dir.join(format!("{stem}_mean_cmc.svg")),
+            frame,
+            Axis::linear("elevation (deg)"),
+            Axis::log("τ (s, log scale)"),
+        )
+        .series(vec![Series::line("τ", col(&|b| Some(b.params.tau_s())))])
+        .write(&dir.join(format!("{stem}_tau.svg")))?;
+        Chart::new(
             &format!("{k}: mean arc-mean-removed code-minus-carrier (a code bias, not noise)"),
-            "elevation (deg)",
-            "mean CmC (m)",
-            &[Series {
-                name: "mean CmC".into(),
-                points: col(&|b| b.mean_cmc_m),
-                style: Style::Line,
-            }],
-        )?;
+            frame,
+            Axis::linear("elevation (deg)"),
+            Axis::linear("mean CmC (m)"),
+        )
+        .series(vec![Series::line("mean CmC", col(&|b| b.mean_cmc_m))])
+        .write(&dir.join(format!("{stem}_mean_cmc.svg")))?;
 
         if let Some(c) = check.and_then(|c| c.iter().find(|c| &c.key == k)) {
             let centre = |t: &RatioTable, i: usize| {
@@ -1109,36 +1119,38 @@ fn plots(
                 x.first().copied().unwrap_or(0.0),
                 x.last().copied().unwrap_or(90.0),
             );
+            // One colour an age class: solid the propagated model, dashed the direct one.
             let mut series: Vec<Series> = AgeClass::ALL
                 .iter()
-                .map(|&a| Series {
-                    name: format!("model k={}", a.label()),
-                    points: ratios(&c.propagated, a),
-                    style: Style::Line,
+                .enumerate()
+                .map(|(j, &a)| {
+                    Series::line(format!("k = {}", a.label()), ratios(&c.propagated, a)).index(j)
                 })
                 .collect();
+            series.extend(
+                AgeClass::ALL
+                    .iter()
+                    .enumerate()
+                    .map(|(j, &a)| Series::dashed("", ratios(&c.direct, a)).index(j)),
+            );
             for b in [RATIO_BOUNDS.0, RATIO_BOUNDS.1] {
-                series.push(Series {
-                    name: format!("{b}"),
-                    points: vec![(x0, b), (x1, b)],
-                    style: Style::Dashed,
-                });
+                series.push(Series::line("", vec![(x0, b), (x1, b)]).index(7));
             }
-            series.extend(AgeClass::ALL.iter().map(|&a| Series {
-                name: format!("direct k={}", a.label()),
-                points: ratios(&c.direct, a),
-                style: Style::Dashed,
-            }));
-            line_chart(
-                &dir.join(format!("{stem}_check.svg")),
+            Chart::new(
                 &format!(
                     "{k}: empirical / predicted σ of the smoothed CmC (T = {} s)",
                     table.smoothing_s()
                 ),
-                "elevation (deg)",
-                "ratio",
-                &series,
-            )?;
+                frame,
+                Axis::linear("elevation (deg)"),
+                Axis::linear("empirical / predicted σ (ratio, 1)"),
+            )
+            .series(series)
+            .note(&format!(
+                "solid: the propagated model; dashed: the direct (elevation-only) σ; grey: the bounds {} and {}",
+                RATIO_BOUNDS.0, RATIO_BOUNDS.1
+            ))
+            .write(&dir.join(format!("{stem}_check.svg")))?;
         }
     }
     Ok(())

@@ -12,7 +12,7 @@ use pvt::engine::Weighting;
 use serde::Serialize;
 
 use crate::output::write_atomically;
-use crate::plot::{line_chart, scatter_chart, Series, Style};
+use crate::plot::{Axis, Chart, Frame, Series, Stanford};
 use crate::run::{run_streaming, RunArgs};
 use crate::spill::{Packer, Spill, Unpacker};
 use crate::stats::{percentile, rms};
@@ -32,6 +32,8 @@ pub struct Args {
     /// Output folder for report.md, report.json and the plots.
     #[arg(long)]
     pub out: PathBuf,
+    #[command(flatten)]
+    pub pictures: crate::report::Args,
 }
 
 /// The figures of one weighting mode.
@@ -105,6 +107,8 @@ struct EpochPoint {
 /// One weighting mode's run, as the report needs it.
 pub struct ModeRun {
     epochs: Vec<EpochPoint>,
+    /// The observation header's marker (plot titles).
+    marker: String,
     truth: bool,
     interval_s: Option<f64>,
     signals: Vec<(obs::Constellation, String)>,
@@ -404,6 +408,7 @@ fn mode_run(
     }
     let run = ModeRun {
         epochs,
+        marker: meta.header.marker_name.trim().to_string(),
         truth: meta.truth_ecef_m.is_some(),
         interval_s: meta.header.interval_s,
         signals: meta.signals,
@@ -414,6 +419,7 @@ fn mode_run(
 /// Runs `compare`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let (hal, val) = parse_alert_limits(&args.alert_limits)?;
+    let system = args.pictures.time_system()?;
     let mut truth_errors = args
         .truth_errors
         .as_deref()
@@ -454,7 +460,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
         None => None,
     };
-    plots(&args.out, &outputs, tracks.as_mut())?;
+    let frame = crate::plot::Frame::new(
+        &outputs[0].1.marker,
+        outputs[0].1.epochs.first().map(|r| r.time),
+        system,
+    );
+    plots(&args.out, &outputs, tracks.as_mut(), &frame, (hal, val))?;
     let json = serde_json::json!({
         "format": "pvt-compare/1",
         "observation_file": args.run.obs_path()?.display().to_string(),
@@ -477,6 +488,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut stdout = std::io::stdout().lock();
     write!(stdout, "{}", table(&reports, hal, val))?;
     writeln!(stdout, "report: {}", args.out.join("report.md").display())?;
+    if let Some(dir) = &args.pictures.report {
+        crate::figures::markdown_report(
+            dir,
+            &format!("pvt-app compare: {}", args.run.obs_path()?.display()),
+            &frame,
+            &md,
+            crate::figures::run_files(&args.run),
+            Some(&args.out),
+        )?;
+    }
     Ok(())
 }
 
@@ -672,6 +693,8 @@ fn plots(
     dir: &Path,
     outputs: &[(&str, ModeRun)],
     tracks: Option<&mut Tracks>,
+    frame: &Frame,
+    (hal, val): (f64, f64),
 ) -> anyhow::Result<()> {
     if outputs
         .iter()
@@ -683,41 +706,36 @@ fn plots(
     }
     let mut pl_series = Vec::new();
     let mut los_series = Vec::new();
-    for (name, out) in outputs {
-        let t0 = out.epochs.first().map(|r| r.time);
+    let t0 = frame.t0;
+    for (j, (name, out)) in outputs.iter().enumerate() {
         let t = |r: &EpochPoint| t0.map_or(0.0, |t0| r.time.seconds_since(t0));
         if out.truth {
-            let pts: Vec<(f64, f64, f64, f64)> = out
-                .epochs
-                .iter()
-                .filter_map(|r| {
-                    let (h, v) = r.error_hv_m?;
-                    let s = r.fix?;
-                    Some((s.hpl_m, h, s.vpl_m, v))
-                })
-                .collect();
-            scatter_chart(
-                &dir.join(format!("stanford_h_{name}.svg")),
-                &format!("Stanford diagram, horizontal, {name}"),
-                "HPL (m)",
-                "horizontal error (m)",
-                &[Series {
-                    name: "epochs".into(),
-                    points: pts.iter().map(|p| (p.0, p.1)).collect(),
-                    style: Style::Points,
-                }],
-            )?;
-            scatter_chart(
-                &dir.join(format!("stanford_v_{name}.svg")),
-                &format!("Stanford diagram, vertical, {name}"),
-                "VPL (m)",
-                "|vertical error| (m)",
-                &[Series {
-                    name: "epochs".into(),
-                    points: pts.iter().map(|p| (p.2, p.3)).collect(),
-                    style: Style::Points,
-                }],
-            )?;
+            let mut h = Stanford::new(hal);
+            let mut v = Stanford::new(val);
+            for r in &out.epochs {
+                if let (Some((eh, ev)), Some(s)) = (r.error_hv_m, r.fix) {
+                    h.add(s.hpl_m, eh);
+                    v.add(s.vpl_m, ev);
+                }
+            }
+            if h.regions().total() > 0 {
+                h.write(
+                    &dir.join(format!("stanford_h_{name}.svg")),
+                    &format!("Stanford-ESA diagram, horizontal, {name} weighting"),
+                    frame,
+                    "HPL (m)",
+                    "horizontal position error (m)",
+                    "HAL",
+                )?;
+                v.write(
+                    &dir.join(format!("stanford_v_{name}.svg")),
+                    &format!("Stanford-ESA diagram, vertical, {name} weighting"),
+                    frame,
+                    "VPL (m)",
+                    "|vertical position error| (m)",
+                    "VAL",
+                )?;
+            }
         }
         let sol = |f: fn(&Fix) -> f64| -> Vec<(f64, f64)> {
             out.epochs
@@ -725,42 +743,38 @@ fn plots(
                 .filter_map(|r| r.fix.map(|s| (t(r), f(&s))))
                 .collect()
         };
-        pl_series.push(Series {
-            name: format!("HPL {name}"),
-            points: sol(|s| s.hpl_m),
-            style: Style::Line,
-        });
-        pl_series.push(Series {
-            name: format!("VPL {name}"),
-            points: sol(|s| s.vpl_m),
-            style: Style::Dashed,
-        });
-        los_series.push(Series {
-            name: (*name).to_string(),
-            points: out
-                .epochs
-                .iter()
-                .map(|r| (t(r), r.fix.map_or(0.0, |s| s.used as f64)))
-                .collect(),
-            style: Style::Line,
-        });
+        pl_series.push(Series::line(format!("HPL {name}"), sol(|s| s.hpl_m)).index(j));
+        pl_series.push(Series::dashed(format!("VPL {name}"), sol(|s| s.vpl_m)).index(j));
+        los_series.push(
+            Series::line(
+                (*name).to_string(),
+                out.epochs
+                    .iter()
+                    .map(|r| (t(r), r.fix.map_or(0.0, |s| s.used as f64)))
+                    .collect(),
+            )
+            .index(j),
+        );
     }
-    line_chart(
-        &dir.join("pl_time.svg"),
-        "protection levels",
-        "time since start (s)",
-        "m",
-        &pl_series,
-    )?;
-    line_chart(
-        &dir.join("los_time.svg"),
-        "lines of sight used",
-        "time since start (s)",
-        "count",
-        &los_series,
-    )?;
+    Chart::new(
+        "Protection levels by weighting",
+        frame,
+        frame.clock_axis(),
+        Axis::log("protection level (m, log scale)"),
+    )
+    .series(pl_series)
+    .write(&dir.join("pl_time.svg"))?;
+    Chart::new(
+        "Lines of sight used by weighting",
+        frame,
+        frame.clock_axis(),
+        Axis::linear("lines of sight used (count)").from_zero(),
+    )
+    .series(los_series)
+    .note("the first weighting is drawn widest: a later one equal to it leaves it visible")
+    .write(&dir.join("los_time.svg"))?;
     match tracks {
-        Some(t) => sigma_rising_setting(dir, t),
+        Some(t) => sigma_rising_setting(dir, t, frame),
         None => Ok(()),
     }
 }
@@ -828,7 +842,7 @@ impl Tracks {
 }
 
 /// σ against time for one rising and one setting satellite, propagated and elevation-only.
-fn sigma_rising_setting(dir: &Path, tracks: &mut Tracks) -> anyhow::Result<()> {
+fn sigma_rising_setting(dir: &Path, tracks: &mut Tracks, frame: &Frame) -> anyhow::Result<()> {
     if tracks.t0.is_none() {
         return Ok(());
     }
@@ -867,29 +881,38 @@ fn sigma_rising_setting(dir: &Path, tracks: &mut Tracks) -> anyhow::Result<()> {
         let direct = u.f64();
         v.push((t, propagated, has_direct.then_some(direct)));
     }
+    // The tracks' times are seconds since the propagated run's first epoch, the frame's t0.
     let mut series = Vec::new();
-    for (label, track) in [("rising", rising), ("setting", setting)] {
+    for (j, (label, track)) in [("rising", rising), ("setting", setting)]
+        .into_iter()
+        .enumerate()
+    {
         let Some(sat) = track else { continue };
         let v = points.get(&sat).map_or(&[][..], Vec::as_slice);
-        series.push(Series {
-            name: format!("{sat} {label}, propagated"),
-            points: v.iter().map(|p| (p.0, p.1)).collect(),
-            style: Style::Line,
-        });
-        series.push(Series {
-            name: format!("{sat} {label}, elevation-only"),
-            points: v.iter().filter_map(|p| p.2.map(|d| (p.0, d))).collect(),
-            style: Style::Dashed,
-        });
+        series.push(
+            Series::line(
+                format!("{sat} {label}, propagated"),
+                v.iter().map(|p| (p.0, p.1)).collect(),
+            )
+            .index(2 * j),
+        );
+        series.push(
+            Series::dashed(
+                format!("{sat} {label}, elevation-only"),
+                v.iter().filter_map(|p| p.2.map(|d| (p.0, d))).collect(),
+            )
+            .index(2 * j + 1),
+        );
     }
     if series.is_empty() {
         return Ok(());
     }
-    line_chart(
-        &dir.join("sigma_rising_setting.svg"),
-        "smoothed-range σ, rising and setting satellite",
-        "time since start (s)",
-        "σ (m)",
-        &series,
+    Chart::new(
+        "Smoothed-range σ of a rising and a setting satellite",
+        frame,
+        frame.clock_axis(),
+        Axis::linear("σ of the smoothed range (m)").from_zero(),
     )
+    .series(series)
+    .write(&dir.join("sigma_rising_setting.svg"))
 }

@@ -93,6 +93,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         "0".into(),
         "--out".into(),
         p("report"),
+        // The HTML report (report/report.html) beside report.md.
+        "--report".into(),
+        p("report"),
     ];
     let errors = dir.join("truth_errors.csv");
     if errors.is_file() {

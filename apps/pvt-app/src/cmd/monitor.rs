@@ -21,7 +21,7 @@ use serde::Serialize;
 use stochastic::{Combination, ModelParams};
 
 use crate::output::{write_atomically, AtomicFile};
-use crate::plot::{line_chart, Series, Style};
+use crate::plot::{Axis, Chart, Frame, Series, SkyPlot, Stanford};
 use crate::run::{
     expand_inputs, load_table, parse_systems, run_streaming, FileKind, Navigation, Row, RunArgs,
     RunMeta,
@@ -39,9 +39,16 @@ pub struct Args {
     /// Output folder for residuals.csv and summary.json (nothing is written without it).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Folder for plots (normalised residual against time, histogram, sky plot).
+    /// Folder for plots (normalised residual against time, histogram, sky plot, range-domain
+    /// Stanford-ESA diagram).
     #[arg(long)]
     plots: Option<PathBuf>,
+    /// Range-domain alert limit of the Stanford-ESA diagram (|residual| against K·σ), m,
+    /// within (0, 1000].
+    #[arg(long, default_value_t = 10.0)]
+    range_alert_limit_m: f64,
+    #[command(flatten)]
+    pictures: crate::report::Args,
 }
 
 /// Fewest other lines of sight of a constellation from which a clock is estimated: with three
@@ -1257,7 +1264,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         args.k_alarm,
         crate::run::Range::above(0.0, crate::run::MAX_PL_FACTOR),
     )?;
-    for dir in [&args.out, &args.plots].into_iter().flatten() {
+    crate::run::check_range(
+        "--range-alert-limit-m",
+        args.range_alert_limit_m,
+        crate::run::Range::above(0.0, 1000.0),
+    )?;
+    let system = args.pictures.time_system()?;
+    let plot_dir = args.pictures.plot_dir(args.plots.as_deref());
+    for dir in [&args.out, &plot_dir].into_iter().flatten() {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
     // The residuals stream to residuals.csv and to the spill as the epochs are computed: memory
@@ -1347,15 +1361,24 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let text = serde_json::to_string_pretty(&json).context("serialising the summary")?;
         write_atomically(&dir.join("summary.json"), text.as_bytes())?;
     }
-    if let Some(dir) = &args.plots {
-        plots(dir, &mut spilled, models, dt_s, args.k_alarm)?;
+    let frame = crate::figures::run_frame(&meta, spilled.t0, system);
+    if let Some(dir) = &plot_dir {
+        let limits = (args.k_alarm, args.range_alert_limit_m);
+        plots(dir, &mut spilled, models, dt_s, limits, &frame)?;
     }
+    let text = table(&summary, args.k_alarm);
     // A closed stdout (`monitor ... | head`) ends quietly (main maps the broken pipe to exit 0).
-    write!(
-        std::io::stdout().lock(),
-        "{}",
-        table(&summary, args.k_alarm)
-    )?;
+    write!(std::io::stdout().lock(), "{text}")?;
+    if let Some(dir) = &args.pictures.report {
+        crate::figures::markdown_report(
+            dir,
+            &format!("pvt-app monitor: {}", args.run.obs_path()?.display()),
+            &frame,
+            &text,
+            crate::figures::run_files(&args.run),
+            plot_dir.as_deref(),
+        )?;
+    }
     Ok(())
 }
 
@@ -1394,14 +1417,16 @@ fn nominal_interval_s(meta: &RunMeta) -> f64 {
     meta.interval_s.unwrap_or(1.0)
 }
 
-/// Normalised residual against time (five satellites a chart), histogram against the
-/// unit normal, sky plot by class of |normalised|.
+/// Normalised residual against clock time (five satellites a chart), histogram against the
+/// unit normal (log density: integrity lives in the tails), sky plot by class of
+/// |normalised|, the range-domain Stanford-ESA diagram (|residual| against K·σ).
 fn plots(
     dir: &Path,
     spilled: &mut Spilled,
     models: &BTreeMap<Constellation, Vec<ModelParams>>,
     dt_s: f64,
-    k_alarm: f64,
+    (k_alarm, alert_limit_m): (f64, f64),
+    frame: &Frame,
 ) -> anyhow::Result<()> {
     let Some(t0) = spilled.t0 else {
         return Ok(());
@@ -1417,7 +1442,7 @@ fn plots(
             for &sat in chunk_sats {
                 let mut pts = Vec::new();
                 spilled.of_sat(sat, models, dt_s, &mut |r| {
-                    pts.push((r.time.seconds_since(t0) / 3600.0, r.normalised()));
+                    pts.push((r.time.seconds_since(t0), r.normalised()));
                 })?;
                 chunk.push((sat, pts));
             }
@@ -1427,45 +1452,46 @@ fn plots(
                 .fold((f64::MAX, f64::MIN), |(a, b), x| (a.min(x), b.max(x)));
             let mut series: Vec<Series> = chunk
                 .iter()
-                .map(|(sat, pts)| Series {
-                    name: sat.to_string(),
-                    points: pts.clone(),
-                    style: Style::Points,
-                })
+                .enumerate()
+                .map(|(j, (sat, pts))| Series::points(sat.to_string(), pts.clone()).index(j + 1))
                 .collect();
-            // The ±K band as one dashed rectangle (its own colour after the satellites').
-            series.push(Series {
-                name: format!("±K = {k_alarm}"),
-                points: vec![
-                    (x0, k_alarm),
-                    (x1, k_alarm),
-                    (x1, -k_alarm),
-                    (x0, -k_alarm),
-                    (x0, k_alarm),
-                ],
-                style: Style::Dashed,
-            });
-            line_chart(
-                &dir.join(format!("normalised_{}_{}.svg", sys.letter(), part + 1)),
+            // The ±K band: two dashed lines, one legend entry.
+            series.push(
+                Series::dashed(
+                    format!("±K = {k_alarm}"),
+                    vec![(x0, k_alarm), (x1, k_alarm)],
+                )
+                .index(0),
+            );
+            series.push(Series::dashed("", vec![(x0, -k_alarm), (x1, -k_alarm)]).index(0));
+            Chart::new(
                 &format!(
                     "Normalised smoothed-range residual, {} to {}",
                     chunk[0].0,
                     chunk[chunk.len() - 1].0
                 ),
-                "hours since the first epoch",
-                "r / σ",
-                &series,
-            )?;
+                frame,
+                frame.clock_axis(),
+                Axis::linear("normalised residual r/σ (1)"),
+            )
+            .series(series)
+            .write(&dir.join(format!(
+                "normalised_{}_{}.svg",
+                sys.letter(),
+                part + 1
+            )))?;
         }
     }
-    // Sky plot classes: x = (90 - el) sin az, y = (90 - el) cos az; north up.
-    let classes: [(&str, f64, f64); 4] = [
-        ("|n| < 1", 0.0, 1.0),
-        ("|n| > K", k_alarm, f64::INFINITY),
-        ("1 ≤ |n| < 3", 1.0, 3.0),
-        ("3 ≤ |n| ≤ K", 3.0, k_alarm),
+    // Sky plot classes, least severe first (the rarest drawn last, on top).
+    let classes: [(String, f64, f64); 4] = [
+        ("|r/σ| < 1".to_string(), 0.0, 1.0),
+        ("1 ≤ |r/σ| < 3".to_string(), 1.0, 3.0),
+        (format!("3 ≤ |r/σ| ≤ K = {k_alarm}"), 3.0, k_alarm),
+        (format!("|r/σ| > K = {k_alarm}"), k_alarm, f64::INFINITY),
     ];
-    let mut sky: Vec<Vec<(f64, f64)>> = vec![Vec::new(); classes.len()];
+    let names: Vec<String> = classes.iter().map(|c| c.0.clone()).collect();
+    let mut sky = SkyPlot::new(&names);
+    let mut stanford = Stanford::new(alert_limit_m);
     // Histogram as a density, against N(0, 1).
     let bins = (2.0 * HISTOGRAM_HALF_RANGE / HISTOGRAM_BIN).round() as usize;
     let mut counts = vec![0usize; bins];
@@ -1476,27 +1502,32 @@ fn plots(
             counts[i as usize] += 1;
         }
         let a = z.abs();
-        for ((_, lo, hi), pts) in classes.iter().zip(sky.iter_mut()) {
-            let inside = if *hi == f64::INFINITY {
-                a > *lo
-            } else {
-                a >= *lo && a < *hi
-            };
-            if inside {
-                let z = 90.0 - r.elevation_rad.to_degrees();
-                pts.push((z * r.azimuth_rad.sin(), z * r.azimuth_rad.cos()));
-            }
-        }
+        let class = classes
+            .iter()
+            .position(|(_, lo, hi)| {
+                if *hi == f64::INFINITY {
+                    a > *lo
+                } else {
+                    a >= *lo && a < *hi
+                }
+            })
+            .unwrap_or(classes.len() - 1);
+        sky.add(class, &r.sat.to_string(), r.azimuth_rad, r.elevation_rad);
+        stanford.add(k_alarm * r.sigma_m, r.residual_m.abs());
     })?;
     let n_residuals = spilled.count as usize;
     let total = n_residuals as f64 * HISTOGRAM_BIN;
-    let mut step = Vec::with_capacity(2 * bins);
-    for (i, c) in counts.iter().enumerate() {
-        let lo = -HISTOGRAM_HALF_RANGE + i as f64 * HISTOGRAM_BIN;
-        let h = *c as f64 / total;
-        step.push((lo, h));
-        step.push((lo + HISTOGRAM_BIN, h));
-    }
+    let density: Vec<(f64, f64)> = counts
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| **c > 0)
+        .map(|(i, c)| {
+            let centre = -HISTOGRAM_HALF_RANGE + (i as f64 + 0.5) * HISTOGRAM_BIN;
+            (centre, *c as f64 / total)
+        })
+        .collect();
+    // The unit normal down to a tenth of one residual's density (the lowest drawable bin).
+    let floor = 0.1 / total.max(1.0);
     let pdf: Vec<(f64, f64)> = (0..=400)
         .map(|i| {
             let x = -HISTOGRAM_HALF_RANGE + i as f64 * (2.0 * HISTOGRAM_HALF_RANGE / 400.0);
@@ -1505,52 +1536,36 @@ fn plots(
                 (-0.5 * x * x).exp() / (2.0 * std::f64::consts::PI).sqrt(),
             )
         })
+        .filter(|p| p.1 >= floor)
         .collect();
-    line_chart(
-        &dir.join("histogram.svg"),
+    Chart::new(
         "Normalised residual against the unit normal",
-        "r / σ",
-        "density",
-        &[
-            Series {
-                name: format!("residuals (n = {n_residuals})"),
-                points: step,
-                style: Style::Line,
-            },
-            Series {
-                name: "N(0, 1)".into(),
-                points: pdf,
-                style: Style::Dashed,
-            },
-        ],
-    )?;
-    let mut series: Vec<Series> = classes
-        .iter()
-        .zip(sky)
-        .map(|((name, _, _), points)| Series {
-            name: (*name).to_string(),
-            points,
-            style: Style::Points,
-        })
-        .collect();
-    for el in [0.0f64, 45.0] {
-        series.push(Series {
-            name: format!("elevation {el}°"),
-            points: (0..=180)
-                .map(|i| {
-                    let a = f64::from(i) * std::f64::consts::TAU / 180.0;
-                    ((90.0 - el) * a.sin(), (90.0 - el) * a.cos())
-                })
-                .collect(),
-            style: Style::Dashed,
-        });
-    }
-    line_chart(
+        frame,
+        Axis::linear("normalised residual r/σ (1)")
+            .range(-HISTOGRAM_HALF_RANGE, HISTOGRAM_HALF_RANGE),
+        Axis::log("density (1/unit of r/σ, log scale)"),
+    )
+    .series(vec![
+        Series::points(
+            format!("residuals (n = {n_residuals}), bins of {HISTOGRAM_BIN}"),
+            density,
+        )
+        .index(2),
+        Series::dashed("N(0, 1)", pdf).index(0),
+    ])
+    .write(&dir.join("histogram.svg"))?;
+    sky.write(
         &dir.join("skyplot.svg"),
-        "Sky plot by |normalised residual| (north up, east right)",
-        "east (90° − elevation)",
-        "north (90° − elevation)",
-        &series,
+        "Sky plot by |normalised residual|",
+        frame,
+    )?;
+    stanford.write(
+        &dir.join("stanford_range.svg"),
+        "Stanford-ESA diagram, range domain (every line of sight and epoch)",
+        frame,
+        &format!("K·σ, K = {k_alarm} (m)"),
+        "|smoothed-range residual| (m)",
+        "range AL",
     )
 }
 

@@ -15,7 +15,7 @@ use smooth::{
 };
 use stochastic::ModelParams;
 
-use crate::plot::{self, Series, Style};
+use crate::plot::{self, Series};
 
 /// Propagator form on the command line.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -187,39 +187,36 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     out.flush()?;
 
     if let Some(path) = &args.plot {
-        let mut series = vec![Series {
-            name: format!("propagated ({:?})", args.form).to_lowercase(),
-            points: rows.iter().map(|r| (r.t_s, r.sigma_m)).collect(),
-            style: Style::Line,
-        }];
+        let mut series = vec![Series::line(
+            format!("propagated ({:?})", args.form).to_lowercase(),
+            rows.iter().map(|r| (r.t_s, r.sigma_m)).collect(),
+        )];
         let t_end = rows.last().map_or(0.0, |r| r.t_s);
         let limit = converged_sigma_m(&args, config, &model)?;
-        series.push(Series {
-            name: format!("converged σ∞ = {limit:.6} m"),
-            points: vec![(0.0, limit), (t_end, limit)],
-            style: Style::Dashed,
-        });
+        series.push(Series::dashed(
+            format!("converged σ∞ = {limit:.6} m"),
+            vec![(0.0, limit), (t_end, limit)],
+        ));
         if let Some(runs) = args.monte_carlo {
-            series.push(Series {
-                name: format!("Monte Carlo, {runs} runs"),
-                points: rows
-                    .iter()
+            series.push(Series::points(
+                format!("Monte Carlo, {runs} runs"),
+                rows.iter()
                     .filter_map(|r| Some((r.t_s, r.sigma_mc_m?)))
                     .collect(),
-                style: Style::Dashed,
-            });
+            ));
         }
-        let title = format!(
-            "Smoothed-range σ: T = {} s, σ_WN = {} m, σ_GM = {} m, τ = {} s, σ_NF = {} m",
-            args.smoothing_s, args.sigma_wn_m, args.sigma_gm_m, args.tau_s, args.sigma_nf_m
+        let subtitle = format!(
+            "closed model, no station: T = {} s, σ_WN = {} m, σ_GM = {} m, τ = {} s, σ_NF = {} m, Δt = {} s",
+            args.smoothing_s, args.sigma_wn_m, args.sigma_gm_m, args.tau_s, args.sigma_nf_m, args.dt_s
         );
-        plot::line_chart(
-            path,
-            &title,
-            "time (s)",
-            "σ of the smoothed range (m)",
-            &series,
-        )?;
+        plot::Chart::new(
+            "Smoothed-range σ against filter age",
+            &plot::Frame::plain(&subtitle),
+            plot::Axis::linear("filter age (s)"),
+            plot::Axis::linear("σ of the smoothed range (m)").from_zero(),
+        )
+        .series(series)
+        .write(path)?;
     }
     Ok(())
 }

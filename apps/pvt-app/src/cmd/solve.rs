@@ -9,7 +9,7 @@ use obs::TimeSystem;
 use pvt::engine::Weighting;
 
 use crate::batch;
-use crate::plot::{line_chart, scatter_chart, Series, Style};
+use crate::plot::{Axis, Chart, Frame, Series, Stanford};
 use crate::run::{
     expand_inputs, run_stream, run_streaming, EpochStream, FileKind, Inputs, Progress, Row,
     RunArgs, RunMeta,
@@ -25,8 +25,9 @@ pub struct Args {
     /// elevation (direct calibration, converged filters only), equal.
     #[arg(long, default_value = "propagated", value_parser = ["propagated", "elevation", "equal"])]
     weighting: String,
-    /// Output layout: csv, pos (RTKLIB, ECEF) or json (one object a line).
-    #[arg(long, default_value = "csv", value_parser = ["csv", "pos", "json"])]
+    /// Output layout: csv, pos (RTKLIB, ECEF), json (one object a line), or a map/receiver
+    /// export: kml, geojson, gpx, nmea (GGA/RMC/GST) (docs/exports.md).
+    #[arg(long, default_value = "csv", value_parser = ["csv", "pos", "json", "kml", "geojson", "gpx", "nmea"])]
     format: String,
     /// Output file (stdout if absent); written under a temporary name and renamed when complete.
     #[arg(long, conflicts_with = "out_dir")]
@@ -42,6 +43,11 @@ pub struct Args {
     /// batch mode one subfolder per input and `batch_summary.svg`.
     #[arg(long)]
     plots: Option<PathBuf>,
+    /// Horizontal and vertical alert limits HAL,VAL (m) of the Stanford-ESA diagrams.
+    #[arg(long, default_value = "40,50")]
+    alert_limits: String,
+    #[command(flatten)]
+    pictures: crate::report::Args,
 }
 
 /// Parses a weighting name.
@@ -117,6 +123,41 @@ impl Sink {
             Sink::Stdout(mut w) => w.flush().context("writing to stdout"),
         }
     }
+    /// Whether the rows go to a file.
+    fn is_file(&self) -> bool {
+        matches!(self, Sink::File { .. })
+    }
+
+    /// Finishes a file with `prefix` before what was written (copied, never held in memory).
+    fn finish_with_prefix(self, prefix: &str) -> anyhow::Result<()> {
+        match self {
+            Sink::File { tmp, path, w } => {
+                let ctx = || format!("writing {}", path.display());
+                let f = w
+                    .into_inner()
+                    .map_err(|e| e.into_error())
+                    .with_context(ctx)?;
+                drop(f);
+                let body = crate::output::temporary(&path.with_extension("body"));
+                std::fs::rename(&tmp, &body).with_context(ctx)?;
+                let result = (|| -> std::io::Result<()> {
+                    let mut out = std::io::BufWriter::new(std::fs::File::create(&tmp)?);
+                    out.write_all(prefix.as_bytes())?;
+                    std::io::copy(&mut std::fs::File::open(&body)?, &mut out)?;
+                    let f = out.into_inner().map_err(|e| e.into_error())?;
+                    f.sync_all()?;
+                    std::fs::rename(&tmp, &path)
+                })();
+                let _ = std::fs::remove_file(&body);
+                if result.is_err() {
+                    let _ = std::fs::remove_file(&tmp);
+                }
+                result.with_context(ctx)
+            }
+            Sink::Stdout(mut w) => w.flush().context("writing to stdout"),
+        }
+    }
+
     /// Drops a partly written file (the final name is never created).
     fn abandon(&self) {
         if let Sink::File { tmp, .. } = self {
@@ -129,6 +170,8 @@ impl Sink {
 /// run's metadata and the warnings to show.
 struct Outcome {
     compact: Vec<Compact>,
+    /// The first epoch.
+    t0: Option<obs::Epoch>,
     meta: RunMeta,
     notes: Vec<String>,
 }
@@ -136,9 +179,11 @@ struct Outcome {
 /// Runs `solve`: one file (rows to `--out` or stdout), or a batch with `--out-dir`.
 pub fn run_cmd(args: Args) -> anyhow::Result<()> {
     let weighting = parse_weighting(&args.weighting)?;
+    let limits = crate::cmd::compare::parse_alert_limits(&args.alert_limits)?;
+    let system = args.pictures.time_system()?;
     let inputs = expand_inputs(&args.run.obs, FileKind::Observation)?;
     if args.out_dir.is_some() {
-        return run_batch(&args, weighting, &inputs);
+        return run_batch(&args, weighting, &inputs, limits, system);
     }
     if inputs.len() != 1 {
         bail!(
@@ -157,22 +202,45 @@ pub fn run_cmd(args: Args) -> anyhow::Result<()> {
     // Every input is known before the output is opened: it may replace none of them.
     crate::run::protect_inputs(&run)?;
     let sink = Sink::open(args.out.as_deref())?;
-    let outcome = solve_into(&args, &navs, sink, true, &mut |on_row| {
+    let outcome = solve_into(&args, &run, &navs, sink, true, &mut |on_row| {
         run_streaming(&run, weighting, true, on_row)
     })?;
     for note in &outcome.notes {
         eprintln!("pvt-app: {note}");
     }
-    if let Some(dir) = &args.plots {
-        plots(dir, &outcome.compact, outcome.meta.truth_ecef_m.is_some())?;
+    let frame = crate::figures::run_frame(&outcome.meta, outcome.t0, system);
+    if let Some(dir) = args.pictures.plot_dir(args.plots.as_deref()) {
+        plots(
+            &dir,
+            &outcome.compact,
+            outcome.meta.truth_ecef_m.is_some(),
+            &frame,
+            limits,
+        )?;
     }
-    eprint!("{}", summary(&outcome.compact, &outcome.meta));
+    let text = summary(&outcome.compact, &outcome.meta);
+    eprint!("{text}");
+    if let Some(dir) = &args.pictures.report {
+        let (errors, pls) = errors_and_pls(&outcome.compact);
+        let (h, v) = stanford_pair(&errors, &pls, limits.0, limits.1);
+        let with_truth = outcome.meta.truth_ecef_m.is_some();
+        crate::figures::solve_report(
+            dir,
+            &frame,
+            &outcome.meta,
+            &run,
+            &text,
+            with_truth.then_some((&h, &v)),
+            args.pictures.plot_dir(args.plots.as_deref()).as_deref(),
+        )?;
+    }
     Ok(())
 }
 
 /// One pass: rows written to `sink` as `drive` produces them, the compact records kept.
 fn solve_into(
     args: &Args,
+    run: &crate::run::RunArgs,
     navs: &str,
     mut sink: Sink,
     announce: bool,
@@ -183,8 +251,14 @@ fn solve_into(
     let mut compact: Vec<Compact> = Vec::new();
     let mut t0: Option<obs::Epoch> = None;
     let mut started = false;
+    let mut t_first_solved: Option<obs::Epoch> = None;
     let mut missing = crate::run::MissingReport::default();
     let format = args.format.clone();
+    let mut exporter = crate::export::Exporter::new(&format);
+    // The .pos header names the first and last epoch: written once they are known (a file
+    // output gets it prepended when complete; stdout from the observation header).
+    let pos_deferred = format == "pos" && sink.is_file();
+    let mut last: Option<obs::Epoch> = None;
     let result = drive(&mut |meta, row| {
         let with_truth = meta.truth_ecef_m.is_some();
         if !started {
@@ -194,9 +268,25 @@ fn solve_into(
                     eprintln!("pvt-app: {sys}: {} {label}", args.run.combination);
                 }
             }
-            sink.write(&file_header(&format, meta))?;
+            match &exporter {
+                Some(e) => sink.write(&e.header(meta.header.marker_name.trim()))?,
+                None if format == "pos" => {
+                    if !pos_deferred {
+                        let end = meta.header.time_of_last_obs;
+                        sink.write(&pos_header(meta, run, Some(row.result.time), end))?;
+                    }
+                }
+                None => sink.write(&file_header(&format, meta))?,
+            }
         }
-        sink.write(&format_row(&format, &row, with_truth)?)?;
+        if row.result.solution.is_some() {
+            t_first_solved.get_or_insert(row.result.time);
+            last = Some(row.result.time);
+        }
+        match &mut exporter {
+            Some(e) => sink.write(&e.row(&row))?,
+            None => sink.write(&format_row(&format, &row, with_truth)?)?,
+        }
         missing.add(&row.result);
         let t0 = *t0.get_or_insert(row.result.time);
         compact.push(Compact {
@@ -219,7 +309,15 @@ fn solve_into(
         }
     };
     if !started {
-        sink.write(&file_header(&format, &meta))?;
+        match &exporter {
+            Some(e) => sink.write(&e.header(meta.header.marker_name.trim()))?,
+            None if format == "pos" && pos_deferred => {}
+            None if format == "pos" => sink.write(&pos_header(&meta, run, None, None))?,
+            None => sink.write(&file_header(&format, &meta))?,
+        }
+    }
+    if let Some(e) = &exporter {
+        sink.write(&e.footer())?;
     }
     if !compact.is_empty() && compact.iter().all(|r| r.status == "no-ephemeris") {
         sink.abandon();
@@ -257,9 +355,14 @@ fn solve_into(
     if let Some(served) = missing.served_text() {
         notes.push(served);
     }
-    sink.finish()?;
+    if pos_deferred {
+        sink.finish_with_prefix(&pos_header(&meta, run, t_first_solved, last))?;
+    } else {
+        sink.finish()?;
+    }
     Ok(Outcome {
         compact,
+        t0,
         meta,
         notes,
     })
@@ -267,6 +370,9 @@ fn solve_into(
 
 /// The file extension of a `--format`.
 fn extension(format: &str) -> &'static str {
+    if let Some(e) = crate::export::Exporter::new(format) {
+        return e.extension();
+    }
     match format {
         "pos" => "pos",
         "json" => "jsonl",
@@ -283,7 +389,14 @@ struct JobReport {
 
 /// `solve` over many files: one job per file on the pool, the navigation, table and SP3 read
 /// once and shared, a summary table.
-fn run_batch(args: &Args, weighting: Weighting, inputs: &[PathBuf]) -> anyhow::Result<()> {
+fn run_batch(
+    args: &Args,
+    weighting: Weighting,
+    inputs: &[PathBuf],
+    limits: (f64, f64),
+    system: TimeSystem,
+) -> anyhow::Result<()> {
+    let plot_dir = args.pictures.plot_dir(args.plots.as_deref());
     let out_dir = args
         .out_dir
         .as_deref()
@@ -337,7 +450,8 @@ fn run_batch(args: &Args, weighting: Weighting, inputs: &[PathBuf]) -> anyhow::R
             let output = out_dir.join(format!("{}.{}", job.name, extension(&args.format)));
             let sink = Sink::open(Some(&output))?;
             let mut stream = Some(stream);
-            let mut outcome = solve_into(args, &nav_label, sink, false, &mut |on_row| {
+            let job_run = run.clone();
+            let mut outcome = solve_into(args, &job_run, &nav_label, sink, false, &mut |on_row| {
                 let stream = stream.take().context("the job's stream is used once")?;
                 run_stream(
                     &run,
@@ -351,11 +465,14 @@ fn run_batch(args: &Args, weighting: Weighting, inputs: &[PathBuf]) -> anyhow::R
             })?;
             notes.append(&mut outcome.notes);
             outcome.notes = notes;
-            if let Some(dir) = &args.plots {
+            if let Some(dir) = &plot_dir {
+                let frame = crate::figures::run_frame(&outcome.meta, outcome.t0, system);
                 plots(
                     &dir.join(&job.name),
                     &outcome.compact,
                     outcome.meta.truth_ecef_m.is_some(),
+                    &frame,
+                    limits,
                 )?;
             }
             Ok(JobReport {
@@ -365,10 +482,21 @@ fn run_batch(args: &Args, weighting: Weighting, inputs: &[PathBuf]) -> anyhow::R
             })
         },
     )?;
-    if let Some(dir) = &args.plots {
-        batch_plot(dir, &jobs, &reports)?;
+    if let Some(dir) = &plot_dir {
+        batch_plot(dir, &jobs, &reports, limits, system)?;
     }
     let table = summary_table(&jobs, &reports);
+    if let Some(dir) = &args.pictures.report {
+        let (h, v) = pooled_stanford(&reports, limits);
+        crate::figures::batch_report(
+            dir,
+            "solve",
+            &table,
+            Some((&h, &v)),
+            plot_dir.as_deref(),
+            system,
+        )?;
+    }
     batch::finish(out_dir, &jobs, &reports, &table, "solved files")
 }
 
@@ -539,24 +667,42 @@ fn summary_table(jobs: &[batch::Job], reports: &[anyhow::Result<JobReport>]) -> 
     }
 }
 
-/// Per job: 95 % errors (where a truth exists) and mean protection levels.
+/// Per job: 95 % errors (where a truth exists) and mean protection levels, one category a
+/// station-day; and the Stanford-ESA diagrams of every job pooled.
 fn batch_plot(
     dir: &Path,
     jobs: &[batch::Job],
     reports: &[anyhow::Result<JobReport>],
+    (hal_m, val_m): (f64, f64),
+    system: TimeSystem,
 ) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let mut series: Vec<Series> = ["H95", "V95", "HPL mean", "VPL mean"]
         .iter()
-        .map(|n| Series {
-            name: (*n).into(),
-            points: Vec::new(),
-            style: Style::Points,
-        })
+        .map(|n| Series::points(*n, Vec::new()))
         .collect();
-    for (i, (_, r)) in jobs.iter().zip(reports).enumerate() {
-        let Ok(r) = r else { continue };
-        let x = i as f64 + 1.0;
+    let mut names = Vec::new();
+    let (pooled_h, pooled_v) = pooled_stanford(reports, (hal_m, val_m));
+    for (i, (job, r)) in jobs.iter().zip(reports).enumerate() {
+        let x = i as f64;
+        let Ok(r) = r else {
+            names.push(format!(
+                "{} (failed)",
+                job.name.chars().take(4).collect::<String>()
+            ));
+            continue;
+        };
+        let h = &r.outcome.meta.header;
+        let marker = h.marker_name.trim();
+        let station = if marker.is_empty() {
+            job.name.chars().take(4).collect::<String>()
+        } else {
+            marker.chars().take(9).collect()
+        };
+        names.push(match h.time_of_first_obs {
+            Some(t) => format!("{station} {}", batch::day_of_year(t)),
+            None => station,
+        });
         let c = &r.outcome.compact;
         let solved: Vec<(f64, f64)> = c
             .iter()
@@ -580,19 +726,50 @@ fn batch_plot(
             series[1].points.push((x, a.v95_m));
         }
     }
-    line_chart(
-        &dir.join("batch_summary.svg"),
-        "batch: 95 % errors and mean protection levels per file (summary.csv order)",
-        "file",
-        "m",
-        &series,
+    let frame = Frame {
+        subtitle: format!(
+            "batch of {} files · {}",
+            jobs.len(),
+            crate::plot::axis::system_name(system)
+        ),
+        t0: None,
+        system,
+    };
+    write_stanford_pair(dir, "_pooled", &pooled_h, &pooled_v, &frame)?;
+    if series.iter().all(|s| s.points.is_empty()) {
+        return Ok(());
+    }
+    Chart::new(
+        "Batch: 95 % errors and mean protection levels per station-day (summary.csv order)",
+        &frame,
+        Axis::categories("station, day (year-day of year)", names),
+        Axis::log("95 % error, mean protection level (m)"),
     )
+    .series(series)
+    .write(&dir.join("batch_summary.svg"))
+}
+
+/// The Stanford-ESA diagrams of every job with a truth, pooled.
+fn pooled_stanford(
+    reports: &[anyhow::Result<JobReport>],
+    (hal_m, val_m): (f64, f64),
+) -> (Stanford, Stanford) {
+    let mut pooled_h = Stanford::new(hal_m);
+    let mut pooled_v = Stanford::new(val_m);
+    for r in reports.iter().flatten() {
+        if r.outcome.meta.truth_ecef_m.is_some() {
+            let (errors, pls) = errors_and_pls(&r.outcome.compact);
+            let (h, v) = stanford_pair(&errors, &pls, hal_m, val_m);
+            pooled_h.merge(&h);
+            pooled_v.merge(&v);
+        }
+    }
+    (pooled_h, pooled_v)
 }
 
 /// The lines a file of `format` starts with.
 fn file_header(format: &str, meta: &RunMeta) -> String {
     match format {
-        "pos" => pos_header(meta),
         "json" => String::new(),
         _ => csv_header(meta.truth_ecef_m.is_some()),
     }
@@ -672,11 +849,78 @@ pub fn csv_line(row: &Row, with_truth: bool) -> String {
     s
 }
 
-/// RTKLIB .pos header (ECEF, Q = 5 single), so RTKPLOT users can load the file.
-fn pos_header(meta: &RunMeta) -> String {
+/// RTKLIB .pos header as rnx2rtkp writes it (program, input files, first and last solved
+/// epoch, options, the column header; ECEF, Q = 5 single), so RTKPLOT and pos2kml read the file.
+fn pos_header(
+    meta: &RunMeta,
+    run: &crate::run::RunArgs,
+    start: Option<obs::Epoch>,
+    end: Option<obs::Epoch>,
+) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "% program   : pvt-app {}", env!("CARGO_PKG_VERSION"));
-    let _ = writeln!(s, "% inp file  : {}", meta.header.marker_name.trim());
+    for p in run
+        .obs
+        .iter()
+        .chain(&run.nav)
+        .chain(&run.sp3)
+        .chain(&run.clk)
+    {
+        let _ = writeln!(s, "% inp file  : {}", p.display());
+    }
+    let marker = meta.header.marker_name.trim();
+    if !marker.is_empty() {
+        let _ = writeln!(s, "% marker    : {marker}");
+    }
+    for (label, t) in [("obs start", start), ("obs end  ", end)] {
+        if let Some(t) = t {
+            let t = t.to_system(TimeSystem::Gpst);
+            let c = t.calendar();
+            let (week, tow) = t.gps_week_tow_s();
+            let _ = writeln!(
+                s,
+                "% {label} : {:04}/{:02}/{:02} {:02}:{:02}:{:04.1} GPST (week{week:04} {tow:8.1}s)",
+                c.year,
+                c.month,
+                c.day,
+                c.hour,
+                c.minute,
+                c.nanos_of_minute as f64 / 1e9
+            );
+        }
+    }
+    let _ = writeln!(
+        s,
+        "% pos mode  : single (carrier-smoothed, {})",
+        run.combination
+    );
+    let _ = writeln!(s, "% elev mask : {:.1} deg", run.elevation_mask_deg);
+    let iono = match run.combination.as_str() {
+        "iono-free" => "iono-free LC",
+        _ => "broadcast",
+    };
+    let _ = writeln!(s, "% ionos opt : {iono}");
+    let _ = writeln!(s, "% tropo opt : saastamoinen");
+    let eph = if run.sp3.is_some() {
+        "precise"
+    } else {
+        "broadcast"
+    };
+    let _ = writeln!(s, "% ephemeris : {eph}");
+    let systems: Vec<&str> = meta
+        .signals
+        .iter()
+        .map(|(sys, _)| match sys.letter() {
+            'G' => "gps",
+            'R' => "glonass",
+            'E' => "galileo",
+            'C' => "beidou",
+            'J' => "qzss",
+            _ => "other",
+        })
+        .collect();
+    let _ = writeln!(s, "% navi sys  : {}", systems.join(" "));
+    let _ = writeln!(s, "%");
     let _ = writeln!(
         s,
         "% (x/y/z-ecef=WGS84,Q=1:fix,2:float,3:sbas,4:dgps,5:single,6:ppp,ns=# of satellites)"
@@ -831,25 +1075,22 @@ pub fn errors_and_pls(rows: &[Compact]) -> (Vec<[f64; 3]>, Vec<(f64, f64)>) {
         .unzip()
 }
 
-fn plots(dir: &Path, rows: &[Compact], with_truth: bool) -> anyhow::Result<()> {
+/// The plots of one run: errors and protection levels against clock time, the Stanford-ESA
+/// diagrams (H and V), the horizontal scatter with its 95 % circle.
+fn plots(
+    dir: &Path,
+    rows: &[Compact],
+    with_truth: bool,
+    frame: &Frame,
+    (hal_m, val_m): (f64, f64),
+) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let pl = |k: usize| -> Vec<(f64, f64)> {
         rows.iter()
             .filter_map(|r| r.solution.map(|s| (r.t_s, if k == 0 { s.0 } else { s.1 })))
             .collect()
     };
-    let mut series = vec![
-        Series {
-            name: "HPL".into(),
-            points: pl(0),
-            style: Style::Line,
-        },
-        Series {
-            name: "VPL".into(),
-            points: pl(1),
-            style: Style::Line,
-        },
-    ];
+    let mut series = vec![Series::line("HPL", pl(0)), Series::dashed("VPL", pl(1))];
     if with_truth {
         let err = |k: usize| -> Vec<(f64, f64)> {
             rows.iter()
@@ -859,64 +1100,86 @@ fn plots(dir: &Path, rows: &[Compact], with_truth: bool) -> anyhow::Result<()> {
                 })
                 .collect()
         };
-        series.push(Series {
-            name: "horizontal error".into(),
-            points: err(0),
-            style: Style::Points,
-        });
-        series.push(Series {
-            name: "|vertical error|".into(),
-            points: err(1),
-            style: Style::Points,
-        });
+        series.push(Series::points("horizontal error", err(0)));
+        series.push(Series::points("|vertical error|", err(1)));
         let (errors, pls) = errors_and_pls(rows);
-        scatter_chart(
-            &dir.join("stanford_horizontal.svg"),
-            "Stanford diagram, horizontal",
-            "HPL (m)",
-            "horizontal error (m)",
-            &[Series {
-                name: "epochs".into(),
-                points: pls
-                    .iter()
-                    .zip(&errors)
-                    .map(|(p, e)| (p.0, e[0].hypot(e[1])))
-                    .collect(),
-                style: Style::Points,
-            }],
-        )?;
-        scatter_chart(
-            &dir.join("stanford_vertical.svg"),
-            "Stanford diagram, vertical",
-            "VPL (m)",
-            "|vertical error| (m)",
-            &[Series {
-                name: "epochs".into(),
-                points: pls
-                    .iter()
-                    .zip(&errors)
-                    .map(|(p, e)| (p.1, e[2].abs()))
-                    .collect(),
-                style: Style::Points,
-            }],
-        )?;
-        line_chart(
-            &dir.join("horizontal_scatter.svg"),
-            "horizontal error",
-            "east (m)",
-            "north (m)",
-            &[Series {
-                name: "epochs".into(),
-                points: errors.iter().map(|e| (e[0], e[1])).collect(),
-                style: Style::Points,
-            }],
-        )?;
+        let (h, v) = stanford_pair(&errors, &pls, hal_m, val_m);
+        write_stanford_pair(dir, "", &h, &v, frame)?;
+        let r95 = accuracy(&errors, &pls).map_or(0.0, |a| a.h95_m);
+        if !errors.is_empty() {
+            Chart::new(
+                "Horizontal error against the truth",
+                frame,
+                Axis::linear("east error (m)"),
+                Axis::linear("north error (m)"),
+            )
+            .equal_aspect()
+            .series(vec![Series::points(
+                format!("epochs (n = {})", errors.len()),
+                errors.iter().map(|e| (e[0], e[1])).collect(),
+            )
+            .index(2)])
+            .circle(r95, &format!("95 % of the epochs: radius {r95:.2} m"))
+            .write(&dir.join("horizontal_scatter.svg"))?;
+        }
     }
-    line_chart(
-        &dir.join("errors_and_pl.svg"),
-        "errors and protection levels",
-        "time since start (s)",
-        "m",
-        &series,
+    Chart::new(
+        "Position errors and protection levels",
+        frame,
+        frame.clock_axis(),
+        Axis::linear("error, protection level (m)").from_zero(),
+    )
+    .series(series)
+    .write(&dir.join("errors_and_pl.svg"))
+}
+
+/// The horizontal and vertical Stanford-ESA diagrams of epochs with a truth.
+pub fn stanford_pair(
+    errors: &[[f64; 3]],
+    pls: &[(f64, f64)],
+    hal_m: f64,
+    val_m: f64,
+) -> (Stanford, Stanford) {
+    let mut h = Stanford::new(hal_m);
+    let mut v = Stanford::new(val_m);
+    for (e, p) in errors.iter().zip(pls) {
+        h.add(p.0, e[0].hypot(e[1]));
+        v.add(p.1, e[2].abs());
+    }
+    (h, v)
+}
+
+/// Writes `stanford_horizontal{suffix}.svg` and `stanford_vertical{suffix}.svg` (nothing when
+/// no epoch has a truth).
+pub fn write_stanford_pair(
+    dir: &Path,
+    suffix: &str,
+    h: &Stanford,
+    v: &Stanford,
+    frame: &Frame,
+) -> anyhow::Result<()> {
+    if h.regions().total() == 0 {
+        return Ok(());
+    }
+    let what = if suffix.is_empty() {
+        String::new()
+    } else {
+        format!(", {}", suffix.trim_start_matches('_'))
+    };
+    h.write(
+        &dir.join(format!("stanford_horizontal{suffix}.svg")),
+        &format!("Stanford-ESA diagram, horizontal{what}"),
+        frame,
+        "HPL (m)",
+        "horizontal position error (m)",
+        "HAL",
+    )?;
+    v.write(
+        &dir.join(format!("stanford_vertical{suffix}.svg")),
+        &format!("Stanford-ESA diagram, vertical{what}"),
+        frame,
+        "VPL (m)",
+        "|vertical position error| (m)",
+        "VAL",
     )
 }

@@ -1,0 +1,223 @@
+//! `--config FILE.toml`: the options of a command in a file. Keys are the long option names with
+//! `_` for `-` (`elevation_mask_deg = 15`); top-level keys apply to every command that has the
+//! option, a `[solve]` (`[compare]`, ...) section only to that command. The command line
+//! overrides the file. A key that is no option (of the section's command, or of any command
+//! at the top level) is refused, naming it. The file becomes command-line arguments before the
+//! command line is parsed: a run with a config file is the run of the equal command line.
+//!
+//! `pvt-app config --print COMMAND [OPTIONS]` writes the effective configuration of that command
+//! line (every option, defaults too) as such a file.
+
+use std::ffi::OsString;
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+use anyhow::{bail, Context};
+
+/// Options of `config`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Write the effective configuration (TOML) of the command line that follows, e.g.
+    /// `pvt-app config --print solve --obs A --nav B --config base.toml`.
+    #[arg(long)]
+    pub print: bool,
+    /// The command line whose configuration is printed.
+    #[arg(trailing_var_arg = true, allow_hyphen_values = true, num_args = 0..)]
+    pub command: Vec<String>,
+}
+
+/// The commands whose options a config file may set.
+const SECTIONS: [&str; 5] = ["solve", "compare", "monitor", "calibrate", "propagate"];
+
+/// Expands `--config FILE` of `argv` (program, subcommand, ...) into the options it sets that
+/// the command line does not; returns the new command line and the options taken from the file.
+pub fn expand(
+    argv: Vec<OsString>,
+    command: &clap::Command,
+) -> anyhow::Result<(Vec<OsString>, Vec<String>)> {
+    let Some(name) = argv.get(1).and_then(|s| s.to_str()).map(str::to_string) else {
+        return Ok((argv, Vec::new()));
+    };
+    let mut path: Option<PathBuf> = None;
+    for (i, a) in argv.iter().enumerate().skip(2) {
+        let Some(a) = a.to_str() else { continue };
+        if a == "--config" {
+            path = argv.get(i + 1).map(PathBuf::from);
+            if path.is_none() {
+                bail!("--config: a value is required (a TOML file)");
+            }
+        } else if let Some(p) = a.strip_prefix("--config=") {
+            path = Some(PathBuf::from(p));
+        }
+    }
+    let Some(path) = path else {
+        return Ok((argv, Vec::new()));
+    };
+    let Some(sub) = command.find_subcommand(&name) else {
+        return Ok((argv, Vec::new()));
+    };
+    let text =
+        std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    let table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
+        anyhow::anyhow!(
+            "reading {}: {}",
+            path.display(),
+            e.to_string().lines().next().unwrap_or("not TOML")
+        )
+    })?;
+    let given: Vec<String> = argv
+        .iter()
+        .skip(2)
+        .filter_map(|a| a.to_str())
+        .filter(|a| a.starts_with("--"))
+        .map(|a| a.split('=').next().unwrap_or(a).to_string())
+        .collect();
+    let mut extra: Vec<OsString> = Vec::new();
+    let mut from_file = Vec::new();
+    let mut apply = |key: &str,
+                     value: &toml::Value,
+                     section: Option<&str>,
+                     extra: &mut Vec<OsString>|
+     -> anyhow::Result<()> {
+        let long = key.replace('_', "-");
+        let arg = sub
+            .get_arguments()
+            .find(|a| a.get_long() == Some(long.as_str()) && long != "config");
+        let Some(arg) = arg else {
+            let known_elsewhere = section.is_none()
+                && SECTIONS.iter().any(|c| {
+                    command.find_subcommand(c).is_some_and(|s| {
+                        s.get_arguments()
+                            .any(|a| a.get_long() == Some(long.as_str()))
+                    })
+                });
+            if known_elsewhere {
+                return Ok(());
+            }
+            let place = section.map_or(String::new(), |s| format!("[{s}] "));
+            bail!(
+                "reading {}: {place}unknown key `{key}`: not an option of {} (keys are the long \
+                 option names with `_` for `-`)",
+                path.display(),
+                section.unwrap_or(name.as_str())
+            );
+        };
+        if given.iter().any(|g| *g == format!("--{long}")) {
+            // The command line overrides the file.
+            return Ok(());
+        }
+        let takes_values = arg.get_action().takes_values();
+        let scalar = |v: &toml::Value| -> anyhow::Result<String> {
+            Ok(match v {
+                toml::Value::String(s) => s.clone(),
+                toml::Value::Integer(i) => i.to_string(),
+                toml::Value::Float(f) => f.to_string(),
+                toml::Value::Boolean(b) => b.to_string(),
+                other => bail!(
+                    "reading {}: `{key}`: a {} is no option value",
+                    path.display(),
+                    other.type_str()
+                ),
+            })
+        };
+        match value {
+            toml::Value::Boolean(b) if !takes_values => {
+                if *b {
+                    extra.push(format!("--{long}").into());
+                }
+            }
+            toml::Value::Array(items) => {
+                let values = items
+                    .iter()
+                    .map(&scalar)
+                    .collect::<anyhow::Result<Vec<_>>>()?;
+                if matches!(arg.get_action(), clap::ArgAction::Append) {
+                    for v in values {
+                        extra.push(format!("--{long}={v}").into());
+                    }
+                } else {
+                    extra.push(format!("--{long}={}", values.join(",")).into());
+                }
+            }
+            v => extra.push(format!("--{long}={}", scalar(v)?).into()),
+        }
+        from_file.push(format!("--{long}"));
+        Ok(())
+    };
+    for (k, v) in &table {
+        match v {
+            toml::Value::Table(section) if SECTIONS.contains(&k.as_str()) => {
+                if *k == name {
+                    for (k2, v2) in section {
+                        apply(k2, v2, Some(k), &mut extra)?;
+                    }
+                } else if let Some(other) = command.find_subcommand(k) {
+                    // Another command's section: its keys must be its options all the same.
+                    for k2 in section.keys() {
+                        let long = k2.replace('_', "-");
+                        if !other
+                            .get_arguments()
+                            .any(|a| a.get_long() == Some(long.as_str()))
+                        {
+                            bail!(
+                                "reading {}: [{k}] unknown key `{k2}`: not an option of {k}",
+                                path.display()
+                            );
+                        }
+                    }
+                }
+            }
+            toml::Value::Table(_) => bail!(
+                "reading {}: unknown section [{k}] (sections: {})",
+                path.display(),
+                SECTIONS.join(", ")
+            ),
+            v => apply(k, v, None, &mut extra)?,
+        }
+    }
+    let mut out: Vec<OsString> = argv[..2].to_vec();
+    out.extend(extra);
+    out.extend(argv[2..].iter().cloned());
+    Ok((out, from_file))
+}
+
+/// The effective configuration of a parsed command line as TOML: a `[command]` section with
+/// every option that has a value.
+pub fn print(name: &str, command: &clap::Command, matches: &clap::ArgMatches) -> String {
+    let mut s = format!(
+        "# pvt-app {} effective configuration\n[{name}]\n",
+        env!("CARGO_PKG_VERSION")
+    );
+    for arg in command.get_arguments() {
+        let id = arg.get_id().as_str();
+        let Some(long) = arg.get_long() else { continue };
+        if matches!(id, "help" | "version" | "config") {
+            continue;
+        }
+        let Some(raw) = matches.get_raw(id) else {
+            continue;
+        };
+        let values: Vec<String> = raw.map(|v| v.to_string_lossy().into_owned()).collect();
+        let key = long.replace('-', "_");
+        let takes_values = arg.get_action().takes_values();
+        let one = |v: &str| -> String {
+            if !takes_values && (v == "true" || v == "false") {
+                v.to_string()
+            } else if v.parse::<f64>().is_ok_and(f64::is_finite) && !v.starts_with('+') {
+                v.to_string()
+            } else {
+                toml::Value::String(v.to_string()).to_string()
+            }
+        };
+        let multiple = arg.get_num_args().is_some_and(|r| r.max_values() > 1)
+            || matches!(arg.get_action(), clap::ArgAction::Append)
+            || arg.get_value_delimiter().is_some();
+        if multiple {
+            let items: Vec<String> = values.iter().map(|v| one(v)).collect();
+            let _ = writeln!(s, "{key} = [{}]", items.join(", "));
+        } else if let Some(v) = values.first() {
+            let _ = writeln!(s, "{key} = {}", one(v));
+        }
+    }
+    s
+}

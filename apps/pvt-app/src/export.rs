@@ -1,0 +1,253 @@
+//! Map and receiver-style exports of a solution (`solve --format kml|geojson|gpx|nmea`):
+//! positions with their protection levels and status, streamed epoch by epoch (a header, one
+//! piece a solved epoch, a footer; memory flat in the file's length). Epochs without a
+//! solution are left out, as in the `.pos` output.
+//!
+//! - KML 2.2: a placemark a solved epoch (time stamp, HPL/VPL/status in `ExtendedData`).
+//! - GeoJSON (RFC 7946): a `FeatureCollection` of `Point` features, longitude, latitude,
+//!   ellipsoidal height, the CSV's columns as properties.
+//! - GPX 1.1: one track segment; HDOP/VDOP/PDOP and satellites in their elements, HPL/VPL and
+//!   status in `extensions` (namespace `https://pvt-engine.invalid/gpx/1`).
+//! - NMEA 0183: GGA, RMC and GST sentences an epoch, UTC, checksummed. Heights: NMEA's
+//!   altitude is above the geoid; no geoid model is applied here, so the altitude is the
+//!   ellipsoidal height and the geoid separation field is 0.0.
+
+use std::fmt::Write as _;
+
+use obs::TimeSystem;
+
+use crate::run::Row;
+
+/// The export formats.
+pub const FORMATS: [&str; 4] = ["kml", "geojson", "gpx", "nmea"];
+
+/// An export being written.
+pub struct Exporter {
+    format: &'static str,
+    written: usize,
+}
+
+impl Exporter {
+    /// An exporter of `format` (one of [`FORMATS`]), `None` for other formats.
+    pub fn new(format: &str) -> Option<Exporter> {
+        FORMATS.iter().find(|f| **f == format).map(|f| Exporter {
+            format: f,
+            written: 0,
+        })
+    }
+
+    /// The file extension.
+    pub fn extension(&self) -> &'static str {
+        self.format
+    }
+
+    /// What the file starts with; `name` names the track (the station).
+    pub fn header(&self, name: &str) -> String {
+        let name = xml(name);
+        match self.format {
+            "kml" => format!(
+                "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n\
+                 <kml xmlns=\"http://www.opengis.net/kml/2.2\">\n<Document>\n<name>{name}</name>\n\
+                 <Style id=\"ok\"><IconStyle><scale>0.5</scale></IconStyle></Style>\n"
+            ),
+            "geojson" => "{\"type\":\"FeatureCollection\",\"features\":[\n".to_string(),
+            "gpx" => format!(
+                "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n\
+                 <gpx version=\"1.1\" creator=\"pvt-app {}\" xmlns=\"http://www.topografix.com/GPX/1/1\" \
+                 xmlns:pvt=\"https://pvt-engine.invalid/gpx/1\">\n<trk>\n<name>{name}</name>\n<trkseg>\n",
+                env!("CARGO_PKG_VERSION")
+            ),
+            _ => String::new(),
+        }
+    }
+
+    /// The piece of one epoch (empty without a solution).
+    pub fn row(&mut self, row: &Row) -> String {
+        let Some(sol) = &row.result.solution else {
+            return String::new();
+        };
+        let lat = sol.geodetic.lat_rad.to_degrees();
+        let lon = sol.geodetic.lon_rad.to_degrees();
+        let h = sol.geodetic.height_m;
+        if !(lat.is_finite() && lon.is_finite() && h.is_finite()) {
+            return String::new();
+        }
+        let gpst = row.result.time.to_system(TimeSystem::Gpst);
+        let utc = row.result.time.to_system(TimeSystem::Utc).calendar();
+        let utc_iso = format!(
+            "{:04}-{:02}-{:02}T{:02}:{:02}:{:06.3}Z",
+            utc.year,
+            utc.month,
+            utc.day,
+            utc.hour,
+            utc.minute,
+            utc.nanos_of_minute as f64 / 1e9
+        );
+        let status = row.result.status.word();
+        let n = sol.used.len();
+        let first = self.written == 0;
+        self.written += 1;
+        let mut s = String::new();
+        match self.format {
+            "kml" => {
+                let _ = write!(
+                    s,
+                    "<Placemark><styleUrl>#ok</styleUrl><TimeStamp><when>{utc_iso}</when></TimeStamp>\
+                     <ExtendedData><Data name=\"time_gpst\"><value>{}</value></Data>\
+                     <Data name=\"status\"><value>{status}</value></Data>\
+                     <Data name=\"hpl_m\"><value>{:.3}</value></Data>\
+                     <Data name=\"vpl_m\"><value>{:.3}</value></Data>\
+                     <Data name=\"n_sats\"><value>{n}</value></Data></ExtendedData>\
+                     <Point><altitudeMode>absolute</altitudeMode><coordinates>{lon:.9},{lat:.9},{h:.4}</coordinates></Point></Placemark>\n",
+                    gpst.iso8601(),
+                    sol.hpl_m,
+                    sol.vpl_m
+                );
+            }
+            "geojson" => {
+                let _ = write!(
+                    s,
+                    "{}{{\"type\":\"Feature\",\"geometry\":{{\"type\":\"Point\",\"coordinates\":[{lon:.9},{lat:.9},{h:.4}]}},\
+                     \"properties\":{{\"time_gpst\":\"{}\",\"time_utc\":\"{utc_iso}\",\"status\":\"{status}\",\
+                     \"hpl_m\":{:.3},\"vpl_m\":{:.3},\"n_sats\":{n},\"hdop\":{:.3},\"vdop\":{:.3}}}}}\n",
+                    if first { "" } else { "," },
+                    gpst.iso8601(),
+                    finite(sol.hpl_m),
+                    finite(sol.vpl_m),
+                    finite(sol.hdop),
+                    finite(sol.vdop)
+                );
+            }
+            "gpx" => {
+                let _ = write!(
+                    s,
+                    "<trkpt lat=\"{lat:.9}\" lon=\"{lon:.9}\"><ele>{h:.4}</ele><time>{utc_iso}</time>\
+                     <fix>3d</fix><sat>{n}</sat><hdop>{:.3}</hdop><vdop>{:.3}</vdop><pdop>{:.3}</pdop>\
+                     <extensions><pvt:hpl_m>{:.3}</pvt:hpl_m><pvt:vpl_m>{:.3}</pvt:vpl_m>\
+                     <pvt:status>{status}</pvt:status></extensions></trkpt>\n",
+                    finite(sol.hdop),
+                    finite(sol.vdop),
+                    finite(sol.pdop),
+                    finite(sol.hpl_m),
+                    finite(sol.vpl_m)
+                );
+            }
+            _ => {
+                let sec = utc.nanos_of_minute as f64 / 1e9;
+                let hms = format!("{:02}{:02}{:05.2}", utc.hour, utc.minute, sec);
+                let (lat_t, ns) = nmea_angle(lat, 2, 'N', 'S');
+                let (lon_t, ew) = nmea_angle(lon, 3, 'E', 'W');
+                s.push_str(&sentence(&format!(
+                    "GPGGA,{hms},{lat_t},{ns},{lon_t},{ew},1,{:02},{:.1},{h:.3},M,0.0,M,,",
+                    n.min(99),
+                    finite(sol.hdop)
+                )));
+                s.push_str(&sentence(&format!(
+                    "GPRMC,{hms},A,{lat_t},{ns},{lon_t},{ew},,,{:02}{:02}{:02},,,A",
+                    utc.day,
+                    utc.month,
+                    utc.year.rem_euclid(100)
+                )));
+                let c = &sol.cov_enu_m2;
+                let [se, sn, su] = sol.sigma_enu_m();
+                let (major, minor, orient) = error_ellipse(c[0][0], c[1][1], c[0][1]);
+                s.push_str(&sentence(&format!(
+                    "GPGST,{hms},,{major:.3},{minor:.3},{orient:.1},{:.3},{:.3},{:.3}",
+                    finite(sn),
+                    finite(se),
+                    finite(su)
+                )));
+            }
+        }
+        s
+    }
+
+    /// What the file ends with.
+    pub fn footer(&self) -> String {
+        match self.format {
+            "kml" => "</Document>\n</kml>\n".into(),
+            "geojson" => "]}\n".into(),
+            "gpx" => "</trkseg>\n</trk>\n</gpx>\n".into(),
+            _ => String::new(),
+        }
+    }
+}
+
+/// A number for an output: never NaN or infinite (0 in their place, which no statistic here
+/// takes: they are DOPs and protection levels of a solved epoch, finite by construction).
+fn finite(v: f64) -> f64 {
+    if v.is_finite() {
+        v
+    } else {
+        0.0
+    }
+}
+
+fn xml(text: &str) -> String {
+    text.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+/// `ddmm.mmmmmm` (latitude, `deg_digits` 2) or `dddmm.mmmmmm` (longitude, 3) and hemisphere.
+fn nmea_angle(deg: f64, deg_digits: usize, pos: char, neg: char) -> (String, char) {
+    let a = deg.abs();
+    let mut d = a.floor();
+    let mut m = (a - d) * 60.0;
+    // Rounding to 6 decimals may make 60.000000 minutes.
+    if (m * 1e6).round() >= 60e6 {
+        d += 1.0;
+        m = 0.0;
+    }
+    (
+        format!("{:0w$}{:09.6}", d as u32, m, w = deg_digits),
+        if deg < 0.0 { neg } else { pos },
+    )
+}
+
+/// `$BODY*CS\r\n` with the XOR checksum of the body.
+pub fn sentence(body: &str) -> String {
+    let cs = body.bytes().fold(0u8, |a, b| a ^ b);
+    format!("${body}*{cs:02X}\r\n")
+}
+
+/// σ of the semi-major and semi-minor axes of the horizontal error ellipse (m) and the
+/// orientation of the major axis (deg from true north, clockwise) from the east/north
+/// covariance.
+fn error_ellipse(ee: f64, nn: f64, en: f64) -> (f64, f64, f64) {
+    let mean = 0.5 * (ee + nn);
+    let d = (0.25 * (ee - nn).powi(2) + en * en).sqrt();
+    let major = (mean + d).max(0.0).sqrt();
+    let minor = (mean - d).max(0.0).sqrt();
+    // The major axis direction: angle from east counter-clockwise θ = ½ atan2(2en, ee − nn);
+    // from north clockwise 90° − θ.
+    let theta = 0.5 * (2.0 * en).atan2(ee - nn);
+    let orient = (90.0 - theta.to_degrees()).rem_euclid(180.0);
+    (finite(major), finite(minor), finite(orient))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn nmea_checksum_and_angles() {
+        // The checksum of a textbook GGA sentence.
+        let s = sentence("GPGGA,123519,4807.038,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,");
+        assert_eq!(
+            s,
+            "$GPGGA,123519,4807.038,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,*47\r\n"
+        );
+        assert_eq!(nmea_angle(48.1173, 2, 'N', 'S').0, "4807.038000");
+        assert_eq!(nmea_angle(-1.5, 3, 'E', 'W'), ("00130.000000".into(), 'W'));
+    }
+
+    #[test]
+    fn error_ellipse_axes() {
+        let (a, b, o) = error_ellipse(4.0, 1.0, 0.0);
+        assert!((a - 2.0).abs() < 1e-12 && (b - 1.0).abs() < 1e-12 && (o - 90.0).abs() < 1e-9);
+        let (_, _, o) = error_ellipse(1.0, 4.0, 0.0);
+        assert!(o.abs() < 1e-9 || (o - 180.0).abs() < 1e-9);
+    }
+}
