@@ -5,6 +5,9 @@
 //! at the top level) is refused, naming it. The file becomes command-line arguments before the
 //! command line is parsed: a run with a config file is the run of the equal command line.
 //!
+//! An RTKLIB `.conf` file (by its extension) is read for the keys that have an equivalent here
+//! ([`rtklib_conf`]); the others are named as ignored.
+//!
 //! `pvt-app config --print COMMAND [OPTIONS]` writes the effective configuration of that command
 //! line (every option, defaults too) as such a file.
 
@@ -38,6 +41,10 @@ pub fn expand(
     let Some(name) = argv.get(1).and_then(|s| s.to_str()).map(str::to_string) else {
         return Ok((argv, Vec::new()));
     };
+    if name == "config" {
+        // `config --print COMMAND ...` expands the command line it prints, itself.
+        return Ok((argv, Vec::new()));
+    }
     let mut path: Option<PathBuf> = None;
     for (i, a) in argv.iter().enumerate().skip(2) {
         let Some(a) = a.to_str() else { continue };
@@ -58,13 +65,19 @@ pub fn expand(
     };
     let text =
         std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-    let table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
-        anyhow::anyhow!(
-            "reading {}: {}",
-            path.display(),
-            e.to_string().lines().next().unwrap_or("not TOML")
-        )
-    })?;
+    let table: toml::Table = if path.extension().is_some_and(|e| e == "conf") {
+        let (table, note) = rtklib_conf(&text);
+        eprintln!("pvt-app: {}: {note}", path.display());
+        table
+    } else {
+        text.parse().map_err(|e: toml::de::Error| {
+            anyhow::anyhow!(
+                "reading {}: {}",
+                path.display(),
+                e.to_string().lines().next().unwrap_or("not TOML")
+            )
+        })?
+    };
     let given: Vec<String> = argv
         .iter()
         .skip(2)
@@ -179,6 +192,82 @@ pub fn expand(
     out.extend(extra);
     out.extend(argv[2..].iter().cloned());
     Ok((out, from_file))
+}
+
+/// The options of an RTKLIB `.conf` file that have an equivalent here (elevation mask, systems,
+/// frequencies and ionosphere option as the combination; Saastamoinen troposphere and broadcast
+/// orbits are what this engine does anyway) and a note naming the keys used and ignored.
+pub fn rtklib_conf(text: &str) -> (toml::Table, String) {
+    let mut kv: Vec<(String, String)> = Vec::new();
+    for line in text.lines() {
+        let line = line.split('#').next().unwrap_or("").trim();
+        if let Some((k, v)) = line.split_once('=') {
+            kv.push((k.trim().to_string(), v.trim().to_string()));
+        }
+    }
+    let get = |k: &str| kv.iter().find(|(a, _)| a == k).map(|(_, v)| v.as_str());
+    let mut t = toml::Table::new();
+    let mut used = Vec::new();
+    if let Some(v) = get("pos1-elmask").and_then(|v| v.parse::<f64>().ok()) {
+        t.insert("elevation_mask_deg".into(), toml::Value::Float(v));
+        used.push("pos1-elmask");
+    }
+    if let Some(bits) = get("pos1-navsys").and_then(|v| v.parse::<u32>().ok()) {
+        let systems: Vec<toml::Value> = [(1, "G"), (4, "R"), (8, "E"), (16, "J"), (32, "C")]
+            .iter()
+            .filter(|(b, _)| bits & b != 0)
+            .map(|(_, l)| toml::Value::String((*l).to_string()))
+            .collect();
+        if !systems.is_empty() {
+            t.insert("systems".into(), toml::Value::Array(systems));
+            used.push("pos1-navsys");
+        }
+    }
+    let iono = get("pos1-ionoopt");
+    let freq = get("pos1-frequency");
+    let combination = match (iono, freq) {
+        (Some("dual-freq" | "iflc"), _) => Some("iono-free"),
+        (Some("brdc"), _) | (None, Some("l1")) => Some("single"),
+        (None, Some(f)) if f.contains('+') => Some("iono-free"),
+        _ => None,
+    };
+    if let Some(c) = combination {
+        t.insert("combination".into(), toml::Value::String(c.into()));
+        used.extend(
+            ["pos1-ionoopt", "pos1-frequency"]
+                .iter()
+                .filter(|k| get(k).is_some()),
+        );
+    }
+    // Equivalent to what is done anyway: accepted, nothing to set.
+    for (k, same) in [
+        ("pos1-tropopt", "saas"),
+        ("pos1-sateph", "brdc"),
+        ("pos1-posmode", "single"),
+    ] {
+        if get(k) == Some(same) {
+            used.push(k);
+        }
+    }
+    let ignored: Vec<&str> = kv
+        .iter()
+        .map(|(k, _)| k.as_str())
+        .filter(|k| !used.contains(k))
+        .collect();
+    let note = format!(
+        "RTKLIB options used: {}; ignored (no equivalent here): {}",
+        if used.is_empty() {
+            "none".to_string()
+        } else {
+            used.join(", ")
+        },
+        if ignored.is_empty() {
+            "none".to_string()
+        } else {
+            ignored.join(", ")
+        }
+    );
+    (t, note)
 }
 
 /// The effective configuration of a parsed command line as TOML: a `[command]` section with

@@ -604,7 +604,15 @@ fn check_report(browser: &str, html: &Path, captions: &[&str], min_figures: usiz
         .and_then(|v| v.parse().ok())
         .expect("data-figures");
     assert!(declared >= min_figures, "{declared} figures");
-    assert_eq!(dom.matches("<figure>").count(), declared);
+    assert_eq!(dom.matches("<figure id=\"fig-").count(), declared);
+    // Links to figures point at figures of the page.
+    for (i, _) in dom.match_indices("href=\"#") {
+        let id = dom[i + 7..].split('"').next().unwrap_or("");
+        assert!(
+            dom.contains(&format!("id=\"{id}\"")),
+            "a link to #{id} without its figure"
+        );
+    }
     assert_eq!(
         dom.matches("<svg xmlns=\"http://www.w3.org/2000/svg\"")
             .count(),
@@ -1039,5 +1047,31 @@ fn issue_22_config_equals_the_command_line() {
     ok(&["solve", "--config", &s(&effective), "--out", &s(&again)]);
     let strip2 = |t: String| strip(t).replace(&s(&again), "");
     assert_eq!(strip2(read(&again)), strip2(read(&cli_out)));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn issue_22_rtklib_conf_import() {
+    let dir = scratch("rtklib-conf");
+    let conf = data().join("reference/rtklib_GE_IF.conf");
+    let (printed, stderr) = ok(&[
+        "config",
+        "--print",
+        "solve",
+        "--obs",
+        "x",
+        "--nav",
+        "y",
+        "--config",
+        &s(&conf),
+    ]);
+    assert!(printed.contains("elevation_mask_deg = 15"), "{printed}");
+    assert!(printed.contains("systems = [\"G\", \"E\"]"), "{printed}");
+    assert!(printed.contains("combination = \"iono-free\""), "{printed}");
+    assert!(
+        stderr.contains("RTKLIB options used: pos1-elmask, pos1-navsys"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("ignored (no equivalent here):"), "{stderr}");
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -698,7 +698,8 @@ fn batch_plot(
             job.name.chars().take(4).collect::<String>()
         } else {
             marker.chars().take(9).collect()
-        };
+        }
+        .to_uppercase();
         names.push(match h.time_of_first_obs {
             Some(t) => format!("{station} {}", batch::day_of_year(t)),
             None => station,

@@ -325,7 +325,11 @@ impl Chart {
             match s.style {
                 Style::Points => {
                     // Larger markers where they are few.
-                    let radius = if pts.len() < 400 { 3.2 } else { 2.2 };
+                    let radius = match pts.len() {
+                        0..50 => 4.2,
+                        50..400 => 3.2,
+                        _ => 2.2,
+                    };
                     let mut seen = HashSet::new();
                     for p in pts {
                         let inside = p.0 >= ml - 3.0

@@ -111,9 +111,10 @@ fn heading(t: &str) -> Option<(usize, &str)> {
     }
 }
 
-/// Escapes, then shows `code` spans and **bold** as such.
+/// Escapes, then shows `code` spans and **bold** as such; an image `![alt](file.svg)` becomes a
+/// link to that figure of the report (`#fig-file.svg`: the figures are inline below).
 fn inline(text: &str) -> String {
-    let e = escape(text);
+    let e = images_as_links(&escape(text));
     let mut out = String::new();
     let mut code = false;
     for (k, part) in e.split('`').enumerate() {
@@ -139,6 +140,29 @@ fn inline(text: &str) -> String {
     bold
 }
 
+fn images_as_links(text: &str) -> String {
+    let mut out = String::new();
+    let mut rest = text;
+    while let Some(i) = rest.find("![") {
+        let Some(close) = rest[i..].find("](").map(|c| c + i) else {
+            break;
+        };
+        let Some(end) = rest[close..].find(')').map(|c| c + close) else {
+            break;
+        };
+        let alt = &rest[i + 2..close];
+        let src = &rest[close + 2..end];
+        out.push_str(&rest[..i]);
+        out.push_str(&format!(
+            "<a href=\"#fig-{}\">{alt}</a>",
+            super::anchor(src)
+        ));
+        rest = &rest[end + 1..];
+    }
+    out.push_str(rest);
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -154,5 +178,10 @@ mod tests {
         assert!(html.contains("<th>a</th><th>b</th>"));
         assert!(html.contains("<td>1</td>"));
         assert!(html.contains("<pre>code</pre>"));
+        let (html, _) = markdown_to_html("![PL](pl_time.svg) ![b](x.svg)\n");
+        assert!(
+            html.contains("<a href=\"#fig-pl_time.svg\">PL</a> <a href=\"#fig-x.svg\">b</a>"),
+            "{html}"
+        );
     }
 }

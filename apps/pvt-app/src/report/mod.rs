@@ -180,7 +180,8 @@ impl Report {
             let svg = text.find("<svg").map_or(text.as_str(), |i| &text[i..]);
             let _ = writeln!(
                 self.body,
-                "<figure>{svg}<figcaption>{}</figcaption></figure>",
+                "<figure id=\"fig-{}\">{svg}<figcaption>{}</figcaption></figure>",
+                anchor(&name),
                 escape(&name)
             );
         }
@@ -225,6 +226,19 @@ fn collect_svgs(dir: &Path, out: &mut Vec<PathBuf>) -> anyhow::Result<()> {
         }
     }
     Ok(())
+}
+
+/// An element id from a file name: letters, digits, `.`, `_`, `-` kept, the rest `_`.
+pub fn anchor(name: &str) -> String {
+    name.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '-') {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
 }
 
 /// Escapes text for HTML.
