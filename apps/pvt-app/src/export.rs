@@ -3,7 +3,8 @@
 //! piece a solved epoch, a footer; memory flat in the file's length). Epochs without a
 //! solution are left out, as in the `.pos` output.
 //!
-//! - KML 2.2: a placemark a solved epoch (time stamp, HPL/VPL/status in `ExtendedData`).
+//! - KML 2.2: a placemark a solved epoch (time stamp, HPL/VPL/status in `ExtendedData`), its
+//!   children in the order of the OGC schema (TimeStamp, styleUrl, ExtendedData, Point).
 //! - GeoJSON (RFC 7946): a `FeatureCollection` of `Point` features, longitude, latitude,
 //!   ellipsoidal height, the CSV's columns as properties.
 //! - GPX 1.1: one track segment; HDOP/VDOP/PDOP and satellites in their elements, HPL/VPL and
@@ -92,7 +93,7 @@ impl Exporter {
             "kml" => {
                 let _ = write!(
                     s,
-                    "<Placemark><styleUrl>#ok</styleUrl><TimeStamp><when>{utc_iso}</when></TimeStamp>\
+                    "<Placemark><TimeStamp><when>{utc_iso}</when></TimeStamp><styleUrl>#ok</styleUrl>\
                      <ExtendedData><Data name=\"time_gpst\"><value>{}</value></Data>\
                      <Data name=\"status\"><value>{status}</value></Data>\
                      <Data name=\"hpl_m\"><value>{:.3}</value></Data>\

@@ -847,6 +847,14 @@ fn issue_22_exports_kml_geojson_gpx_nmea() {
     assert!(kml.contains("<kml xmlns=\"http://www.opengis.net/kml/2.2\">"));
     assert_eq!(kml.matches("<Placemark>").count(), solved.len());
     assert!(kml.contains("<Data name=\"hpl_m\">") && kml.trim_end().ends_with("</kml>"));
+    // The OGC KML 2.2 schema's order of a Feature's children: TimeStamp, styleUrl, ExtendedData,
+    // then the geometry.
+    let pm = kml.split("<Placemark>").nth(1).expect("a placemark");
+    let at: Vec<usize> = ["<TimeStamp>", "<styleUrl>", "<ExtendedData>", "<Point>"]
+        .iter()
+        .map(|t| pm.find(t).expect(t))
+        .collect();
+    assert!(at.windows(2).all(|w| w[0] < w[1]), "{pm}");
 
     let gpx = solve_format(&dir, "gpx");
     xml_well_formed(&dir.join("tlse.gpx"));
