@@ -232,13 +232,32 @@ impl Stanford {
         svg.line(to((al_c, lo)), to((al_c, hi)), style::INK, 1.5, "8 4");
         svg.line(to((lo, al_c)), to((hi, al_c)), style::INK, 1.5, "8 4");
         let (ax, _) = to((al_c, lo));
-        svg.text_rotated(
-            (ax - 6.0, mt + 8.0),
-            &format!("{al_name} = {al} m"),
+        // The limit named at the top of its vertical line, on a white ground (left of the
+        // line, or right of it when the line is near the left edge).
+        let text = format!("{al_name} = {al} m");
+        let w = text.chars().count() as f64 * 0.6 * style::TICK_PX;
+        let (x0, anchor) = if ax - ml > w + 10.0 {
+            (ax - 5.0 - w, Anchor::End)
+        } else {
+            (ax + 5.0, Anchor::Start)
+        };
+        svg.raw(&format!(
+            r##"<rect x="{}" y="{}" width="{}" height="{}" fill="#ffffff" fill-opacity="0.9"/>"##,
+            svg::px(x0 - 2.0),
+            svg::px(mt + 3.0),
+            svg::px(w + 4.0),
+            svg::px(style::TICK_PX + 4.0)
+        ));
+        let tx = match anchor {
+            Anchor::End => ax - 5.0,
+            _ => ax + 5.0,
+        };
+        svg.text(
+            (tx, mt + 3.0 + style::TICK_PX),
+            &text,
             style::TICK_PX,
-            Anchor::End,
+            anchor,
             "al",
-            -90.0,
         );
         // Region names with their counts, inside the regions.
         let f = x.fraction((lo, hi), al_c);
