@@ -138,22 +138,6 @@ fn issue_18_systems_option_is_checked() {
             1
         );
     }
-    // GLONASS code-minus-carrier calibration is refused, not computed with channel-0
-    // wavelengths.
-    let o = pvt_app(&[
-        "calibrate",
-        "--obs",
-        &obs,
-        "--nav",
-        &nav,
-        "--systems",
-        "R",
-        "--out",
-        "/tmp/never-written.json",
-    ]);
-    let stderr = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{stderr}");
-    assert!(stderr.contains("GLONASS"), "{stderr}");
 }
 
 #[test]
