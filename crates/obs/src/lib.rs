@@ -1,6 +1,6 @@
 //! Streaming reading of GNSS files: RINEX 2/3/4 observations and navigation messages, Hatanaka
-//! (CRINEX) decoding, SP3 precise orbits, RINEX clock files, Bias-SINEX code biases, a RINEX 3.05
-//! writer, and exact GNSS time scales.
+//! (CRINEX) decoding, SP3 precise orbits, RINEX clock files, Bias-SINEX code biases, ANTEX
+//! satellite antenna offsets, a RINEX 3.05 writer, and exact GNSS time scales.
 //!
 //! Main types: [`ObsReader`] (header, then one [`ObsEpoch`] at a time, memory flat in file
 //! length), [`ObsHeader`], [`ObsCode`] (RINEX 3 codes for every version; RINEX 2 types mapped by
@@ -37,6 +37,7 @@
 #![deny(missing_docs)]
 #![forbid(unsafe_code)]
 
+pub mod antex;
 pub mod bias;
 pub mod clk;
 pub mod codes;
