@@ -33,6 +33,12 @@ pub struct RunArgs {
     /// σ_SIS then defaults to the precise products' table (docs/solve.md, "Precise products").
     #[arg(long, num_args = 1.., action = clap::ArgAction::Append)]
     pub clk: Vec<PathBuf>,
+    /// ANTEX files (igs20.atx, gzip) whose satellite antenna offsets move the SP3 centre of mass
+    /// to the phase centre of the signals in use (needs --sp3): precise clocks are consistent
+    /// with them (docs/algorithms/orbits.md, "Antenna offsets"). A satellite without an entry
+    /// has no state and is reported.
+    #[arg(long, num_args = 1.., action = clap::ArgAction::Append, requires = "sp3")]
+    pub antex: Vec<PathBuf>,
     /// Bias-SINEX 1.00 code-bias files (OSB/DSB): each code is referred to the code its
     /// satellite clock is defined for (docs/algorithms/biases.md).
     #[arg(long, num_args = 1.., action = clap::ArgAction::Append)]
@@ -496,6 +502,35 @@ pub fn load_precise(sp3: Option<&Path>, clk: &[PathBuf]) -> anyhow::Result<Optio
         files.push(file);
     }
     Ok(Some(orbits.with_clocks(pvt::PreciseClocks::new(&files))))
+}
+
+/// Reads the ANTEX files of `--antex` (`None` without any): a file without a satellite antenna
+/// is refused; skipped antennas are reported.
+pub fn load_antennas(paths: &[PathBuf]) -> anyhow::Result<Option<pvt::SatelliteAntennas>> {
+    if paths.is_empty() {
+        return Ok(None);
+    }
+    crate::output::protect(paths.iter().map(PathBuf::as_path));
+    let mut files = Vec::new();
+    for p in paths {
+        let r = obs::open_decompressed(p).with_context(|| format!("reading {}", p.display()))?;
+        let file = obs::antex::read(r).with_context(|| format!("reading {}", p.display()))?;
+        if let Some(first) = file.skipped.first() {
+            eprintln!(
+                "pvt-app: {}: {} satellite antenna(s) skipped, the first at {first}",
+                p.display(),
+                file.skipped.len()
+            );
+        }
+        if file.satellites.is_empty() {
+            bail!(
+                "reading {}: no satellite antenna (an ANTEX file with satellite entries, such                  as igs20.atx, is needed)",
+                p.display()
+            );
+        }
+        files.push(file);
+    }
+    Ok(Some(pvt::SatelliteAntennas::new(&files)))
 }
 
 /// Reads the Bias-SINEX files of `--bias` (`None` without any).
@@ -1187,7 +1222,10 @@ impl Inputs {
                 .map_err(|e| anyhow::anyhow!("--ephemeris: {e}"))?,
         );
         let table = load_table(args.calibration.as_deref())?;
-        let precise = load_precise(args.sp3.as_deref(), &args.clk)?;
+        let precise = match (load_precise(args.sp3.as_deref(), &args.clk)?, load_antennas(&args.antex)?) {
+            (Some(p), Some(a)) => Some(p.with_antennas(a)),
+            (p, _) => p,
+        };
         let truth_rows = match &args.truth_csv {
             Some(p) => Some(truth::read_station_csv(p)?),
             None => None,
@@ -1559,6 +1597,8 @@ pub struct MissingReport {
     precise: bool,
     /// Some satellite had no clock in the clock files.
     precise_clock: bool,
+    /// Some satellite had no antenna offset in the ANTEX files.
+    antenna: bool,
 }
 
 struct MissingSat {
@@ -1576,6 +1616,7 @@ impl MissingReport {
             match reason {
                 pvt::MissingReason::OutsidePrecise => self.precise = true,
                 pvt::MissingReason::NoPreciseClock { .. } => self.precise_clock = true,
+                pvt::MissingReason::NoAntennaOffset { .. } => self.antenna = true,
                 _ => {}
             }
             let m = self.missing.entry(*sat).or_insert(MissingSat {
@@ -1625,6 +1666,9 @@ impl MissingReport {
         }
         if self.precise_clock {
             names.extend(clk.iter().map(|c| c.display().to_string()));
+        }
+        if self.antenna {
+            names.push("the ANTEX files".to_string());
         }
         if names.is_empty() {
             navs.to_string()

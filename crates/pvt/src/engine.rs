@@ -125,9 +125,10 @@ impl OrbitSource for EphemerisStore {
 
 impl OrbitSource for PreciseOrbits {
     /// SP3 clocks refer to the iono-free pair of the analysis centre (GPS L1/L2 P(Y), Galileo
-    /// E1/E5a): no group delay is applied.
-    fn state(&self, sat: Sat, t: Epoch, _sel: Selection) -> Result<SatState, crate::Error> {
-        PreciseOrbits::state(self, sat, t)
+    /// E1/E5a): no group delay is applied. With antenna offsets the position is the phase
+    /// centre of `sel.signals`.
+    fn state(&self, sat: Sat, t: Epoch, sel: Selection) -> Result<SatState, crate::Error> {
+        PreciseOrbits::state_for(self, sat, t, sel.signals)
     }
 
     fn why_missing(&self, sat: Sat, t: Epoch) -> MissingReason {

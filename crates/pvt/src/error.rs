@@ -41,4 +41,13 @@ pub enum Error {
         /// The time asked for.
         t: Epoch,
     },
+    /// Satellite antenna offsets are applied and none is known for this satellite and its
+    /// signals at this time.
+    #[error("{sat}: no satellite antenna offset at {t}")]
+    NoAntennaOffset {
+        /// The satellite.
+        sat: Sat,
+        /// The time asked for.
+        t: Epoch,
+    },
 }

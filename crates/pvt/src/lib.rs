@@ -81,6 +81,7 @@ pub use lsq::{
     chi_square_quantile, protection_levels, solve, Delays, FaultTest, Line, NoDelays, Solution,
     SolveError, SolverConfig,
 };
+pub use orbit::antenna::{antex_frequency, body_axes, sun_ecef_m, SatelliteAntennas};
 pub use orbit::clocks::{PreciseClocks, MAX_BRIDGED_SAMPLES as CLOCK_MAX_BRIDGED_SAMPLES};
 pub use orbit::glonass::{glonass_state, MAX_STEP_S as GLONASS_MAX_STEP_S};
 pub use orbit::kepler::{eccentric_anomaly_rad, kepler_state};

@@ -1,6 +1,7 @@
 //! Satellite orbits and clocks: broadcast ephemerides (Kepler and GLONASS), the ephemeris store
 //! with its selection rules, group delays per signal, SP3 interpolation and clock files.
 
+pub(crate) mod antenna;
 pub(crate) mod clocks;
 pub(crate) mod glonass;
 pub(crate) mod kepler;

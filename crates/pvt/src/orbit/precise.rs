@@ -6,7 +6,9 @@ use std::collections::BTreeMap;
 use obs::sp3::Sp3;
 use obs::{Epoch, Sat};
 
+use crate::orbit::antenna::SatelliteAntennas;
 use crate::orbit::clocks::PreciseClocks;
+use crate::orbit::signals::Signals;
 use crate::orbit::store::MissingReason;
 use crate::orbit::{relativistic_from_state_s, SatState};
 use crate::Error;
@@ -22,6 +24,7 @@ pub struct PreciseOrbits {
     series: BTreeMap<Sat, Vec<obs::sp3::Sp3Point>>,
     nodes: usize,
     clocks: Option<PreciseClocks>,
+    antennas: Option<SatelliteAntennas>,
 }
 
 impl PreciseOrbits {
@@ -36,7 +39,21 @@ impl PreciseOrbits {
             series,
             nodes: nodes.max(2),
             clocks: None,
+            antennas: None,
         }
+    }
+
+    /// The same orbits moved to the satellites' antenna phase centres (ANTEX offsets) for the
+    /// signals asked for ([`PreciseOrbits::state_for`]): a satellite without an offset for
+    /// them then has no state.
+    pub fn with_antennas(mut self, antennas: SatelliteAntennas) -> PreciseOrbits {
+        self.antennas = Some(antennas);
+        self
+    }
+
+    /// Whether satellite antenna offsets are applied.
+    pub fn has_antennas(&self) -> bool {
+        self.antennas.is_some()
     }
 
     /// The same orbits with the clocks of clock files instead of the SP3 clocks: a satellite
@@ -54,12 +71,16 @@ impl PreciseOrbits {
     /// Why [`PreciseOrbits::state`] has nothing for `sat` at `t`: the orbit first, then the
     /// clock files.
     pub fn why_missing(&self, sat: Sat, t: Epoch) -> MissingReason {
-        match (&self.clocks, self.orbit(sat, t)) {
-            (Some(c), Ok(_)) => c
-                .clock(sat, t)
-                .err()
-                .unwrap_or(MissingReason::OutsidePrecise),
-            _ => MissingReason::OutsidePrecise,
+        if self.orbit(sat, t).is_err() {
+            return MissingReason::OutsidePrecise;
+        }
+        if let Some(Err(reason)) = self.clocks.as_ref().map(|c| c.clock(sat, t)) {
+            return reason;
+        }
+        match &self.antennas {
+            Some(a) if !a.has_entry(sat, t) => MissingReason::NoAntennaOffset { entry: false },
+            Some(_) => MissingReason::NoAntennaOffset { entry: true },
+            None => MissingReason::OutsidePrecise,
         }
     }
 
@@ -73,14 +94,32 @@ impl PreciseOrbits {
     /// the two bracketing epochs (or from the clock files, [`PreciseOrbits::with_clocks`]) plus
     /// the relativistic term -2 r·v/c² (SP3 and clock-file clocks exclude it).
     pub fn state(&self, sat: Sat, t: Epoch) -> Result<SatState, Error> {
-        let (pos, vel, k) = self.orbit(sat, t)?;
+        self.state_for(sat, t, None)
+    }
+
+    /// [`PreciseOrbits::state`] at the antenna phase centre of `signals` when antenna offsets
+    /// are given ([`PreciseOrbits::with_antennas`]; the centre of mass without `signals` or
+    /// without offsets). The clock and the relativistic term stay those of the centre of mass.
+    pub fn state_for(
+        &self,
+        sat: Sat,
+        t: Epoch,
+        signals: Option<Signals>,
+    ) -> Result<SatState, Error> {
+        let (com, vel, k) = self.orbit(sat, t)?;
+        let pos = match (&self.antennas, signals) {
+            (Some(a), Some(s)) => a
+                .phase_centre_m(sat, t, s, com)
+                .ok_or(Error::NoAntennaOffset { sat, t })?,
+            _ => com,
+        };
         let (clock, drift) = match &self.clocks {
             Some(c) => c
                 .clock(sat, t)
                 .map_err(|_| Error::NoPreciseClock { sat, t })?,
             None => self.sp3_clock(sat, t, k)?,
         };
-        let rel = relativistic_from_state_s(pos, vel);
+        let rel = relativistic_from_state_s(com, vel);
         Ok(SatState {
             pos_ecef_m: pos,
             vel_ecef_m_per_s: vel,

@@ -175,6 +175,13 @@ pub enum MissingReason {
         /// Spacing of the two records around the time (s), when there are two.
         gap_s: Option<f64>,
     },
+    /// Satellite antenna offsets are applied (`--antex`) and the ANTEX files have no entry
+    /// valid for the PRN at that time (`entry` false) or the entry lacks a frequency of the
+    /// signals (`entry` true).
+    NoAntennaOffset {
+        /// Whether an entry is valid then (it lacks a frequency).
+        entry: bool,
+    },
 }
 
 impl std::fmt::Display for MissingReason {
@@ -211,6 +218,12 @@ impl std::fmt::Display for MissingReason {
                 "in a {g:.0} s gap of the clock files (at most {} missing records are bridged)",
                 crate::CLOCK_MAX_BRIDGED_SAMPLES
             ),
+            MissingReason::NoAntennaOffset { entry: false } => {
+                f.write_str("no entry valid then in the ANTEX files")
+            }
+            MissingReason::NoAntennaOffset { entry: true } => {
+                f.write_str("its ANTEX entry has no offset for a frequency of the signals")
+            }
         }
     }
 }
