@@ -1222,7 +1222,10 @@ impl Inputs {
                 .map_err(|e| anyhow::anyhow!("--ephemeris: {e}"))?,
         );
         let table = load_table(args.calibration.as_deref())?;
-        let precise = match (load_precise(args.sp3.as_deref(), &args.clk)?, load_antennas(&args.antex)?) {
+        let precise = match (
+            load_precise(args.sp3.as_deref(), &args.clk)?,
+            load_antennas(&args.antex)?,
+        ) {
             (Some(p), Some(a)) => Some(p.with_antennas(a)),
             (p, _) => p,
         };

@@ -341,3 +341,202 @@ fn issue_19_nist_precise_clocks_no_misleading_epoch() {
         vpl_sum / f64::from(solved)
     );
 }
+
+/// Conventional block-mean satellite antenna offsets (x, y, z m; L1 and L2) for the GPS
+/// constellation of 2023-01-01: the means of the igs20.atx entries of each block's satellites
+/// valid that day (docs/algorithms/orbits.md, "Antenna offsets", where the table and the
+/// PRN→block mapping of that day are given; the mapping changes with every launch, which is why
+/// the engine takes ANTEX files rather than a built-in table).
+const GPS_BLOCKS_2023_001: [(&str, [f64; 3], [f64; 3], &[u8]); 5] = [
+    (
+        "BLOCK IIR-A",
+        [0.0, 0.0, 1.293],
+        [0.0, 0.0, 1.293],
+        &[13, 16, 20, 21, 22],
+    ),
+    (
+        "BLOCK IIR-B",
+        [0.0, 0.0, 0.700],
+        [0.0, 0.0, 0.700],
+        &[2, 19],
+    ),
+    (
+        "BLOCK IIR-M",
+        [0.0, 0.0, 0.723],
+        [0.0, 0.0, 0.723],
+        &[5, 7, 12, 15, 17, 29, 31],
+    ),
+    (
+        "BLOCK IIF",
+        [0.394, 0.0, 1.437],
+        [0.394, 0.0, 1.437],
+        &[1, 3, 6, 8, 9, 10, 24, 25, 26, 27, 30, 32],
+    ),
+    (
+        "BLOCK IIIA",
+        [-0.064, 0.020, 1.185],
+        [-0.063, 0.020, 0.696],
+        &[4, 11, 14, 18, 23],
+    ),
+];
+
+/// An ANTEX file with [`GPS_BLOCKS_2023_001`] (PRNs in `skip` left out) and, for every Galileo
+/// PRN, the conventional FOC offset (a common value: the Galileo receiver clock absorbs it).
+fn block_mean_antex(skip: &[&str]) -> String {
+    let l = |body: String, label: &str| format!("{body:<60}{label}\n");
+    let mut s = l("     1.4            M".into(), "ANTEX VERSION / SYST");
+    s += &l(String::new(), "END OF HEADER");
+    let mut antenna = |prn: String, kind: &str, freqs: &[(&str, [f64; 3])]| {
+        if skip.contains(&prn.as_str()) {
+            return;
+        }
+        s += &l(String::new(), "START OF ANTENNA");
+        let svn = format!("{}9{}", &prn[..1], &prn[1..]);
+        s += &l(format!("{kind:<20}{prn:<20}{svn:<10}"), "TYPE / SERIAL NO");
+        s += &l(
+            "  2022    12     1     0     0    0.0000000".into(),
+            "VALID FROM",
+        );
+        for (f, o) in freqs {
+            s += &l(format!("   {f}"), "START OF FREQUENCY");
+            s += &l(
+                format!("{:10.2}{:10.2}{:10.2}", o[0] * 1e3, o[1] * 1e3, o[2] * 1e3),
+                "NORTH / EAST / UP",
+            );
+            s += &l(format!("   {f}"), "END OF FREQUENCY");
+        }
+        s += &l(String::new(), "END OF ANTENNA");
+    };
+    for (kind, l1, l2, prns) in GPS_BLOCKS_2023_001 {
+        for p in prns {
+            antenna(format!("G{p:02}"), kind, &[("G01", l1), ("G02", l2)]);
+        }
+    }
+    for p in 1..=36 {
+        let foc = [0.12, -0.01, 1.10];
+        antenna(
+            format!("E{p:02}"),
+            "GALILEO-2",
+            &[("E01", foc), ("E05", foc), ("E07", foc)],
+        );
+    }
+    s
+}
+
+fn nist_precise_args<'a>(
+    obs: &'a str,
+    nav: &'a str,
+    sp3: &'a str,
+    clk: &'a str,
+    truth: &'a str,
+) -> Vec<&'a str> {
+    vec![
+        "--obs",
+        obs,
+        "--nav",
+        nav,
+        "--sp3",
+        sp3,
+        "--clk",
+        clk,
+        "--truth-csv",
+        truth,
+    ]
+}
+
+/// The satellite antenna offsets the precise products were made with (issue 19, acceptance A):
+/// on NIST 2023-001 with WUM SP3 + 30 s clocks the GPS per-satellite mean residuals of
+/// `monitor` spread by block without them (GPS III, z 1.94 m for L1/L2, against IIR-M's
+/// 0.72 m); with the block-mean offsets the spread shrinks, and H95 and V95 of `solve` improve.
+/// A wrong sign or axis would widen both.
+#[test]
+fn issue_19_antex_offsets_remove_the_block_pattern_of_precise_residuals() {
+    let dir = scratch("antex");
+    let atx = dir.join("blocks.atx");
+    std::fs::write(&atx, block_mean_antex(&[])).expect("write");
+    let atx = atx.display().to_string();
+    let (obs, nav) = (
+        rinex("NIST00USA_R_20230010000_01D_30S_MO.crx.gz"),
+        rinex("BRDC00IGS_R_20230010000_01D_MN.rnx.gz"),
+    );
+    let (sp3, clk, truth) = (
+        wum("WUM0MGXFIN_20230010000_01D_05M_ORB.SP3.gz"),
+        wum("WUM0MGXFIN_20230010000_01D_30S_CLK.CLK.gz"),
+        common::truth_csv(),
+    );
+    let base = nist_precise_args(&obs, &nav, &sp3, &clk, &truth);
+    let run = |cmd: &str, extra: &[&str]| {
+        let mut args = vec![cmd];
+        args.extend_from_slice(&base);
+        args.extend_from_slice(extra);
+        let o = pvt_app(&args);
+        let text =
+            String::from_utf8_lossy(&o.stdout).to_string() + &String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(0), "{text}");
+        text
+    };
+    let gps_spread = |text: &str| -> f64 {
+        let key = "G: per-satellite mean residuals RMS ";
+        let at = text.find(key).unwrap_or_else(|| panic!("{text}")) + key.len();
+        text[at..]
+            .split(' ')
+            .next()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or_else(|| panic!("{text}"))
+    };
+    let without = run("monitor", &[]);
+    let with = run("monitor", &["--antex", &atx]);
+    let (s0, s1) = (gps_spread(&without), gps_spread(&with));
+    assert!(s1 < s0, "GPS per-satellite mean RMS {s0} m → {s1} m");
+    let out = dir.join("o.csv").display().to_string();
+    let solve0 = run("solve", &["--out", &out]);
+    let solve1 = run("solve", &["--antex", &atx, "--out", &out]);
+    for key in ["H95", "V95"] {
+        let (a, b) = (
+            common::summary_number(&solve0, key),
+            common::summary_number(&solve1, key),
+        );
+        assert!(b < a, "{key} {a} → {b} m");
+    }
+    assert!(solve1.contains("misleading H 0, V 0"), "{solve1}");
+}
+
+/// `--antex` needs `--sp3` (usage error, exit 2); a file that is no ANTEX is refused with one
+/// line naming it; a satellite without an entry has no state and the run names it.
+#[test]
+fn issue_19_antex_refusals_and_missing_entries() {
+    let dir = scratch("antex-errors");
+    let obs = rinex("tlse001b.23o");
+    let nav = rinex("BRDC00IGS_R_20230010000_01D_MN.rnx.gz");
+    let atx = dir.join("no-g14.atx");
+    std::fs::write(&atx, block_mean_antex(&["G14"])).expect("write");
+    let atx = atx.display().to_string();
+    let o = pvt_app(&["solve", "--obs", &obs, "--nav", &nav, "--antex", &atx]);
+    assert_eq!(o.status.code(), Some(2));
+    let sp3 = wum("WUM0MGXFIN_20230010000_01D_05M_ORB.SP3.gz");
+    let o = pvt_app(&[
+        "solve", "--obs", &obs, "--nav", &nav, "--sp3", &sp3, "--antex", &nav,
+    ]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    assert!(
+        stderr.contains("BRDC00IGS_R_20230010000_01D_MN.rnx.gz") && stderr.contains("ANTEX"),
+        "{stderr}"
+    );
+    let out = dir.join("o.csv").display().to_string();
+    let o = pvt_app(&[
+        "solve", "--obs", &obs, "--nav", &nav, "--sp3", &sp3, "--antex", &atx, "--out", &out,
+    ]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{stderr}");
+    assert!(
+        stderr.contains("the ANTEX files") && stderr.contains("no entry valid then in the ANTEX"),
+        "{stderr}"
+    );
+    let note = stderr
+        .lines()
+        .find(|l| l.contains("no entry valid then"))
+        .expect("note");
+    assert!(note.contains("G14"), "{note}");
+}

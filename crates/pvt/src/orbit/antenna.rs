@@ -165,8 +165,7 @@ pub fn sun_ecef_m(t: Epoch) -> [f64; 3] {
     let tc = d / 36_525.0;
     let deg = std::f64::consts::PI / 180.0;
     let m = (357.5256 + 35_999.049 * tc) * deg;
-    let lambda =
-        (282.94 * deg) + m + (6_892.0 * m.sin() + 72.0 * (2.0 * m).sin()) / 3_600.0 * deg;
+    let lambda = (282.94 * deg) + m + (6_892.0 * m.sin() + 72.0 * (2.0 * m).sin()) / 3_600.0 * deg;
     let r = (149.619 - 2.499 * m.cos() - 0.021 * (2.0 * m).cos()) * 1e9;
     let eps = 23.439_291_11 * deg;
     let eci = [
@@ -253,7 +252,8 @@ mod tests {
 
     #[test]
     fn the_iono_free_offset_combines_the_bands_and_a_missing_band_is_none() {
-        let text = "     1.4            M                                       ANTEX VERSION / SYST
+        let text =
+            "     1.4            M                                       ANTEX VERSION / SYST
                                                             END OF HEADER
                                                             START OF ANTENNA
 BLOCK IIIA          G04                 G074      2018-109A TYPE / SERIAL NO
@@ -276,7 +276,9 @@ BLOCK IIIA          G04                 G074      2018-109A TYPE / SERIAL NO
             .offset_body_m(g04, t, Signals::pair(Band::L1, Band::L2))
             .unwrap();
         assert!((o[2] - 1.940252).abs() < 1e-5, "{o:?}");
-        let l1 = ant.offset_body_m(g04, t, Signals::single(Band::L1)).unwrap();
+        let l1 = ant
+            .offset_body_m(g04, t, Signals::single(Band::L1))
+            .unwrap();
         assert!((l1[2] - 1.1798).abs() < 1e-12);
         assert!(ant
             .offset_body_m(g04, t, Signals::pair(Band::L1, Band::L5))
