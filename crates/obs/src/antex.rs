@@ -385,7 +385,7 @@ mod tests {
             },
             TimeSystem::Gpst,
         )
-        .unwrap()
+        .expect("test value")
     }
 
     #[test]
@@ -408,19 +408,22 @@ mod tests {
                 "1421.47"
             ),
         );
-        let atx = read(text.as_bytes()).unwrap();
+        let atx = read(text.as_bytes()).expect("test value");
         assert!(atx.skipped.is_empty(), "{:?}", atx.skipped);
         assert_eq!(atx.satellites.len(), 2);
         assert_eq!(atx.receiver_antennas, 1);
-        let g01 = Sat::parse("G01").unwrap();
-        assert_eq!(atx.satellite(g01, t(2010, 1, 1)).unwrap().svn, "G049");
-        let now = atx.satellite(g01, t(2023, 1, 1)).unwrap();
+        let g01 = Sat::parse("G01").expect("test value");
+        assert_eq!(
+            atx.satellite(g01, t(2010, 1, 1)).expect("test value").svn,
+            "G049"
+        );
+        let now = atx.satellite(g01, t(2023, 1, 1)).expect("test value");
         assert_eq!(now.svn, "G063");
-        let o = now.offset_m("G02").unwrap();
+        let o = now.offset_m("G02").expect("test value");
         assert!((o[0] - 0.394).abs() < 1e-12 && (o[2] - 1.42147).abs() < 1e-12);
         assert!(atx.satellite(g01, t(2011, 6, 1)).is_none());
         assert!(atx
-            .satellite(Sat::parse("G02").unwrap(), t(2023, 1, 1))
+            .satellite(Sat::parse("G02").expect("test value"), t(2023, 1, 1))
             .is_none());
     }
 
@@ -465,14 +468,14 @@ mod tests {
             entry("G01", "G063", "", None, "1421.47"),
         ] {
             let text = format!("{HEADER}{damaged}{good}");
-            let atx = read(text.as_bytes()).unwrap();
+            let atx = read(text.as_bytes()).expect("test value");
             assert_eq!(atx.skipped.len(), 1, "{damaged}");
             assert_eq!(atx.satellites.len(), 1);
             assert_eq!(atx.satellites[0].svn, "G069");
         }
         // Cut inside an antenna: the complete ones are kept, the cut one reported.
         let text = format!("{HEADER}{good}{}", &good[..good.len() / 2]);
-        let atx = read(text.as_bytes()).unwrap();
+        let atx = read(text.as_bytes()).expect("test value");
         assert_eq!((atx.satellites.len(), atx.skipped.len()), (1, 1));
     }
 

@@ -198,7 +198,7 @@ mod tests {
             },
             TimeSystem::Gpst,
         )
-        .unwrap()
+        .expect("test value")
     }
 
     fn angle_deg(a: [f64; 3], b: [f64; 3]) -> f64 {
@@ -266,19 +266,19 @@ BLOCK IIIA          G04                 G074      2018-109A TYPE / SERIAL NO
    G02                                                      END OF FREQUENCY
                                                             END OF ANTENNA
 ";
-        let atx = obs::antex::read(text.as_bytes()).unwrap();
+        let atx = obs::antex::read(text.as_bytes()).expect("test value");
         let ant = SatelliteAntennas::new(&[atx]);
-        let g04 = Sat::parse("G04").unwrap();
+        let g04 = Sat::parse("G04").expect("test value");
         let t = epoch(2023, 1, 1, 0);
         // By hand: γ = (1575.42/1227.60)² = 1.646944; z = (1.646944·1.17980 − 0.68783)/0.646944
         // = 1.255235/0.646944 = 1.940252 m.
         let o = ant
             .offset_body_m(g04, t, Signals::pair(Band::L1, Band::L2))
-            .unwrap();
+            .expect("test value");
         assert!((o[2] - 1.940252).abs() < 1e-5, "{o:?}");
         let l1 = ant
             .offset_body_m(g04, t, Signals::single(Band::L1))
-            .unwrap();
+            .expect("test value");
         assert!((l1[2] - 1.1798).abs() < 1e-12);
         assert!(ant
             .offset_body_m(g04, t, Signals::pair(Band::L1, Band::L5))
@@ -290,7 +290,7 @@ BLOCK IIIA          G04                 G074      2018-109A TYPE / SERIAL NO
         let com = [15_000e3, 10_000e3, 18_000e3];
         let pc = ant
             .phase_centre_m(g04, t, Signals::pair(Band::L1, Band::L2), com)
-            .unwrap();
+            .expect("test value");
         let moved = norm(std::array::from_fn(|i| pc[i] - com[i]));
         let full = norm(o);
         assert!((moved - full).abs() < 1e-6);
