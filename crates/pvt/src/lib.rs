@@ -5,7 +5,8 @@
 //! delay); [`EphemerisStore::state`] gives a [`SatState`] (ECEF position, velocity, clock with
 //! the relativistic term) at transmit time. Kepler orbits for GPS, Galileo, BeiDou (GEO
 //! included), QZSS and NavIC, Runge-Kutta integration for GLONASS. [`PreciseOrbits`] interpolates
-//! SP3, with the clocks of RINEX clock files when given ([`PreciseClocks`]). [`CodeBiases`]
+//! SP3, with the clocks of RINEX clock files when given ([`PreciseClocks`]) and at the satellite
+//! antenna phase centres of ANTEX files when given ([`SatelliteAntennas`]). [`CodeBiases`]
 //! refers each code to the one its satellite clock is defined for (Bias-SINEX OSB/DSB,
 //! [`clock_reference_code`]). Corrections ([`corrections`]): Earth rotation, troposphere, Klobuchar; [`geodesy`]:
 //! WGS-84, ENU, azimuth/elevation.
@@ -19,8 +20,8 @@
 //! `stochastic`'s calibration.
 //!
 //! What it does not do: no I/O, no printing; no NeQuick-G or BDGIM ionosphere; no antenna
-//! phase-centre offsets (broadcast orbits refer to the antenna phase centre, SP3 to the centre
-//! of mass). Its public API uses plain arrays (`[f64; 3]` ECEF metres, `[[f64; 3]; 3]`
+//! phase-centre variations, satellite or receiver, and no receiver antenna offsets (the receiver
+//! position is that of the antenna reference point the caller adds). Its public API uses plain arrays (`[f64; 3]` ECEF metres, `[[f64; 3]; 3]`
 //! covariances), never `nalgebra` types; `obs`, `smooth` and `stochastic` types appear where
 //! they are the input (epochs, ephemerides, models).
 //!
