@@ -540,3 +540,100 @@ fn issue_19_antex_refusals_and_missing_entries() {
         .expect("note");
     assert!(note.contains("G14"), "{note}");
 }
+
+/// Per-satellite means of `monitor`'s summary.json: (mean_m, mean_nobias_m) by satellite.
+fn monitor_means(dir: &std::path::Path) -> std::collections::BTreeMap<String, (f64, f64)> {
+    let text = std::fs::read_to_string(dir.join("summary.json")).expect("summary.json");
+    let v: serde_json::Value = serde_json::from_str(&text).expect("JSON");
+    v["summary"]["per_satellite"]
+        .as_array()
+        .expect("per_satellite")
+        .iter()
+        .map(|p| {
+            let f = |k: &str| p[k].as_f64().unwrap_or_else(|| panic!("{k} in {p}"));
+            (
+                p["sat"].as_str().expect("sat").to_string(),
+                (f("mean_m"), f("mean_nobias_m")),
+            )
+        })
+        .collect()
+}
+
+/// `monitor` reports each satellite's mean residual before and after the code-bias correction
+/// (issue 19): with the hand-made DSB C1C−C1W of +1 ns on G19, every satellite's mean before
+/// the correction is its mean of the run without `--bias` (the clocks of the other satellites
+/// re-estimated from uncorrected ranges too), G19's mean after it is lower by the documented
+/// 0.7632 m, and the table shows both columns and both RMS.
+#[test]
+fn issue_19_monitor_reports_means_before_and_after_the_code_biases() {
+    let dir = scratch("monitor-nobias");
+    let bia = dir.join("one.bia");
+    std::fs::write(
+        &bia,
+        "%=BIA 1.00 TST 2024:001:00000 TST 2024:001:00000 2024:002:00000 A 00000001
++BIAS/SOLUTION
+ DSB  G059 G19           C1C  C1W  2024:001:00000 2024:002:00000 ns                  1.0000      0.0100
+-BIAS/SOLUTION
+%=ENDBIA
+",
+    )
+    .expect("write");
+    let bia = bia.display().to_string();
+    let obs = rinex("TLSE00FRA_R_20240011200_15M_01S_MO.crx.gz");
+    let nav = rinex("BRDC00IGS_R_20240010000_01D_MN.rnx.gz");
+    let truth = common::truth_csv();
+    let run = |name: &str, extra: &[&str]| {
+        let out = dir.join(name);
+        let out_s = out.display().to_string();
+        let mut args = vec![
+            "monitor",
+            "--obs",
+            &obs,
+            "--nav",
+            &nav,
+            "--truth-csv",
+            &truth,
+            "--out",
+            &out_s,
+        ];
+        args.extend_from_slice(extra);
+        let o = pvt_app(&args);
+        let stdout = String::from_utf8_lossy(&o.stdout).to_string();
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        (monitor_means(&out), stdout)
+    };
+    let (plain, plain_table) = run("plain", &[]);
+    let (with, table) = run("with", &["--bias", &bia]);
+    assert!(!plain_table.contains("nobias_m"), "{plain_table}");
+    assert!(
+        table.contains("nobias_m") && table.contains("m before the code biases"),
+        "{table}"
+    );
+    // Without --bias both means are the same.
+    assert!(plain.values().all(|(a, b)| a == b), "{plain:?}");
+    assert_eq!(
+        plain.keys().collect::<Vec<_>>(),
+        with.keys().collect::<Vec<_>>()
+    );
+    for (sat, (_, before)) in &with {
+        let d = before - plain[sat].0;
+        assert!(
+            d.abs() < 1e-6,
+            "{sat}: before the biases {before}, without --bias {}",
+            plain[sat].0
+        );
+    }
+    let (after, before) = with["G19"];
+    let f1 = 1575.42_f64;
+    let f2 = 1227.60_f64;
+    let expected_m = -299_792_458.0 * 1e-9 * f1 * f1 / (f1 * f1 - f2 * f2);
+    assert!(
+        (after - before - expected_m).abs() < 1e-6,
+        "G19 {before} → {after}"
+    );
+}

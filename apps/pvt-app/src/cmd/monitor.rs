@@ -100,6 +100,10 @@ pub struct Residual {
     pub k: u32,
     /// Smoothed-range residual after the clock (m).
     pub residual_m: f64,
+    /// The same residual without the code-bias correction (`--bias`): the range less its
+    /// `code_bias_m`, the clock estimated from the other lines likewise uncorrected (m);
+    /// `residual_m` without bias files.
+    pub residual_nobias_m: f64,
     /// Total σ of the residual (m).
     pub sigma_m: f64,
     /// Propagated smoothed-range σ (m).
@@ -142,6 +146,8 @@ struct Candidate {
     k: u32,
     /// range − geometry − troposphere (− ionosphere): clock + error (m).
     pre_clock_m: f64,
+    /// The code-bias correction in `pre_clock_m` (m; 0 without one).
+    code_bias_m: f64,
     sigma_smoothed_m: f64,
     sigma_sis_m: f64,
     sigma_tropo_m: f64,
@@ -286,6 +292,7 @@ fn row_residuals(
             azimuth_rad: az,
             k: l.k,
             pre_clock_m: l.range_m - rho - troposphere_delay_m(g, el) - iono_m,
+            code_bias_m: l.code_bias_m.unwrap_or(0.0),
             sigma_smoothed_m: l.sigma_propagated_m,
             sigma_sis_m: l.sigma_sis_m,
             sigma_tropo_m: s.tropo_zenith_sigma_m * tropo_mapping(el),
@@ -312,10 +319,24 @@ fn row_residuals(
                 skips.no_clock += 1;
                 continue;
             };
+            // Before the code biases: the same estimate on the uncorrected ranges (the
+            // corrected clock when that one keeps too few lines).
+            let uncorrected: Vec<(f64, f64)> = lines
+                .iter()
+                .enumerate()
+                .filter(|(j, _)| *j != i)
+                .map(|(_, o)| (o.pre_clock_m - o.code_bias_m, o.variance_m2().sqrt()))
+                .collect();
+            let clock_nobias_m = if lines.iter().any(|o| o.code_bias_m != 0.0) {
+                robust_clock(&uncorrected).map_or(clock.clock_m, |c| c.clock_m)
+            } else {
+                clock.clock_m
+            };
             let line_var = c.variance_m2();
             let var = line_var + clock.variance_m2;
             let sigma_m = var.sqrt();
             let residual_m = c.pre_clock_m - clock.clock_m;
+            let residual_nobias_m = c.pre_clock_m - c.code_bias_m - clock_nobias_m;
             let slow = c.sigma_sis_m.powi(2) + c.sigma_tropo_m.powi(2) + c.sigma_nf_m.powi(2);
             result.push(Residual {
                 time: t,
@@ -324,6 +345,7 @@ fn row_residuals(
                 azimuth_rad: c.azimuth_rad,
                 k: c.k,
                 residual_m,
+                residual_nobias_m,
                 sigma_m,
                 sigma_smoothed_m: c.sigma_smoothed_m,
                 sigma_sis_m: c.sigma_sis_m,
@@ -632,6 +654,9 @@ pub struct SatSummary {
     /// Moments of its residuals.
     #[serde(flatten)]
     pub moments: Moments,
+    /// Mean residual without the code-bias correction (m; [`Residual::residual_nobias_m`]):
+    /// `mean_m` without bias files.
+    pub mean_nobias_m: f64,
     /// Passes (separated by more than 30 min).
     pub passes: usize,
     /// Mean model correlation time of the fast part (samples).
@@ -665,6 +690,8 @@ pub struct SystemSummary {
     pub correlation_measured_s: f64,
     /// RMS over satellites of the per-satellite mean residual (m).
     pub rms_sat_mean_m: f64,
+    /// The same without the code-bias correction ([`SatSummary::mean_nobias_m`]; m).
+    pub rms_sat_mean_nobias_m: f64,
     /// What the model expects of it: RMS of the slow σ (signal in space, troposphere, noise
     /// floor) over the samples (m).
     pub model_slow_sigma_m: f64,
@@ -699,6 +726,7 @@ struct SatSums {
     split: ArcSplitter,
     sum_slow: f64,
     sum_tau: f64,
+    sum_nobias_m: f64,
 }
 
 impl Default for SatSums {
@@ -709,6 +737,7 @@ impl Default for SatSums {
             split: ArcSplitter::new(PASS_GAP_S),
             sum_slow: sum_start(),
             sum_tau: sum_start(),
+            sum_nobias_m: sum_start(),
         }
     }
 }
@@ -724,6 +753,7 @@ impl SatSums {
         }
         self.sum_slow += r.slow_share;
         self.sum_tau += r.correlation_samples;
+        self.sum_nobias_m += r.residual_nobias_m;
     }
 
     /// The sampling test of the satellite, with the model's correlation time of each sample.
@@ -759,6 +789,7 @@ impl SatSums {
         SatSummary {
             sat: sat.to_string(),
             moments: m,
+            mean_nobias_m: self.sum_nobias_m / n,
             passes: self.passes.len(),
             correlation_samples: tau,
             slow_share: slow,
@@ -794,10 +825,13 @@ pub struct Summary {
     pub per_filter_age: Vec<BinSummary>,
     /// Satellites whose mean or std is far from the model's expectation.
     pub far_from_model: Vec<String>,
+    /// Whether code biases corrected any residual (`--bias`): the table then shows the means
+    /// before the correction too.
+    pub code_biases: bool,
 }
 
 /// Bytes of one spilled residual ([`pack`]).
-const RECORD_BYTES: usize = 72;
+const RECORD_BYTES: usize = 80;
 
 /// One residual as a spill record, numbered `seq` in the order computed. Only what the summary
 /// and the plots read is kept (the CSV is written as the residuals are computed).
@@ -817,7 +851,8 @@ fn pack(seq: u64, r: &Residual) -> [u8; RECORD_BYTES] {
         .f64(r.residual_m)
         .f64(r.sigma_m)
         .f64(r.slow_share)
-        .f64(r.sigma_smoothed_m);
+        .f64(r.sigma_smoothed_m)
+        .f64(r.residual_nobias_m);
     b
 }
 
@@ -842,6 +877,7 @@ fn unpack(
     let sigma_m = u.f64();
     let slow_share = u.f64();
     let sigma_smoothed_m = u.f64();
+    let residual_nobias_m = u.f64();
     let model = model_at(models, system, elevation_rad);
     let r = Residual {
         time,
@@ -850,6 +886,7 @@ fn unpack(
         azimuth_rad,
         k,
         residual_m,
+        residual_nobias_m,
         sigma_m,
         sigma_smoothed_m,
         sigma_sis_m: 0.0,
@@ -984,7 +1021,9 @@ fn summarise(
     let mut systems: BTreeMap<Constellation, SystemSums> = BTreeMap::new();
     let mut bins: BTreeMap<i64, MomentSums> = BTreeMap::new();
     let mut ages: Vec<MomentSums> = vec![MomentSums::default(); AGE_CLASSES.len()];
+    let mut code_biases = false;
     spilled.for_each(models, dt_s, &mut |r| {
+        code_biases |= r.residual_nobias_m != r.residual_m;
         sats.entry(r.sat).or_default().add(r);
         let s = systems.entry(r.sat.system).or_default();
         s.moments.add(r);
@@ -1057,6 +1096,9 @@ fn summarise(
                 rms_sat_mean_m: (sats.iter().map(|p| p.moments.mean_m.powi(2)).sum::<f64>()
                     / dof.max(1) as f64)
                     .sqrt(),
+                rms_sat_mean_nobias_m: (sats.iter().map(|p| p.mean_nobias_m.powi(2)).sum::<f64>()
+                    / dof.max(1) as f64)
+                    .sqrt(),
                 model_slow_sigma_m: (s.sum_slow_var / n).sqrt(),
                 sat_mean_chi2: chi2,
                 sat_mean_dof: dof,
@@ -1096,6 +1138,7 @@ fn summarise(
         per_elevation_bin,
         per_filter_age,
         far_from_model,
+        code_biases,
     })
 }
 
@@ -1130,15 +1173,23 @@ fn write_csv_row(w: &mut impl std::io::Write, r: &Residual) -> std::io::Result<(
 /// The per-satellite table printed on stdout.
 fn table(summary: &Summary, k_alarm: f64) -> String {
     let mut s = String::new();
+    // With code biases, the mean before the correction beside the mean after it.
+    let nobias = summary.code_biases;
     let _ = writeln!(
         s,
-        "sat      n   mean_m  std_m  sigma_m  mean_n  std_n  exp_std  p99.9|n|  alarms  far"
+        "sat      n   mean_m{}  std_m  sigma_m  mean_n  std_n  exp_std  p99.9|n|  alarms  far",
+        if nobias { " nobias_m" } else { "" }
     );
     for p in &summary.per_satellite {
         let m = &p.moments;
+        let before = if nobias {
+            format!(" {:>8.3}", p.mean_nobias_m)
+        } else {
+            String::new()
+        };
         let _ = writeln!(
             s,
-            "{:<4} {:>6} {:>8.3} {:>6.3} {:>8.3} {:>7.2} {:>6.2} {:>8.2} {:>9.2} {:>7}  {}",
+            "{:<4} {:>6} {:>8.3}{before} {:>6.3} {:>8.3} {:>7.2} {:>6.2} {:>8.2} {:>9.2} {:>7}  {}",
             p.sat,
             m.count,
             m.mean_m,
@@ -1195,10 +1246,15 @@ fn table(summary: &Summary, k_alarm: f64) -> String {
     for c in &summary.per_constellation {
         let _ = writeln!(
             s,
-            "{}: per-satellite mean residuals RMS {:.2} m, model slow σ {:.2} m; \
+            "{}: per-satellite mean residuals RMS {:.2} m{}, model slow σ {:.2} m; \
              Σ(mean/se)² = {:.1} for {} satellites (limit {:.1}): {}",
             c.system,
             c.rms_sat_mean_m,
+            if nobias {
+                format!(" ({:.2} m before the code biases)", c.rms_sat_mean_nobias_m)
+            } else {
+                String::new()
+            },
             c.model_slow_sigma_m,
             c.sat_mean_chi2,
             c.sat_mean_dof,
@@ -1612,6 +1668,7 @@ mod tests {
                     azimuth_rad: 0.0,
                     k: 200,
                     residual_m: bias + (1.0 - slow).sqrt() * x,
+                    residual_nobias_m: bias + (1.0 - slow).sqrt() * x,
                     sigma_m: 1.0,
                     sigma_smoothed_m: 1.0,
                     sigma_sis_m: 0.0,
