@@ -200,6 +200,8 @@ pub struct Navigation {
     pub store: EphemerisStore,
     /// Per file: its ephemerides' reference-time span and its GPS Klobuchar coefficients.
     files: Vec<NavSpan>,
+    /// The T_GD and ISC terms of the GPS/QZSS CNAV records of the files (RINEX 4).
+    pub inter_signal: Vec<obs::nav::InterSignalCorrections>,
 }
 
 /// What a navigation file covers.
@@ -216,6 +218,7 @@ impl Navigation {
         let mut store = EphemerisStore::new();
         let mut files = Vec::new();
         let mut empty = Vec::new();
+        let mut inter_signal = Vec::new();
         let options = obs::nav::ReadOptions::systems(systems);
         for p in paths {
             let reader = read_ahead(p).with_context(|| format!("reading {}", p.display()))?;
@@ -241,6 +244,7 @@ impl Navigation {
                 continue;
             };
             store.extend(nav.ephemerides.iter());
+            inter_signal.extend_from_slice(&nav.inter_signal);
             files.push(NavSpan {
                 first,
                 last,
@@ -273,7 +277,11 @@ impl Navigation {
                 first_of_each_kind(&implausible)
             );
         }
-        Ok(Navigation { store, files })
+        Ok(Navigation {
+            store,
+            files,
+            inter_signal,
+        })
     }
 
     /// The GPS Klobuchar coefficients for observations starting at `t`: those of the file whose
@@ -1207,8 +1215,11 @@ pub struct Inputs {
     pub precise: Option<PreciseOrbits>,
     /// The rows of `--truth-csv`, when given.
     pub truth_rows: Option<Vec<truth::StationRow>>,
-    /// The code biases of `--bias`, when given.
+    /// The code biases of `--bias`, when given; else those of the navigation files' CNAV
+    /// inter-signal corrections, when they have any (`broadcast_isc`).
     pub biases: Option<pvt::CodeBiases>,
+    /// Whether `biases` are the CNAV inter-signal corrections (GPS only).
+    pub broadcast_isc: bool,
 }
 
 impl Inputs {
@@ -1233,19 +1244,41 @@ impl Inputs {
             Some(p) => Some(truth::read_station_csv(p)?),
             None => None,
         };
-        let biases = load_biases(&args.bias)?.map(|b| {
+        let mut biases = load_biases(&args.bias)?.map(|b| {
             if args.bias_outside_validity {
                 b.outside_validity()
             } else {
                 b
             }
         });
+        // Without --bias: the broadcast inter-signal corrections of GPS CNAV records.
+        let mut broadcast_isc = false;
+        if biases.is_none() {
+            biases = pvt::CodeBiases::from_broadcast_isc(&nav.inter_signal);
+            broadcast_isc = biases.is_some();
+            if broadcast_isc {
+                let mut sats: Vec<String> = nav
+                    .inter_signal
+                    .iter()
+                    .filter(|r| r.sat.system == Constellation::Gps)
+                    .map(|r| r.sat.to_string())
+                    .collect();
+                sats.sort();
+                sats.dedup();
+                eprintln!(
+                    "pvt-app: GPS C1C and L2C codes referred to P(Y) by the CNAV inter-signal \
+                     corrections of {} satellite(s) in the navigation files (--bias replaces them)",
+                    sats.len()
+                );
+            }
+        }
         Ok(Inputs {
             nav,
             table,
             precise,
             truth_rows,
             biases,
+            broadcast_isc,
         })
     }
 
@@ -1405,7 +1438,16 @@ pub fn run_stream(
         stream.give_back(epoch);
         let Some(result) = result else { continue };
         if inputs.biases.is_some() {
-            for l in result.lines.iter().filter(|l| l.sigma_used_m.is_some()) {
+            // CNAV corrections concern GPS lines only.
+            let concerned = |l: &&pvt::engine::LosReport| {
+                !inputs.broadcast_isc || l.sat.system == Constellation::Gps
+            };
+            for l in result
+                .lines
+                .iter()
+                .filter(|l| l.sigma_used_m.is_some())
+                .filter(concerned)
+            {
                 if l.code_bias_m.is_none() {
                     *unbiased.entry(l.sat).or_default() += 1;
                 }
@@ -1431,13 +1473,17 @@ pub fn run_stream(
     }
     if !unbiased.is_empty() {
         let sats: Vec<String> = unbiased.keys().map(|s| s.to_string()).collect();
-        let files: Vec<String> = args.bias.iter().map(|p| p.display().to_string()).collect();
+        let files: Vec<String> = if inputs.broadcast_isc {
+            vec!["CNAV inter-signal corrections".to_string()]
+        } else {
+            args.bias.iter().map(|p| p.display().to_string()).collect()
+        };
         meta.notes.push(format!(
             "{}: no code bias valid for {} ({} lines used uncorrected{})",
             files.join(", "),
             sats.join(" "),
             unbiased.values().sum::<usize>(),
-            if args.bias_outside_validity {
+            if args.bias_outside_validity || inputs.broadcast_isc {
                 ""
             } else {
                 "; --bias-outside-validity applies a file of another day"

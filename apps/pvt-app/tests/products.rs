@@ -637,3 +637,124 @@ fn issue_19_monitor_reports_means_before_and_after_the_code_biases() {
         "G19 {before} → {after}"
     );
 }
+
+/// A RINEX 4 navigation file made at run time: G19's LNAV record of 12:00 from the shared
+/// BRDC file of 2024-01-01, and a G19 CNAV record of 12:00 whose T_GD and ISCs are given (its
+/// orbit lines are the BRD400DLR G01 record's: CNAV orbits are not decoded).
+fn cnav_nav_file(tgd_s: f64, isc_l1ca_s: f64, isc_l2c_s: f64) -> String {
+    let bytes = obs::read_decompressed(std::path::Path::new(&rinex(
+        "BRDC00IGS_R_20240010000_01D_MN.rnx.gz",
+    )))
+    .expect("shared data");
+    let text = String::from_utf8(bytes).expect("ASCII");
+    let lnav: Vec<&str> = text
+        .lines()
+        .skip_while(|l| !l.starts_with("G19 2024 01 01 12 00 00"))
+        .take(8)
+        .collect();
+    assert_eq!(lnav.len(), 8, "G19 LNAV record of 12:00");
+    let e = |x: f64| {
+        format!("{x:19.12e}")
+            .replace('e', "e+")
+            .replace("e+-", "e-")
+    };
+    let mut s = format!(
+        "{:<60}RINEX VERSION / TYPE\n",
+        "     4.00           N: GNSS NAV DATA    M: MIXED"
+    );
+    s += &format!("{:<60}END OF HEADER\n", "");
+    s += "> EPH G19 LNAV\n";
+    for l in lnav {
+        s += l;
+        s.push('\n');
+    }
+    s += "> EPH G19 CNAV\n";
+    s += "G19 2024 01 01 12 00 00 4.205037839711e-04 5.229594535194e-12 0.000000000000e+00\n";
+    s += "     1.004886627197e-02-7.072656250000e+01 3.657473777035e-09 3.125034792323e+00
+    -3.700144588947e-06 1.249689736869e-02 1.198053359985e-05 5.153655571344e+03
+     5.427000000000e+05 3.539025783539e-08-2.635818870379e+00-1.955777406693e-07
+     9.898042815727e-01 1.578281250000e+02 9.391968103684e-01-7.430610178219e-09
+    -1.892935991239e-11-1.056170179553e-13-6.000000000000e+00 2.000000000000e+00\n";
+    s += &format!(
+        "    -1.000000000000e+00 0.000000000000e+00{} 7.000000000000e+00\n",
+        e(tgd_s)
+    );
+    s += &format!(
+        "    {}{} 0.000000000000e+00 0.000000000000e+00\n",
+        e(isc_l1ca_s),
+        e(isc_l2c_s)
+    );
+    s += "     6.000000000000e+00 2.295000000000e+03\n";
+    s
+}
+
+/// Where no bias file is given, the CNAV inter-signal corrections of RINEX 4 navigation files
+/// refer GPS C/A and L2C codes to P(Y) (issue 19, docs/algorithms/biases.md): on TLSE 2024-001
+/// (C1C+C2W) an ISC_L1C/A of +1 ns for G19 moves its `monitor` residual by
+/// +c·1 ns·γ/(γ − 1) = +0.7632 m at every epoch (the sign IS-GPS-200 gives: a C/A user's clock
+/// is dt − T_GD + ISC_L1C/A), the run says which corrections it applied, and `--bias` replaces
+/// them.
+#[test]
+fn issue_19_cnav_isc_correct_c1c_where_no_bias_file_is_given() {
+    let dir = scratch("cnav");
+    let nav4 = dir.join("G19_CNAV.rnx");
+    std::fs::write(&nav4, cnav_nav_file(-1.536682248116e-08, 1e-9, -2e-9)).expect("write");
+    let nav4 = nav4.display().to_string();
+    let obs = rinex("TLSE00FRA_R_20240011200_15M_01S_MO.crx.gz");
+    let nav = rinex("BRDC00IGS_R_20240010000_01D_MN.rnx.gz");
+    let truth = common::truth_csv();
+    let run = |name: &str, extra: &[&str]| {
+        let out = dir.join(name);
+        let out_s = out.display().to_string();
+        let mut args = vec![
+            "monitor",
+            "--obs",
+            &obs,
+            "--truth-csv",
+            &truth,
+            "--out",
+            &out_s,
+            "--nav",
+            &nav,
+        ];
+        args.extend_from_slice(extra);
+        let o = pvt_app(&args);
+        let stderr = String::from_utf8_lossy(&o.stderr).to_string();
+        assert_eq!(o.status.code(), Some(0), "{stderr}");
+        (residuals_of(&out, "G19"), stderr)
+    };
+    let (before, _) = run("before", &[]);
+    let (after, stderr) = run("after", &[&nav4]);
+    assert!(
+        stderr.contains("CNAV inter-signal corrections of 1 satellite"),
+        "{stderr}"
+    );
+    let f1 = 1575.42_f64;
+    let f2 = 1227.60_f64;
+    let expected_m = 299_792_458.0 * 1e-9 * f1 * f1 / (f1 * f1 - f2 * f2);
+    assert!(before.len() > 800, "{} G19 residuals", before.len());
+    assert_eq!(before.len(), after.len());
+    for (t, r) in &before {
+        let d = after[t] - r;
+        // residuals.csv has 4 decimals.
+        assert!((d - expected_m).abs() < 2e-4, "{t}: {d} m");
+    }
+    // A bias file replaces them: with a file that has nothing for G19, G19 is as before.
+    let bia = dir.join("other.bia");
+    std::fs::write(
+        &bia,
+        "%=BIA 1.00 TST 2024:001:00000 TST 2024:001:00000 2024:002:00000 A 00000001
++BIAS/SOLUTION
+ DSB  G073 G10           C1C  C1W  2024:001:00000 2024:002:00000 ns                  0.0000      0.0100
+-BIAS/SOLUTION
+%=ENDBIA
+",
+    )
+    .expect("write");
+    let bia = bia.display().to_string();
+    let (replaced, stderr) = run("replaced", &[&nav4, "--bias", &bia]);
+    assert!(!stderr.contains("CNAV inter-signal"), "{stderr}");
+    for (t, r) in &before {
+        assert!((replaced[t] - r).abs() < 2e-4, "{t}");
+    }
+}

@@ -161,6 +161,20 @@ impl BiasFile {
         dsb(code, reference).or_else(|| dsb(reference, code).map(|x| -x))
     }
 
+    /// Adds a satellite DSB record `record.obs1 − record.obs2` (biases that come from elsewhere
+    /// than a Bias-SINEX file, such as broadcast inter-signal corrections); a record without
+    /// `obs2` is an OSB.
+    pub fn insert(&mut self, sat: Sat, record: BiasRecord) {
+        match record.obs2 {
+            Some(obs2) => self
+                .dsb
+                .entry((sat, record.obs1, obs2))
+                .or_default()
+                .push(record),
+            None => self.osb.entry((sat, record.obs1)).or_default().push(record),
+        }
+    }
+
     /// Satellites with at least one OSB or DSB record.
     pub fn satellites(&self) -> Vec<Sat> {
         let mut v: Vec<Sat> = self

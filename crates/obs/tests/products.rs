@@ -105,3 +105,62 @@ fn cod_osb_file_reads_and_its_reference_pairs_cancel_iono_free() {
     }
     assert!(checked >= 50, "{checked} satellites checked");
 }
+
+/// The CNAV group-delay terms of the RINEX 4 file BRD400DLR_S_20230710000_01D_MN: one per
+/// GPS/QZSS CNAV record (`zcat ... | grep -c '> EPH [GJ].. CNAV'`), none skipped, and every
+/// term within the broadcast field's range; T_GD of a CNAV record equals the LNAV T_GD of the
+/// same satellite within 2 h, to the LNAV field's resolution (the same quantity in two
+/// messages: a check of the field order).
+#[test]
+fn brd4_cnav_group_delays_read() {
+    let path = data_dir().join("rinex/BRD400DLR_S_20230710000_01D_MN.rnx.gz");
+    let text =
+        String::from_utf8(obs::read_decompressed(&path).expect("shared data")).expect("ASCII");
+    let cnav_records = text
+        .lines()
+        .filter(|l| l.starts_with("> EPH G") || l.starts_with("> EPH J"))
+        .filter(|l| l.get(10..14) == Some("CNAV"))
+        .count();
+    let nav = obs::nav::read(text.as_bytes()).expect("reads");
+    assert!(
+        nav.skipped.iter().all(|e| !e.to_string().contains("CNAV")),
+        "{:?}",
+        nav.skipped
+    );
+    assert_eq!(nav.inter_signal.len(), cnav_records);
+    assert!(cnav_records > 100, "{cnav_records}");
+    for r in &nav.inter_signal {
+        for x in [
+            r.tgd_s,
+            r.isc_l1ca_s,
+            r.isc_l2c_s,
+            r.isc_l5i5_s,
+            r.isc_l5q5_s,
+        ] {
+            assert!(x.is_finite() && x.abs() < 1.2e-7, "{r:?}");
+        }
+    }
+    // LNAV T_GD (broadcast orbit 6, third field) of the same satellite within 2 h.
+    let mut compared = 0;
+    for e in &nav.ephemerides {
+        let obs::nav::Ephemeris::Kepler(k) = e else {
+            continue;
+        };
+        if k.message != obs::nav::NavMessage::GpsLnav {
+            continue;
+        }
+        let near = |c: &&obs::nav::InterSignalCorrections| {
+            c.sat == k.sat && c.toc.ns_since(k.toc).abs() <= 2 * 3_600_000_000_000
+        };
+        if let Some(c) = nav.inter_signal.iter().find(near) {
+            // LNAV T_GD: 2^-31 s resolution.
+            assert!(
+                (c.tgd_s - k.tgd_s).abs() <= 2f64.powi(-31) * 1.01,
+                "{c:?} {}",
+                k.tgd_s
+            );
+            compared += 1;
+        }
+    }
+    assert!(compared > 100, "{compared} CNAV/LNAV T_GD pairs within 2 h");
+}

@@ -34,6 +34,11 @@ pub fn clock_reference_code(
     ObsCode::parse(code)
 }
 
+/// How far from its toc a CNAV record's inter-signal corrections apply (s): half the 4 h fit
+/// interval of LNAV; GPS CNAV records come every 2 h (BRD400DLR_S_20230710000_01D_MN), so
+/// consecutive windows overlap and the inter-signal terms change rarely.
+pub const BROADCAST_ISC_HALF_WINDOW_S: f64 = 7200.0;
+
 /// The code biases of one or more Bias-SINEX files (the first file with a value wins).
 #[derive(Debug, Clone, Default)]
 pub struct CodeBiases {
@@ -55,6 +60,44 @@ impl CodeBiases {
     pub fn outside_validity(mut self) -> CodeBiases {
         self.nearest = true;
         self
+    }
+
+    /// The broadcast inter-signal corrections of GPS CNAV records (RINEX 4 navigation files) as
+    /// code biases against the P(Y) codes the LNAV clock refers to (docs/algorithms/biases.md,
+    /// "Broadcast inter-signal corrections"): C1C − C1W = −ISC_L1C/A and, for the L2C codes
+    /// C2S/C2L/C2X, C2x − C2W = (1 − γ₁₂)·T_GD − ISC_L2C, each valid within
+    /// [`BROADCAST_ISC_HALF_WINDOW_S`] of its record's toc. `None` without a GPS record. QZSS
+    /// records are left out: the QZSS clock refers to L1C/A and L2C already, its ISC_L1C/A and
+    /// ISC_L2C are zero.
+    pub fn from_broadcast_isc(records: &[obs::nav::InterSignalCorrections]) -> Option<CodeBiases> {
+        let gamma = (crate::constants::F_L1_HZ / crate::constants::F_L2_HZ).powi(2);
+        let half_ns = (BROADCAST_ISC_HALF_WINDOW_S * 1e9) as i64;
+        let mut file = BiasFile::default();
+        let code = |c: &str| ObsCode::parse(c);
+        let (Some(c1w), Some(c2w)) = (code("C1W"), code("C2W")) else {
+            return None;
+        };
+        let mut any = false;
+        for r in records.iter().filter(|r| r.sat.system == Constellation::Gps) {
+            let start = r.toc.add_ns(-half_ns);
+            let end = Some(r.toc.add_ns(half_ns));
+            let dsb = |obs1: ObsCode, obs2: ObsCode, value_s: f64| obs::bias::BiasRecord {
+                obs1,
+                obs2: Some(obs2),
+                start,
+                end,
+                value_ns: value_s * 1e9,
+                sigma_ns: None,
+            };
+            if let Some(c1c) = code("C1C") {
+                file.insert(r.sat, dsb(c1c, c1w, -r.isc_l1ca_s));
+            }
+            for l2c in ["C2S", "C2L", "C2X"].into_iter().filter_map(code) {
+                file.insert(r.sat, dsb(l2c, c2w, (1.0 - gamma) * r.tgd_s - r.isc_l2c_s));
+            }
+            any = true;
+        }
+        any.then(|| CodeBiases::new(vec![file]))
     }
 
     /// Bias of `code` against `reference` for `sat` at `t` (s): OSB(code) − OSB(reference), or
@@ -107,6 +150,58 @@ mod tests {
     use super::*;
 
     const C_M_PER_S: f64 = 299_792_458.0;
+
+    /// The CNAV inter-signal corrections against IS-GPS-200 §30.3.3.3.1.1.1 by hand: with
+    /// T_GD = 5 ns, ISC_L1C/A = +1 ns, ISC_L2C = −2 ns the satellite clock of a C/A user is
+    /// dt − T_GD + ISC_L1C/A and of an L2C user dt − T_GD + ISC_L2C. The engine's clock carries
+    /// the P(Y) terms (−T_GD on L1, −γ T_GD on L2) and the range adds −c·b: so b(C1C) = −1 ns and
+    /// b(C2L) = (1 − γ)·5 − (−2) = −1.234722 ns; a C1W+C2W line is unchanged, and a C1C+C2W
+    /// iono-free line moves by −c·γ·b(C1C)/(γ − 1) = +0.7632 m.
+    #[test]
+    fn cnav_isc_give_the_icd_clocks() {
+        let g = Sat::parse("G19").expect("id");
+        let t = Epoch::parse_iso8601("2024-01-01T12:00:00", obs::TimeSystem::Gpst).expect("t");
+        let rec = obs::nav::InterSignalCorrections {
+            sat: g,
+            toc: t,
+            tgd_s: 5e-9,
+            isc_l1ca_s: 1e-9,
+            isc_l2c_s: -2e-9,
+            isc_l5i5_s: 0.0,
+            isc_l5q5_s: 0.0,
+        };
+        let b = CodeBiases::from_broadcast_isc(&[rec]).expect("GPS record");
+        let code = |c: &str| ObsCode::parse(c).expect("code");
+        let single = |c: &str, band: Band| {
+            b.line_bias_s(g, [(code(c), band), (code(c), band)], false, None, t)
+                .expect("bias")
+        };
+        let gamma = (1575.42f64 / 1227.60).powi(2);
+        assert!((single("C1C", Band::L1) - -1e-9).abs() < 1e-18);
+        assert!((single("C2L", Band::L2) - -1.234722e-9).abs() < 1e-15);
+        // The ICD clocks: P(Y) term minus the bias.
+        let tgd = 5e-9;
+        assert!(((-tgd - single("C1C", Band::L1)) - (-tgd + 1e-9)).abs() < 1e-18);
+        assert!(((-gamma * tgd - single("C2X", Band::L2)) - (-tgd + -2e-9)).abs() < 1e-18);
+        assert_eq!(single("C1W", Band::L1), 0.0);
+        let pair = |a: &str, bb: &str| {
+            b.line_bias_s(g, [(code(a), Band::L1), (code(bb), Band::L2)], true, None, t)
+                .expect("bias")
+        };
+        assert_eq!(pair("C1W", "C2W"), 0.0);
+        let move_m = -C_M_PER_S * pair("C1C", "C2W");
+        assert!((move_m - 0.7632).abs() < 1e-4, "{move_m}");
+        // Outside the window, and for QZSS, nothing.
+        let late = t.add_ns((BROADCAST_ISC_HALF_WINDOW_S * 1e9) as i64 + 1);
+        assert!(b
+            .line_bias_s(g, [(code("C1C"), Band::L1); 2], false, None, late)
+            .is_none());
+        let j = obs::nav::InterSignalCorrections {
+            sat: Sat::parse("J02").expect("id"),
+            ..rec
+        };
+        assert!(CodeBiases::from_broadcast_isc(&[j]).is_none());
+    }
 
     /// The documented example (docs/algorithms/biases.md): a DSB C1C−C1W of +x ns changes a
     /// C1C range by −c·x ns (single) and −c·x·f1²/(f1² − f2²) = −2.546·c·x (C1C+C2W iono-free);

@@ -119,6 +119,27 @@ pub struct EarthOrientation {
     pub reference_sow_s: f64,
 }
 
+/// The group-delay terms of a GPS or QZSS CNAV message (RINEX 4 `> EPH G01 CNAV` records,
+/// broadcast orbit 6 and 7; IS-GPS-200 §30.3.3.3.1.1, IS-GPS-705 §20.3.3.3.1.2). The orbit of
+/// such a record is not decoded (the LNAV one serves); these terms are what LNAV lacks.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InterSignalCorrections {
+    /// The satellite.
+    pub sat: Sat,
+    /// Clock reference time toc (the record's epoch, GPST or QZSST).
+    pub toc: Epoch,
+    /// T_GD (s).
+    pub tgd_s: f64,
+    /// ISC_L1C/A (s): t_L1P(Y) − t_L1C/A.
+    pub isc_l1ca_s: f64,
+    /// ISC_L2C (s): t_L1P(Y) − t_L2C.
+    pub isc_l2c_s: f64,
+    /// ISC_L5I5 (s).
+    pub isc_l5i5_s: f64,
+    /// ISC_L5Q5 (s).
+    pub isc_l5q5_s: f64,
+}
+
 /// Header of a navigation file.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct NavHeader {
@@ -148,7 +169,11 @@ pub struct NavFile {
     /// Records that could not be read, with their first line and the reason; they were skipped.
     pub skipped: Vec<ParseError>,
     /// Records recognised but not decoded, counted by kind (`EPH G CNAV`, `EPH S SBAS`, ...).
+    /// GPS and QZSS CNAV records are counted here too (their orbits are not decoded) and their
+    /// group-delay terms kept in [`NavFile::inter_signal`].
     pub ignored: BTreeMap<String, usize>,
+    /// The T_GD and ISC terms of GPS and QZSS CNAV records (RINEX 4), in file order.
+    pub inter_signal: Vec<InterSignalCorrections>,
     /// Ephemerides dropped because an identical one was already read.
     pub duplicates: usize,
 }

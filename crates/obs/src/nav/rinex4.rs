@@ -3,7 +3,7 @@
 use super::ephemeris::{record_time_system, resolve_sow, NavMessage};
 use super::{
     cols, epoch_from_tokens, field19, record_values, rinex3, Body, Decoded, EarthOrientation,
-    IonoCoefficients, IonoMessage, TimeOffset,
+    InterSignalCorrections, IonoCoefficients, IonoMessage, TimeOffset,
 };
 use crate::{Constellation, Sat};
 
@@ -45,10 +45,15 @@ pub(super) fn decode_frame(
     match kind {
         "EPH" => match eph_message(system, code) {
             Some(m) => rinex3::decode_body(rest, Some(m)),
-            None => Ok(Some(Decoded::Ignored(format!(
-                "EPH {} {code}",
-                system.letter()
-            )))),
+            None => {
+                if matches!(system, Constellation::Gps | Constellation::Qzss) && code == "CNAV" {
+                    body.nav.inter_signal.push(cnav_group_delays(rest, system)?);
+                }
+                Ok(Some(Decoded::Ignored(format!(
+                    "EPH {} {code}",
+                    system.letter()
+                ))))
+            }
         },
         "ION" => {
             let time = epoch_from_tokens(cols(&rest[0], 4, 19), record_time_system(system))?;
@@ -126,6 +131,46 @@ pub(super) fn decode_frame(
     }
 }
 
+/// The largest |T_GD| or |ISC| accepted (s): the broadcast fields span ±2^-35·2^12 s ≈ 119 ns.
+const MAX_GROUP_DELAY_S: f64 = 1.2e-7;
+
+/// T_GD (orbit 6, third field) and ISC_L1C/A, ISC_L2C, ISC_L5I5, ISC_L5Q5 (orbit 7) of a GPS or
+/// QZSS CNAV record; a record without them, or with values that are no group delay, is a
+/// reported skip.
+fn cnav_group_delays(
+    rest: &[String],
+    system: Constellation,
+) -> Result<InterSignalCorrections, String> {
+    let sat = Sat::parse(cols(&rest[0], 0, 3).trim())
+        .ok_or_else(|| format!("CNAV record {:?}: no satellite", rest[0].trim()))?;
+    let toc = epoch_from_tokens(cols(&rest[0], 4, 19), record_time_system(system))?;
+    let v = record_values(rest, 23, 4)?;
+    // af0-af2, then four per orbit line: orbit 6 starts at 23, orbit 7 at 27.
+    let at = |i: usize, what: &str| -> Result<f64, String> {
+        let x = v
+            .get(i)
+            .copied()
+            .flatten()
+            .ok_or_else(|| format!("CNAV record of {sat}: no {what}"))?;
+        if x.is_finite() && x.abs() < MAX_GROUP_DELAY_S {
+            Ok(x)
+        } else {
+            Err(format!(
+                "CNAV record of {sat}: {what} {x:e} s is no group delay (|x| < {MAX_GROUP_DELAY_S:e} s)"
+            ))
+        }
+    };
+    Ok(InterSignalCorrections {
+        sat,
+        toc,
+        tgd_s: at(25, "T_GD")?,
+        isc_l1ca_s: at(27, "ISC_L1CA")?,
+        isc_l2c_s: at(28, "ISC_L2C")?,
+        isc_l5i5_s: at(29, "ISC_L5I5")?,
+        isc_l5q5_s: at(30, "ISC_L5Q5")?,
+    })
+}
+
 #[cfg(test)]
 pub(crate) mod tests {
     use crate::nav::{read, IonoCoefficients, NavMessage};
@@ -149,6 +194,13 @@ G01 2023 03 12 00 00 00 2.037500962615e-04-3.865352482535e-12 0.000000000000e+00
 > EPH G01 CNAV
 G01 2023 03 12 01 30 00 2.037292579189e-04-3.829825345747e-12 0.000000000000e+00
      1.004886627197e-02-7.072656250000e+01 3.657473777035e-09 3.125034792323e+00
+    -3.700144588947e-06 1.249689736869e-02 1.198053359985e-05 5.153655571344e+03
+     5.427000000000e+05 3.539025783539e-08-2.635818870379e+00-1.955777406693e-07
+     9.898042815727e-01 1.578281250000e+02 9.391968103684e-01-7.430610178219e-09
+    -1.892935991239e-11-1.056170179553e-13-6.000000000000e+00 2.000000000000e+00
+    -1.000000000000e+00 1.000000000000e+00 4.656612873077e-09 7.000000000000e+00
+    -3.492459654808e-10-2.532033249736e-09 7.188646122813e-09 7.275957614183e-09
+     6.000000000000e+00 2.252000000000e+03
 > ION G12 LNAV
     2023 03 12 00 08 54 3.259629011154e-08 7.450580596924e-09-1.788139343262e-07
      0.000000000000e+00 1.351680000000e+05 0.000000000000e+00-2.621440000000e+05
@@ -184,9 +236,29 @@ G02 2023 03 12 00 00 00 2.037500962615e-04
         assert_eq!(nav.ephemerides[0].message(), NavMessage::GpsLnav);
         assert_eq!(nav.ephemerides[1].message(), NavMessage::GloFdma);
         assert_eq!(nav.ignored.get("EPH G CNAV"), Some(&1));
+        // Its group delays are kept (BRD400DLR_S_20230710000_01D_MN, G01 at 01:30).
+        assert_eq!(nav.inter_signal.len(), 1);
+        let isc = nav.inter_signal[0];
+        assert_eq!(isc.sat.to_string(), "G01");
+        assert_eq!(
+            (
+                isc.tgd_s,
+                isc.isc_l1ca_s,
+                isc.isc_l2c_s,
+                isc.isc_l5i5_s,
+                isc.isc_l5q5_s
+            ),
+            (
+                4.656612873077e-9,
+                -3.492459654808e-10,
+                -2.532033249736e-09,
+                7.188646122813e-09,
+                7.275957614183e-09
+            )
+        );
         // The cut G02 frame is reported with the line of its '>'.
         assert_eq!(nav.skipped.len(), 1, "{:?}", nav.skipped);
-        assert_eq!(nav.skipped[0].line, 43);
+        assert_eq!(nav.skipped[0].line, 50);
         assert_eq!(nav.ionosphere.len(), 3);
         assert!(matches!(
             nav.ionosphere[0].coefficients,
