@@ -342,12 +342,15 @@ fn issue_19_nist_precise_clocks_no_misleading_epoch() {
     );
 }
 
+/// One block: name, L1 offset, L2 offset (x, y, z m), PRNs.
+type Block = (&'static str, [f64; 3], [f64; 3], &'static [u8]);
+
 /// Conventional block-mean satellite antenna offsets (x, y, z m; L1 and L2) for the GPS
 /// constellation of 2023-01-01: the means of the igs20.atx entries of each block's satellites
-/// valid that day (docs/algorithms/orbits.md, "Antenna offsets", where the table and the
+/// valid that day (docs/algorithms/orbits.md, "Satellite antenna offsets", where the table and the
 /// PRN→block mapping of that day are given; the mapping changes with every launch, which is why
 /// the engine takes ANTEX files rather than a built-in table).
-const GPS_BLOCKS_2023_001: [(&str, [f64; 3], [f64; 3], &[u8]); 5] = [
+const GPS_BLOCKS_2023_001: [Block; 5] = [
     (
         "BLOCK IIR-A",
         [0.0, 0.0, 1.293],
