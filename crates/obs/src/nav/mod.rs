@@ -9,7 +9,8 @@
 //! - A bad header is fatal; a bad record is reported in [`NavFile::skipped`] (with its line) and
 //!   skipped. A value cut by the end of its line (a truncated file) makes its record bad; a
 //!   stream that fails inside the body (cut gzip) ends the file with a last `skipped` entry. Messages that are recognised but not decoded (GPS/QZSS CNAV, CNAV2, BeiDou
-//!   CNV1-3, SBAS) are counted in [`NavFile::ignored`].
+//!   CNV1-3, SBAS) are counted in [`NavFile::ignored`]; the T_GD and inter-signal corrections of
+//!   GPS/QZSS CNAV records are kept in [`NavFile::inter_signal`].
 //! - Merged files (IGS `BRDC`): header lines repeated inside the body are merged into the header;
 //!   identical ephemerides are kept once ([`NavFile::duplicates`] counts the others). Stale
 //!   ephemerides are kept: choosing among them is the orbit store's job (crate `pvt`).
