@@ -75,7 +75,7 @@ mod lsq;
 mod orbit;
 pub mod sim;
 
-pub use biases::{clock_reference_code, CodeBiases};
+pub use biases::{clock_reference_code, CodeBiases, BROADCAST_ISC_HALF_WINDOW_S};
 pub use engine::OrbitSource;
 pub use error::Error;
 pub use lsq::{
