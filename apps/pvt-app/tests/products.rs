@@ -761,3 +761,69 @@ fn issue_19_cnav_isc_correct_c1c_where_no_bias_file_is_given() {
         assert!((replaced[t] - r).abs() < 2e-4, "{t}");
     }
 }
+
+/// A hand-made Bias-SINEX with OSB and DSB records for one satellite, applied with the
+/// documented signs on both bands (docs/algorithms/biases.md): TLSE 2024-001 with
+/// `--signals G=C1C+C2X`; for G10 OSB(C1C) = +2.0 ns and OSB(C1W) = +0.5 ns give b₁ = +1.5 ns,
+/// the DSB C2X−C2W = +1.0 ns gives b₂ = +1.0 ns, and the iono-free range moves by
+/// −c·(γ b₁ − b₂)/(γ − 1) = −0.299792 m·(1.646944·1.5 − 1)/0.646944 = −0.6814 m.
+#[test]
+fn issue_19_hand_made_osb_and_dsb_apply_with_their_signs() {
+    let dir = scratch("osb-dsb");
+    let bia = dir.join("osb-dsb.bia");
+    std::fs::write(
+        &bia,
+        "%=BIA 1.00 TST 2024:001:00000 TST 2024:001:00000 2024:002:00000 A 00000003
++BIAS/SOLUTION
+ OSB  G073 G10           C1C       2024:001:00000 2024:002:00000 ns                  2.0000      0.0100
+ OSB  G073 G10           C1W       2024:001:00000 2024:002:00000 ns                  0.5000      0.0100
+ DSB  G073 G10           C2X  C2W  2024:001:00000 2024:002:00000 ns                  1.0000      0.0100
+-BIAS/SOLUTION
+%=ENDBIA
+",
+    )
+    .expect("write");
+    let bia = bia.display().to_string();
+    let obs = rinex("TLSE00FRA_R_20240011200_15M_01S_MO.crx.gz");
+    let nav = rinex("BRDC00IGS_R_20240010000_01D_MN.rnx.gz");
+    let truth = common::truth_csv();
+    let run = |name: &str, extra: &[&str]| {
+        let out = dir.join(name);
+        let out_s = out.display().to_string();
+        let mut args = vec![
+            "monitor",
+            "--obs",
+            &obs,
+            "--nav",
+            &nav,
+            "--truth-csv",
+            &truth,
+            "--signals",
+            "G=C1C+C2X",
+            "--out",
+            &out_s,
+        ];
+        args.extend_from_slice(extra);
+        let o = pvt_app(&args);
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        residuals_of(&out, "G10")
+    };
+    let before = run("before", &[]);
+    let after = run("after", &["--bias", &bia]);
+    let (f1, f2) = (1575.42_f64, 1227.60_f64);
+    let gamma = (f1 / f2).powi(2);
+    let expected_m = -299_792_458.0 * 1e-9 * (gamma * 1.5 - 1.0) / (gamma - 1.0);
+    assert!((expected_m - -0.6814).abs() < 1e-4, "{expected_m}");
+    assert!(before.len() > 800, "{} G10 residuals", before.len());
+    assert_eq!(before.len(), after.len());
+    for (t, r) in &before {
+        let d = after[t] - r;
+        // residuals.csv has 4 decimals.
+        assert!((d - expected_m).abs() < 2e-4, "{t}: {d} m");
+    }
+}
