@@ -479,6 +479,80 @@ mod tests {
         assert_eq!((atx.satellites.len(), atx.skipped.len()), (1, 1));
     }
 
+    /// Seeded mutations of a three-antenna file (byte flips, cut lines, deleted, repeated and
+    /// swapped lines): reading never panics, every entry kept has finite offsets below
+    /// [`MAX_OFFSET_M`] and a frequency, every skip names a line of the input.
+    #[test]
+    fn mutated_files_never_panic() {
+        let base = format!(
+            "{HEADER}{}{}{}",
+            entry("G01", "G063", "  2011     7    16     0     0    0.0000000", None, "1421.47"),
+            receiver(),
+            entry(
+                "G04",
+                "G074",
+                "  2019    10    21     0     0    0.0000000",
+                Some("  2030     1     1    23    59   59.9999999"),
+                "1179.80"
+            ),
+        );
+        let mut state: u64 = 0x9e37_79b9_7f4a_7c15;
+        let mut next = move |n: usize| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state % n.max(1) as u64) as usize
+        };
+        let special = b" \n-+.0123456789GEVASTXN\x00\xff";
+        for _ in 0..3000 {
+            let mut lines: Vec<Vec<u8>> = base.lines().map(|l| l.as_bytes().to_vec()).collect();
+            for _ in 0..1 + next(6) {
+                let i = next(lines.len());
+                match next(6) {
+                    0 => {
+                        let l = &mut lines[i];
+                        if !l.is_empty() {
+                            let j = next(l.len());
+                            l[j] = special[next(special.len())];
+                        }
+                    }
+                    1 => {
+                        let cut = next(lines[i].len() + 1);
+                        lines[i].truncate(cut);
+                    }
+                    2 if lines.len() > 1 => {
+                        lines.remove(i);
+                    }
+                    3 => {
+                        let l = lines[i].clone();
+                        lines.insert(i, l);
+                    }
+                    4 => {
+                        let j = next(lines.len());
+                        lines.swap(i, j);
+                    }
+                    _ => {
+                        let l = &mut lines[i];
+                        let j = next(l.len() + 1);
+                        l.insert(j, special[next(special.len())]);
+                    }
+                }
+            }
+            let text = lines.join(&b'\n');
+            let n_lines = lines.len() as u64 + 1;
+            let Ok(atx) = read(&text[..]) else { continue };
+            for a in &atx.satellites {
+                assert!(!a.offsets.is_empty());
+                for o in &a.offsets {
+                    assert!(o.offset_m.iter().all(|x| x.is_finite() && x.abs() < MAX_OFFSET_M));
+                }
+            }
+            for s in &atx.skipped {
+                assert!(s.line >= 1 && s.line <= n_lines, "{s}");
+            }
+        }
+    }
+
     #[test]
     fn a_file_that_is_no_antex_is_refused() {
         assert!(read("     3.04           OBSERVATION DATA    M\n".as_bytes()).is_err());
