@@ -486,7 +486,13 @@ mod tests {
     fn mutated_files_never_panic() {
         let base = format!(
             "{HEADER}{}{}{}",
-            entry("G01", "G063", "  2011     7    16     0     0    0.0000000", None, "1421.47"),
+            entry(
+                "G01",
+                "G063",
+                "  2011     7    16     0     0    0.0000000",
+                None,
+                "1421.47"
+            ),
             receiver(),
             entry(
                 "G04",
@@ -544,7 +550,10 @@ mod tests {
             for a in &atx.satellites {
                 assert!(!a.offsets.is_empty());
                 for o in &a.offsets {
-                    assert!(o.offset_m.iter().all(|x| x.is_finite() && x.abs() < MAX_OFFSET_M));
+                    assert!(o
+                        .offset_m
+                        .iter()
+                        .all(|x| x.is_finite() && x.abs() < MAX_OFFSET_M));
                 }
             }
             for s in &atx.skipped {
