@@ -78,7 +78,10 @@ impl CodeBiases {
             return None;
         };
         let mut any = false;
-        for r in records.iter().filter(|r| r.sat.system == Constellation::Gps) {
+        for r in records
+            .iter()
+            .filter(|r| r.sat.system == Constellation::Gps)
+        {
             let start = r.toc.add_ns(-half_ns);
             let end = Some(r.toc.add_ns(half_ns));
             let dsb = |obs1: ObsCode, obs2: ObsCode, value_s: f64| obs::bias::BiasRecord {
@@ -185,8 +188,14 @@ mod tests {
         assert!(((-gamma * tgd - single("C2X", Band::L2)) - (-tgd + -2e-9)).abs() < 1e-18);
         assert_eq!(single("C1W", Band::L1), 0.0);
         let pair = |a: &str, bb: &str| {
-            b.line_bias_s(g, [(code(a), Band::L1), (code(bb), Band::L2)], true, None, t)
-                .expect("bias")
+            b.line_bias_s(
+                g,
+                [(code(a), Band::L1), (code(bb), Band::L2)],
+                true,
+                None,
+                t,
+            )
+            .expect("bias")
         };
         assert_eq!(pair("C1W", "C2W"), 0.0);
         let move_m = -C_M_PER_S * pair("C1C", "C2W");
