@@ -33,6 +33,12 @@ pub struct RunArgs {
     /// σ_SIS then defaults to the precise products' table (docs/solve.md, "Precise products").
     #[arg(long, num_args = 1.., action = clap::ArgAction::Append)]
     pub clk: Vec<PathBuf>,
+    /// ANTEX files (igs20.atx, gzip) whose satellite antenna offsets move the SP3 centre of mass
+    /// to the phase centre of the signals in use (needs --sp3): precise clocks are consistent
+    /// with them (docs/algorithms/orbits.md, "Antenna offsets"). A satellite without an entry
+    /// has no state and is reported.
+    #[arg(long, num_args = 1.., action = clap::ArgAction::Append, requires = "sp3")]
+    pub antex: Vec<PathBuf>,
     /// Bias-SINEX 1.00 code-bias files (OSB/DSB): each code is referred to the code its
     /// satellite clock is defined for (docs/algorithms/biases.md).
     #[arg(long, num_args = 1.., action = clap::ArgAction::Append)]
@@ -207,6 +213,8 @@ pub struct Navigation {
     pub store: EphemerisStore,
     /// Per file: its ephemerides' reference-time span and its GPS Klobuchar coefficients.
     files: Vec<NavSpan>,
+    /// The T_GD and ISC terms of the GPS/QZSS CNAV records of the files (RINEX 4).
+    pub inter_signal: Vec<obs::nav::InterSignalCorrections>,
 }
 
 /// What a navigation file covers.
@@ -223,6 +231,7 @@ impl Navigation {
         let mut store = EphemerisStore::new();
         let mut files = Vec::new();
         let mut empty = Vec::new();
+        let mut inter_signal = Vec::new();
         let options = obs::nav::ReadOptions::systems(systems);
         for p in paths {
             let reader = read_ahead(p).with_context(|| format!("reading {}", p.display()))?;
@@ -248,6 +257,7 @@ impl Navigation {
                 continue;
             };
             store.extend(nav.ephemerides.iter());
+            inter_signal.extend_from_slice(&nav.inter_signal);
             files.push(NavSpan {
                 first,
                 last,
@@ -280,7 +290,11 @@ impl Navigation {
                 first_of_each_kind(&implausible)
             );
         }
-        Ok(Navigation { store, files })
+        Ok(Navigation {
+            store,
+            files,
+            inter_signal,
+        })
     }
 
     /// The GPS Klobuchar coefficients for observations starting at `t`: those of the file whose
@@ -509,6 +523,35 @@ pub fn load_precise(sp3: Option<&Path>, clk: &[PathBuf]) -> anyhow::Result<Optio
         files.push(file);
     }
     Ok(Some(orbits.with_clocks(pvt::PreciseClocks::new(&files))))
+}
+
+/// Reads the ANTEX files of `--antex` (`None` without any): a file without a satellite antenna
+/// is refused; skipped antennas are reported.
+pub fn load_antennas(paths: &[PathBuf]) -> anyhow::Result<Option<pvt::SatelliteAntennas>> {
+    if paths.is_empty() {
+        return Ok(None);
+    }
+    crate::output::protect(paths.iter().map(PathBuf::as_path));
+    let mut files = Vec::new();
+    for p in paths {
+        let r = obs::open_decompressed(p).with_context(|| format!("reading {}", p.display()))?;
+        let file = obs::antex::read(r).with_context(|| format!("reading {}", p.display()))?;
+        if let Some(first) = file.skipped.first() {
+            eprintln!(
+                "pvt-app: {}: {} satellite antenna(s) skipped, the first at {first}",
+                p.display(),
+                file.skipped.len()
+            );
+        }
+        if file.satellites.is_empty() {
+            bail!(
+                "reading {}: no satellite antenna (an ANTEX file with satellite entries, such                  as igs20.atx, is needed)",
+                p.display()
+            );
+        }
+        files.push(file);
+    }
+    Ok(Some(pvt::SatelliteAntennas::new(&files)))
 }
 
 /// Reads the Bias-SINEX files of `--bias` (`None` without any).
@@ -1301,8 +1344,11 @@ pub struct Inputs {
     pub precise: Option<PreciseOrbits>,
     /// The rows of `--truth-csv`, when given.
     pub truth_rows: Option<Vec<truth::StationRow>>,
-    /// The code biases of `--bias`, when given.
+    /// The code biases of `--bias`, when given; else those of the navigation files' CNAV
+    /// inter-signal corrections, when they have any (`broadcast_isc`).
     pub biases: Option<pvt::CodeBiases>,
+    /// Whether `biases` are the CNAV inter-signal corrections (GPS only).
+    pub broadcast_isc: bool,
 }
 
 impl Inputs {
@@ -1316,24 +1362,52 @@ impl Inputs {
                 .map_err(|e| anyhow::anyhow!("--ephemeris: {e}"))?,
         );
         let table = load_table(args.calibration.as_deref())?;
-        let precise = load_precise(args.sp3.as_deref(), &args.clk)?;
+        let precise = match (
+            load_precise(args.sp3.as_deref(), &args.clk)?,
+            load_antennas(&args.antex)?,
+        ) {
+            (Some(p), Some(a)) => Some(p.with_antennas(a)),
+            (p, _) => p,
+        };
         let truth_rows = match &args.truth_csv {
             Some(p) => Some(truth::read_station_csv(p)?),
             None => None,
         };
-        let biases = load_biases(&args.bias)?.map(|b| {
+        let mut biases = load_biases(&args.bias)?.map(|b| {
             if args.bias_outside_validity {
                 b.outside_validity()
             } else {
                 b
             }
         });
+        // Without --bias: the broadcast inter-signal corrections of GPS CNAV records.
+        let mut broadcast_isc = false;
+        if biases.is_none() {
+            biases = pvt::CodeBiases::from_broadcast_isc(&nav.inter_signal);
+            broadcast_isc = biases.is_some();
+            if broadcast_isc {
+                let mut sats: Vec<String> = nav
+                    .inter_signal
+                    .iter()
+                    .filter(|r| r.sat.system == Constellation::Gps)
+                    .map(|r| r.sat.to_string())
+                    .collect();
+                sats.sort();
+                sats.dedup();
+                eprintln!(
+                    "pvt-app: GPS C1C and L2C codes referred to P(Y) by the CNAV inter-signal \
+                     corrections of {} satellite(s) in the navigation files (--bias replaces them)",
+                    sats.len()
+                );
+            }
+        }
         Ok(Inputs {
             nav,
             table,
             precise,
             truth_rows,
             biases,
+            broadcast_isc,
         })
     }
 
@@ -1498,7 +1572,16 @@ pub fn run_stream(
         stream.give_back(epoch);
         let Some(result) = result else { continue };
         if inputs.biases.is_some() {
-            for l in result.lines.iter().filter(|l| l.sigma_used_m.is_some()) {
+            // CNAV corrections concern GPS lines only.
+            let concerned = |l: &&pvt::engine::LosReport| {
+                !inputs.broadcast_isc || l.sat.system == Constellation::Gps
+            };
+            for l in result
+                .lines
+                .iter()
+                .filter(|l| l.sigma_used_m.is_some())
+                .filter(concerned)
+            {
                 if l.code_bias_m.is_none() {
                     *unbiased.entry(l.sat).or_default() += 1;
                 }
@@ -1527,13 +1610,17 @@ pub fn run_stream(
     }
     if !unbiased.is_empty() {
         let sats: Vec<String> = unbiased.keys().map(|s| s.to_string()).collect();
-        let files: Vec<String> = args.bias.iter().map(|p| p.display().to_string()).collect();
+        let files: Vec<String> = if inputs.broadcast_isc {
+            vec!["CNAV inter-signal corrections".to_string()]
+        } else {
+            args.bias.iter().map(|p| p.display().to_string()).collect()
+        };
         meta.notes.push(format!(
             "{}: no code bias valid for {} ({} lines used uncorrected{})",
             files.join(", "),
             sats.join(" "),
             unbiased.values().sum::<usize>(),
-            if args.bias_outside_validity {
+            if args.bias_outside_validity || inputs.broadcast_isc {
                 ""
             } else {
                 "; --bias-outside-validity applies a file of another day"
@@ -1714,6 +1801,8 @@ pub struct MissingReport {
     precise: bool,
     /// Some satellite had no clock in the clock files.
     precise_clock: bool,
+    /// Some satellite had no antenna offset in the ANTEX files.
+    antenna: bool,
 }
 
 struct MissingSat {
@@ -1731,6 +1820,7 @@ impl MissingReport {
             match reason {
                 pvt::MissingReason::OutsidePrecise => self.precise = true,
                 pvt::MissingReason::NoPreciseClock { .. } => self.precise_clock = true,
+                pvt::MissingReason::NoAntennaOffset { .. } => self.antenna = true,
                 _ => {}
             }
             let m = self.missing.entry(*sat).or_insert(MissingSat {
@@ -1780,6 +1870,9 @@ impl MissingReport {
         }
         if self.precise_clock {
             names.extend(clk.iter().map(|c| c.display().to_string()));
+        }
+        if self.antenna {
+            names.push("the ANTEX files".to_string());
         }
         if names.is_empty() {
             navs.to_string()
