@@ -5,7 +5,9 @@
 //! propagator, the type a positioning engine holds per line of sight), [`HatchFilter`] (the bare
 //! recursion), [`Propagator`] (the covariance recursion, [`Form::Simplified`] 2-state or
 //! [`Form::Exact`] 3-state with carrier noise), [`FrequencyPair`] (iono-free, divergence-free,
-//! geometry-free and Melbourne-Wübbena combinations), [`ResetReason`].
+//! geometry-free and Melbourne-Wübbena combinations), [`ResetReason`]; [`RestartedCheck`] (a
+//! calibration table against code-minus-carrier: filters restarted at every epoch, empirical over
+//! propagated σ per elevation bin × filter age, an asymmetric [`Verdict`] per cell).
 //!
 //! What it deliberately does not do: no RINEX or time types (time is `i64` nanoseconds of any
 //! continuous scale), no I/O, no printing, no allocation per epoch. The error model comes from
@@ -35,6 +37,7 @@
 #![deny(missing_docs)]
 #![forbid(unsafe_code)]
 
+mod check;
 mod combination;
 mod detect;
 mod error;
@@ -42,6 +45,10 @@ mod hatch;
 mod los;
 mod propagator;
 
+pub use check::{
+    ArcCheck, CheckCell, CheckConfig, ModelCheck, RestartedCheck, Verdict, DEFAULT_CHECK_EPOCHS,
+    MIN_JUDGED_ARCS, OVER_BOUND_RATIO, UNDER_BOUND_RATIO,
+};
 pub use combination::{FrequencyPair, F_L1_HZ, F_L2_HZ, F_L5_HZ, SPEED_OF_LIGHT_M_S};
 pub use detect::{ResetReason, SlipConfig};
 pub use error::Error;

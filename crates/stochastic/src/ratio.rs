@@ -147,14 +147,28 @@ impl RatioTable {
         ) else {
             return false;
         };
-        let i = (((e - self.min_elevation_deg) / self.bin_deg).floor() as usize)
-            .min(self.cells.len() - 1);
+        let Some(i) = self.bin_of(elevation_rad) else {
+            return false;
+        };
         let c = &mut self.cells[i][class.index()];
         c.n += 1;
         c.sum_e += error_m;
         c.sum_e2 += error_m * error_m;
         c.sum_p2 += predicted_sigma_m * predicted_sigma_m;
         true
+    }
+
+    /// The bin of an elevation (`None` below the mask or for a non-finite elevation); above
+    /// the last edge, the last bin.
+    pub fn bin_of(&self, elevation_rad: f64) -> Option<usize> {
+        let e = elevation_rad.to_degrees();
+        if !(e.is_finite() && e >= self.min_elevation_deg) {
+            return None;
+        }
+        Some(
+            (((e - self.min_elevation_deg) / self.bin_deg).floor() as usize)
+                .min(self.cells.len() - 1),
+        )
     }
 
     /// Pool another table with the same bins into this one.

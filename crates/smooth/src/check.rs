@@ -1,0 +1,582 @@
+//! The restarted-filter check of a calibrated error model against code-minus-carrier
+//! (ALGORITHM.md §4, "What real data teach"; docs/calibration.md): a Hatch filter started at
+//! every epoch of every arc, its smoothed error against the σ the propagator predicts for it, per
+//! elevation bin × filter age, with an asymmetric verdict per cell.
+//!
+//! `pvt-app calibrate --check` runs it on the calibration data, `pvt-app validate` on other
+//! data; both through [`RestartedCheck`].
+//!
+//! Independence: the filters started at the epochs of one arc share its errors, so a cell's
+//! sampling error is governed by its arcs, not its epochs. A cell is *judged* when at least
+//! [`CheckConfig::min_arcs`] arcs contribute to it; its ratio's standard error is estimated
+//! with the arcs as independent units (ratio estimator, delta method).
+
+use std::collections::BTreeMap;
+
+use stochastic::{
+    for_each_restarted_smoothing, AgeClass, CalibratedModel, CalibrationTable, CmcSample,
+    ErrorModel, ModelKey, RatioTable,
+};
+
+use crate::error::{non_negative, positive, Error};
+use crate::hatch::hatch_weight;
+use crate::propagator::{Form, Propagator};
+
+/// Empirical / predicted σ above this in a judged cell: the model under-bounds the error
+/// (issue 20), a failure.
+pub const UNDER_BOUND_RATIO: f64 = 1.15;
+/// Empirical / predicted σ below this in a judged cell: the model over-bounds the error (issue
+/// 20), a warning: protection levels larger than needed by 1/ratio.
+pub const OVER_BOUND_RATIO: f64 = 0.80;
+/// Arcs a cell needs to be judged (the default of [`CheckConfig::min_arcs`]). With A arcs the
+/// ratio's relative sampling error is about 1/sqrt(2·A·m), m the independent samples one arc
+/// gives a cell (≥ 1): 20 arcs keep it at or below ≈ 0.16 for converged filters, less for young
+/// ones (m ≫ 1).
+pub const MIN_JUDGED_ARCS: u64 = 20;
+/// Epochs each restarted filter runs for (the default of [`CheckConfig::max_epochs`]).
+pub const DEFAULT_CHECK_EPOCHS: u32 = 60;
+
+/// Settings of a [`RestartedCheck`]. Plain values; start from [`CheckConfig::new`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub struct CheckConfig {
+    /// Epoch spacing of the data (s): w_k = max(1/k, interval/T).
+    pub interval_s: f64,
+    /// Hatch time constant T (s).
+    pub smoothing_s: f64,
+    /// Epochs each restarted filter runs for.
+    pub max_epochs: u32,
+    /// Elevation bin width (deg).
+    pub bin_deg: f64,
+    /// Lower edge of the first bin (deg).
+    pub min_elevation_deg: f64,
+    /// Arcs shorter than this (last minus first epoch, s) are not used: their removed mean is
+    /// too uncertain. The calibration's `min_arc_s`.
+    pub min_arc_s: f64,
+    /// Propagator form of the prediction (the engine's).
+    pub form: Form,
+    /// σ_Φ of the exact form (m).
+    pub sigma_phase_m: f64,
+    /// Arcs a cell needs to be judged.
+    pub min_arcs: u64,
+}
+
+impl CheckConfig {
+    /// Defaults: 60 epochs per filter, 5° bins from 5°, arcs ≥ 900 s, the simplified
+    /// propagator, [`MIN_JUDGED_ARCS`].
+    pub fn new(interval_s: f64, smoothing_s: f64) -> Self {
+        CheckConfig {
+            interval_s,
+            smoothing_s,
+            max_epochs: DEFAULT_CHECK_EPOCHS,
+            bin_deg: 5.0,
+            min_elevation_deg: 5.0,
+            min_arc_s: 900.0,
+            form: Form::Simplified,
+            sigma_phase_m: 0.0,
+            min_arcs: MIN_JUDGED_ARCS,
+        }
+    }
+
+    fn validate(&self) -> Result<(), Error> {
+        positive("interval_s", self.interval_s)?;
+        positive("smoothing_s", self.smoothing_s)?;
+        positive("bin_deg", self.bin_deg)?;
+        non_negative("min_arc_s", self.min_arc_s)?;
+        non_negative("sigma_phase_m", self.sigma_phase_m)?;
+        if self.max_epochs == 0 {
+            return Err(Error::InvalidParameter {
+                name: "max_epochs",
+                value: 0.0,
+            });
+        }
+        if !(self.min_elevation_deg.is_finite() && (-90.0..90.0).contains(&self.min_elevation_deg))
+        {
+            return Err(Error::InvalidParameter {
+                name: "min_elevation_deg",
+                value: self.min_elevation_deg,
+            });
+        }
+        Ok(())
+    }
+}
+
+/// What a cell's ratio says.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Verdict {
+    /// Within [[`OVER_BOUND_RATIO`], [`UNDER_BOUND_RATIO`]].
+    Ok,
+    /// Below [`OVER_BOUND_RATIO`]: the predicted σ is larger than the error's (a warning).
+    OverBound,
+    /// Above [`UNDER_BOUND_RATIO`]: the predicted σ is smaller than the error's (a failure).
+    UnderBound,
+}
+
+impl Verdict {
+    /// The verdict of an empirical / predicted ratio.
+    pub fn of(ratio: f64) -> Verdict {
+        if ratio > UNDER_BOUND_RATIO {
+            Verdict::UnderBound
+        } else if ratio < OVER_BOUND_RATIO {
+            Verdict::OverBound
+        } else {
+            Verdict::Ok
+        }
+    }
+
+    /// `"ok"`, `"over-bound"`, `"under-bound"`.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Verdict::Ok => "ok",
+            Verdict::OverBound => "over-bound",
+            Verdict::UnderBound => "under-bound",
+        }
+    }
+}
+
+/// What [`RestartedCheck::add_arc`] did with an arc.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ArcCheck {
+    /// Checked against the table's model.
+    Used,
+    /// Shorter than [`CheckConfig::min_arc_s`].
+    TooShort,
+    /// The table has no model of the arc's system and combination.
+    NoModel,
+}
+
+/// Per-arc sums of one cell, for the arcs-as-units standard error.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+struct ArcSums {
+    arcs: u64,
+    /// Σ_a S_a, Σ_a S_a², Σ_a P_a, Σ_a P_a², Σ_a S_a P_a (S = Σ e², P = Σ σ² of an arc).
+    s: f64,
+    ss: f64,
+    p: f64,
+    pp: f64,
+    sp: f64,
+}
+
+/// One (elevation bin, age class) cell of a [`ModelCheck`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub struct CheckCell {
+    /// Bin index.
+    pub bin: usize,
+    /// Lower bin edge (deg).
+    pub elevation_min_deg: f64,
+    /// Upper bin edge (deg).
+    pub elevation_max_deg: f64,
+    /// Filter-age class.
+    pub class: AgeClass,
+    /// Epochs of the bin: its k = 1 samples (one filter starts at every epoch).
+    pub epochs: u64,
+    /// (start, epoch) samples of this cell.
+    pub samples: u64,
+    /// Arcs with samples in this cell.
+    pub arcs: u64,
+    /// Empirical σ of the smoothed error about the cell mean (m).
+    pub empirical_sigma_m: f64,
+    /// RMS of the propagated σ (m).
+    pub predicted_sigma_m: f64,
+    /// Empirical / propagated σ (`None` when the prediction is 0).
+    pub ratio: Option<f64>,
+    /// Standard error of `ratio` with the arcs as independent units (`None` below 2 arcs).
+    pub ratio_se: Option<f64>,
+    /// Empirical σ over the direct calibration (`sigma_smoothed_m`, elevation only), when the
+    /// table has one.
+    pub direct_ratio: Option<f64>,
+    /// At least [`CheckConfig::min_arcs`] arcs and a ratio.
+    pub judged: bool,
+    /// What the ratio says (judged or not).
+    pub verdict: Option<Verdict>,
+}
+
+/// The check of one model (system, signals, combination of the data).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelCheck {
+    key: ModelKey,
+    /// The signals of the table's model that served (they differ from the data's when the
+    /// table had only another signal pair of the system).
+    table_signals: String,
+    propagated: RatioTable,
+    direct: RatioTable,
+    sums: Vec<[ArcSums; 4]>,
+    /// Scratch of the current arc: per cell (n, Σe², Σσ²).
+    arc: Vec<[(u64, f64, f64); 4]>,
+    arcs: u64,
+    min_arcs: u64,
+}
+
+impl ModelCheck {
+    /// The data's model key.
+    pub fn key(&self) -> &ModelKey {
+        &self.key
+    }
+
+    /// The signals of the table's model used for it.
+    pub fn table_signals(&self) -> &str {
+        &self.table_signals
+    }
+
+    /// Arcs checked.
+    pub fn arcs(&self) -> u64 {
+        self.arcs
+    }
+
+    /// Empirical / propagated σ.
+    pub fn propagated(&self) -> &RatioTable {
+        &self.propagated
+    }
+
+    /// Empirical / direct (elevation-only) σ.
+    pub fn direct(&self) -> &RatioTable {
+        &self.direct
+    }
+
+    /// Every cell with samples, by bin then age class.
+    pub fn cells(&self) -> Vec<CheckCell> {
+        let mut out = Vec::new();
+        for (i, sums) in self.sums.iter().enumerate() {
+            let epochs = self.propagated.cell(i, AgeClass::K1).map_or(0, |c| c.n);
+            for class in AgeClass::ALL {
+                let Some(c) = self.propagated.cell(i, class) else {
+                    continue;
+                };
+                let a = sums[class as usize];
+                let ratio_se = c.ratio.and_then(|r| ratio_standard_error(&a, r));
+                let judged = c.ratio.is_some() && a.arcs >= self.min_arcs;
+                out.push(CheckCell {
+                    bin: i,
+                    elevation_min_deg: c.elevation_min_deg,
+                    elevation_max_deg: c.elevation_max_deg,
+                    class,
+                    epochs,
+                    samples: c.n,
+                    arcs: a.arcs,
+                    empirical_sigma_m: c.empirical_sigma_m,
+                    predicted_sigma_m: c.rms_predicted_sigma_m,
+                    ratio: c.ratio,
+                    ratio_se,
+                    direct_ratio: self.direct.cell(i, class).and_then(|d| d.ratio),
+                    judged,
+                    verdict: c.ratio.map(Verdict::of),
+                });
+            }
+        }
+        out
+    }
+
+    /// Judged cells with each verdict: (ok, over-bound, under-bound).
+    pub fn verdict_counts(&self) -> (usize, usize, usize) {
+        let mut n = (0, 0, 0);
+        for c in self.cells().iter().filter(|c| c.judged) {
+            match c.verdict {
+                Some(Verdict::Ok) => n.0 += 1,
+                Some(Verdict::OverBound) => n.1 += 1,
+                Some(Verdict::UnderBound) => n.2 += 1,
+                None => {}
+            }
+        }
+        n
+    }
+
+    fn fold_arc(&mut self) {
+        for (sums, arc) in self.sums.iter_mut().zip(self.arc.iter_mut()) {
+            for (s, a) in sums.iter_mut().zip(arc.iter_mut()) {
+                let (n, e2, p2) = *a;
+                if n > 0 {
+                    s.arcs += 1;
+                    s.s += e2;
+                    s.ss += e2 * e2;
+                    s.p += p2;
+                    s.pp += p2 * p2;
+                    s.sp += e2 * p2;
+                }
+                *a = (0, 0.0, 0.0);
+            }
+        }
+    }
+}
+
+/// Standard error of the ratio r from the per-arc sums: r² ≈ S/P is a ratio estimator over
+/// independent arcs, var(S/P) ≈ A/(A-1) Σ_a (S_a - q P_a)² / P² with q = S/P, and
+/// se(r) = r · se(q) / (2q). The centred ratio `r` takes the relative error of the uncentred q.
+fn ratio_standard_error(a: &ArcSums, r: f64) -> Option<f64> {
+    if a.arcs < 2 || !(a.p > 0.0 && a.s > 0.0) {
+        return None;
+    }
+    let q = a.s / a.p;
+    let resid = (a.ss - 2.0 * q * a.sp + q * q * a.pp).max(0.0);
+    let n = a.arcs as f64;
+    let var_q = n / (n - 1.0) * resid / (a.p * a.p);
+    let se = r * var_q.sqrt() / (2.0 * q);
+    se.is_finite().then_some(se)
+}
+
+/// The restarted-filter check of a calibration table against arcs of code-minus-carrier, per
+/// model (constellation, signal pair, combination of the data). Sums only: memory is models ×
+/// bins × 4, whatever the length of the data.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RestartedCheck {
+    config: CheckConfig,
+    models: BTreeMap<ModelKey, ModelCheck>,
+    too_short: u64,
+    no_model: u64,
+}
+
+impl RestartedCheck {
+    /// An empty check; the configuration is validated.
+    pub fn new(config: CheckConfig) -> Result<Self, Error> {
+        config.validate()?;
+        Ok(RestartedCheck {
+            config,
+            models: BTreeMap::new(),
+            too_short: 0,
+            no_model: 0,
+        })
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &CheckConfig {
+        &self.config
+    }
+
+    /// Arcs left out as short, and for want of a model.
+    pub fn arcs_left_out(&self) -> (u64, u64) {
+        (self.too_short, self.no_model)
+    }
+
+    /// The checked models, in key order.
+    pub fn models(&self) -> impl Iterator<Item = &ModelCheck> {
+        self.models.values()
+    }
+
+    /// Judged cells of all models: (ok, over-bound, under-bound).
+    pub fn verdict_counts(&self) -> (usize, usize, usize) {
+        self.models().fold((0, 0, 0), |t, m| {
+            let c = m.verdict_counts();
+            (t.0 + c.0, t.1 + c.1, t.2 + c.2)
+        })
+    }
+
+    /// Check one arc (time-ordered samples of one line of sight without a reset) of the model
+    /// `key` against `table`: its model of the same signals, else the system's model of the same
+    /// combination.
+    pub fn add_arc(
+        &mut self,
+        table: &CalibrationTable,
+        key: &ModelKey,
+        samples: &[CmcSample],
+    ) -> Result<ArcCheck, Error> {
+        let (Some(first), Some(last)) = (samples.first(), samples.last()) else {
+            self.too_short += 1;
+            return Ok(ArcCheck::TooShort);
+        };
+        let span_s = last.t_ns.saturating_sub(first.t_ns) as f64 * 1e-9;
+        if span_s < self.config.min_arc_s {
+            self.too_short += 1;
+            return Ok(ArcCheck::TooShort);
+        }
+        let Some(model) = table.model_or_fallback(key.system, &key.signals, key.combination) else {
+            self.no_model += 1;
+            return Ok(ArcCheck::NoModel);
+        };
+        let c = self.config;
+        let check = match self.models.get_mut(key) {
+            Some(m) => m,
+            None => {
+                let propagated = RatioTable::new(c.bin_deg, c.min_elevation_deg).map_err(|_| {
+                    Error::InvalidParameter {
+                        name: "bin_deg",
+                        value: c.bin_deg,
+                    }
+                })?;
+                let bins = propagated.bin_count();
+                let new = ModelCheck {
+                    key: key.clone(),
+                    table_signals: model.key().signals.clone(),
+                    direct: propagated.clone(),
+                    propagated,
+                    sums: vec![[ArcSums::default(); 4]; bins],
+                    arc: vec![[(0, 0.0, 0.0); 4]; bins],
+                    arcs: 0,
+                    min_arcs: c.min_arcs,
+                };
+                self.models.entry(key.clone()).or_insert(new)
+            }
+        };
+        check_arc(model, samples, &c, check)?;
+        check.fold_arc();
+        check.arcs += 1;
+        Ok(ArcCheck::Used)
+    }
+}
+
+fn check_arc(
+    model: &CalibratedModel,
+    samples: &[CmcSample],
+    c: &CheckConfig,
+    out: &mut ModelCheck,
+) -> Result<(), Error> {
+    let elevation_model = model.error_model();
+    let mut prop = Propagator::new(c.form, c.sigma_phase_m)?;
+    for_each_restarted_smoothing(samples, c.interval_s, c.smoothing_s, c.max_epochs, |s| {
+        let params = elevation_model.params_at(s.elevation_rad);
+        let var = if s.k == 1 {
+            prop.restart(&params)
+        } else {
+            let w = hatch_weight(s.k, c.interval_s, c.smoothing_s);
+            let step_s = (samples[s.index].t_ns - samples[s.index - 1].t_ns) as f64 * 1e-9;
+            prop.advance(w, step_s, &params)
+        };
+        let sigma_m = var.sqrt();
+        if out
+            .propagated
+            .add(s.elevation_rad, s.k, s.smoothed_cmc_m, sigma_m)
+        {
+            if let (Some(i), Some(class)) = (
+                out.propagated.bin_of(s.elevation_rad),
+                AgeClass::of(s.k),
+            ) {
+                let a = &mut out.arc[i][class as usize];
+                a.0 += 1;
+                a.1 += s.smoothed_cmc_m * s.smoothed_cmc_m;
+                a.2 += var;
+            }
+        }
+        if let Some(d) = model.sigma_smoothed_m_at(s.elevation_rad) {
+            out.direct.add(s.elevation_rad, s.k, s.smoothed_cmc_m, d);
+        }
+    });
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use stochastic::{CalibrationBin, Combination, ModelParams};
+
+    const DT_S: f64 = 1.0;
+    const T_S: f64 = 100.0;
+
+    fn table(sigma_wn_m: f64) -> CalibrationTable {
+        let key = ModelKey::new('G', "C1C+C2W", Combination::IonoFree);
+        let params = ModelParams::new(sigma_wn_m, 0.0, 50.0, 0.0).expect("valid");
+        let model = CalibratedModel::new(key, vec![CalibrationBin::new(45.0, params, None)])
+            .expect("valid model");
+        CalibrationTable::new(T_S, Some(DT_S), vec![model]).expect("valid table")
+    }
+
+    /// `arcs` arcs of `len` epochs of white code noise σ (seeded LCG + Box-Muller).
+    fn white_arcs(sigma_m: f64, arcs: usize, len: usize, elevation_deg: f64) -> Vec<Vec<CmcSample>> {
+        let mut state: u64 = 0x2545_f491_4f6c_dd1d;
+        let mut uniform = move || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            ((state >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+        };
+        (0..arcs)
+            .map(|a| {
+                (0..len)
+                    .map(|k| {
+                        let (u, v) = (uniform(), uniform());
+                        let n = (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos();
+                        CmcSample {
+                            t_ns: ((a * 10 * len + k) as i64) * 1_000_000_000,
+                            cmc_m: 100.0 * a as f64 + sigma_m * n,
+                            elevation_rad: elevation_deg.to_radians(),
+                        }
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+
+    fn run(true_sigma_m: f64, model_sigma_m: f64, arcs: usize) -> RestartedCheck {
+        let mut config = CheckConfig::new(DT_S, T_S);
+        config.min_arc_s = 100.0;
+        let mut check = RestartedCheck::new(config).expect("valid config");
+        let t = table(model_sigma_m);
+        let key = ModelKey::new('G', "C1C+C2W", Combination::IonoFree);
+        for arc in white_arcs(true_sigma_m, arcs, 300, 47.0) {
+            assert_eq!(check.add_arc(&t, &key, &arc), Ok(ArcCheck::Used));
+        }
+        check
+    }
+
+    #[test]
+    fn verdicts_are_asymmetric() {
+        assert_eq!(Verdict::of(1.0), Verdict::Ok);
+        assert_eq!(Verdict::of(1.15), Verdict::Ok);
+        assert_eq!(Verdict::of(0.80), Verdict::Ok);
+        assert_eq!(Verdict::of(1.16), Verdict::UnderBound);
+        assert_eq!(Verdict::of(0.79), Verdict::OverBound);
+    }
+
+    #[test]
+    fn an_honest_model_is_ok_in_every_judged_cell() {
+        let check = run(0.5, 0.5, 30);
+        let m = check.models().next().expect("one model");
+        assert_eq!(m.arcs(), 30);
+        let cells: Vec<CheckCell> = m.cells();
+        assert_eq!(cells.len(), 4, "one bin, four age classes");
+        for c in &cells {
+            assert!(c.judged, "{c:?}");
+            assert_eq!(c.arcs, 30);
+            assert_eq!(c.verdict, Some(Verdict::Ok), "{c:?}");
+            let se = c.ratio_se.expect("30 arcs");
+            // The arcs-as-units error is what the spread of an honest ratio allows.
+            assert!(se > 0.0 && se < 0.1, "{c:?}");
+            assert!((c.ratio.expect("ratio") - 1.0).abs() < 4.0 * se, "{c:?}");
+        }
+        assert_eq!(check.verdict_counts(), (4, 0, 0));
+    }
+
+    #[test]
+    fn a_model_too_small_under_bounds_and_too_large_over_bounds() {
+        let under = run(0.5, 0.35, 30);
+        assert_eq!(under.verdict_counts(), (0, 0, 4));
+        let over = run(0.5, 0.8, 30);
+        assert_eq!(over.verdict_counts(), (0, 4, 0));
+    }
+
+    #[test]
+    fn cells_with_few_arcs_are_not_judged() {
+        let check = run(0.5, 0.35, 5);
+        let m = check.models().next().expect("one model");
+        assert!(m.cells().iter().all(|c| !c.judged && c.arcs == 5));
+        assert_eq!(check.verdict_counts(), (0, 0, 0));
+    }
+
+    #[test]
+    fn short_arcs_and_unknown_systems_are_counted_not_checked() {
+        let mut check = RestartedCheck::new(CheckConfig::new(DT_S, T_S)).expect("valid");
+        let t = table(0.5);
+        let arcs = white_arcs(0.5, 2, 300, 47.0);
+        let gps = ModelKey::new('G', "C1C+C2W", Combination::IonoFree);
+        assert_eq!(check.add_arc(&t, &gps, &arcs[0]), Ok(ArcCheck::TooShort));
+        let mut config = CheckConfig::new(DT_S, T_S);
+        config.min_arc_s = 0.0;
+        let mut check2 = RestartedCheck::new(config).expect("valid");
+        let gal = ModelKey::new('E', "C1C+C5Q", Combination::IonoFree);
+        assert_eq!(check2.add_arc(&t, &gal, &arcs[1]), Ok(ArcCheck::NoModel));
+        // Another GPS signal pair falls back to the system's model and says which served.
+        let other = ModelKey::new('G', "C1W+C2W", Combination::IonoFree);
+        assert_eq!(check2.add_arc(&t, &other, &arcs[1]), Ok(ArcCheck::Used));
+        let m = check2.models().next().expect("one model");
+        assert_eq!((m.key(), m.table_signals()), (&other, "C1C+C2W"));
+        assert_eq!(check.arcs_left_out(), (1, 0));
+        assert_eq!(check2.arcs_left_out(), (0, 1));
+    }
+
+    #[test]
+    fn invalid_settings_are_refused() {
+        let mut c = CheckConfig::new(DT_S, T_S);
+        c.max_epochs = 0;
+        assert!(RestartedCheck::new(c).is_err());
+        let c = CheckConfig::new(f64::NAN, T_S);
+        assert!(RestartedCheck::new(c).is_err());
+    }
+}
