@@ -1,24 +1,20 @@
 //! A second receiver for the calibration: ZIMM 2021-01-01 (Trimble NetR9, 24 h at 30 s, RINEX
 //! 2.11, GPS only) through `pvt::cmc` and `stochastic`.
 //!
-//! What holds here and is tested: the RINEX 2 path gives arcs and a table, and the propagated
-//! model follows the young filters (k = 1 and 2-4 within [0.75, 1.33] in every bin with ≥ 2000
-//! epochs) where the direct calibration under-predicts k = 1 by more than 1.33.
-//! What does not hold (printed, see docs/calibration.md): at 10-20° the converged classes
-//! (k = 5-10, > 10) fall to 0.5-0.7, because the fits of the 7.5° and 12.5° bins end on τ = 10⁴ s.
+//! What holds here and is tested, through the check of `calibrate --check` and `validate`
+//! (`smooth::RestartedCheck`): the RINEX 2 path gives arcs and a table, no judged cell
+//! under-bounds (ratio > 1.15), and the propagated model follows k = 1 (≥ 0.80) where the
+//! direct calibration under-predicts it by more than 1.15.
+//! What does not hold (printed, see docs/calibration.md): at 5-20° the converged classes
+//! (k = 5-10, > 10) over-bound at 0.5-0.7, because the fits of the 7.5° and 12.5° bins end on
+//! τ = 10⁴ s.
 
 use obs::{Constellation, ObsEpoch};
 use pvt::cmc::{CmcArc, CmcArcs, CmcConfig};
 use pvt::EphemerisStore;
-use smooth::{Form, Propagator};
-use stochastic::{
-    for_each_restarted_smoothing, AgeClass, ArcUse, CalibrationAccumulator, CalibrationConfig,
-    Combination, ErrorModel, RatioTable,
-};
+use smooth::{ArcCheck, CheckConfig, RestartedCheck, Verdict, OVER_BOUND_RATIO, UNDER_BOUND_RATIO};
+use stochastic::{AgeClass, ArcUse, CalibrationAccumulator, CalibrationConfig, Combination};
 
-/// Issue 5: empirical / predicted σ band, and the epochs a judged bin needs.
-const RATIO_BOUNDS: (f64, f64) = (0.75, 1.33);
-const MIN_EPOCHS: u64 = 2000;
 const SMOOTHING_S: f64 = 300.0;
 const INTERVAL_S: f64 = 30.0;
 
@@ -63,57 +59,41 @@ fn zimm_rinex2_calibration_follows_young_filters() {
         "{low:?} {high:?}"
     );
 
-    let mut propagated = RatioTable::new(5.0, 5.0).expect("bins");
-    let mut direct = RatioTable::new(5.0, 5.0).expect("bins");
-    let em = model.error_model();
-    let w_inf = INTERVAL_S / SMOOTHING_S;
+    // The restarted-filter check of `calibrate --check` and `validate` (smooth::RestartedCheck).
+    let mut config = CheckConfig::new(INTERVAL_S, SMOOTHING_S);
+    config.min_arc_s = 0.0; // the accumulator chose the arcs
+    let mut check = RestartedCheck::new(config).expect("valid config");
     for a in &used {
-        let mut prop = Propagator::new(Form::Simplified, 0.0).expect("propagator");
-        for_each_restarted_smoothing(&a.samples, INTERVAL_S, SMOOTHING_S, 60, |s| {
-            let p = em.params_at(s.elevation_rad);
-            let var = if s.k == 1 {
-                prop.restart(&p)
-            } else {
-                let dt_s = (a.samples[s.index].t_ns - a.samples[s.index - 1].t_ns) as f64 * 1e-9;
-                prop.advance((1.0 / f64::from(s.k)).max(w_inf), dt_s, &p)
-            };
-            propagated.add(s.elevation_rad, s.k, s.smoothed_cmc_m, var.sqrt());
-            if let Some(d) = model.sigma_smoothed_m_at(s.elevation_rad) {
-                direct.add(s.elevation_rad, s.k, s.smoothed_cmc_m, d);
-            }
-        });
-    }
-    let mut judged = 0;
-    for i in 0..propagated.bin_count() {
-        let epochs = propagated.cell(i, AgeClass::K1).map_or(0, |c| c.n);
-        let ratio = |t: &RatioTable, k| t.cell(i, k).and_then(|c| c.ratio).unwrap_or(f64::NAN);
-        let (lo, hi) = propagated.bin_edges_deg(i);
-        eprintln!(
-            "ZIMM {lo:>2.0}-{hi:<2.0} {epochs:>5} epochs  propagated {:.2} {:.2} {:.2} {:.2}  \
-             direct {:.2} {:.2} {:.2} {:.2}",
-            ratio(&propagated, AgeClass::K1),
-            ratio(&propagated, AgeClass::K2To4),
-            ratio(&propagated, AgeClass::K5To10),
-            ratio(&propagated, AgeClass::Over10),
-            ratio(&direct, AgeClass::K1),
-            ratio(&direct, AgeClass::K2To4),
-            ratio(&direct, AgeClass::K5To10),
-            ratio(&direct, AgeClass::Over10),
+        assert_eq!(
+            check.add_arc(&table, &a.key, &a.samples),
+            Ok(ArcCheck::Used)
         );
-        if epochs < MIN_EPOCHS {
-            continue;
-        }
-        judged += 1;
-        for k in [AgeClass::K1, AgeClass::K2To4] {
-            let r = ratio(&propagated, k);
-            assert!(
-                (RATIO_BOUNDS.0..=RATIO_BOUNDS.1).contains(&r),
-                "{lo}° k={}: propagated {r}",
-                k.label()
-            );
-        }
-        let d = ratio(&direct, AgeClass::K1);
-        assert!(d > RATIO_BOUNDS.1, "{lo}°: direct k=1 {d}");
     }
-    assert!(judged >= 3, "{judged} judged bins");
+    let m = check.models().next().expect("the GPS model");
+    let cells = m.cells();
+    for c in &cells {
+        eprintln!(
+            "ZIMM {:>2.0}-{:<2.0} k={:<4} {:>4} arcs  propagated {:.2}±{:.2} {}  direct {:.2}",
+            c.elevation_min_deg,
+            c.elevation_max_deg,
+            c.class.label(),
+            c.arcs,
+            c.ratio.unwrap_or(f64::NAN),
+            c.ratio_se.unwrap_or(f64::NAN),
+            if c.judged { "judged" } else { "      " },
+            c.direct_ratio.unwrap_or(f64::NAN),
+        );
+    }
+    let judged: Vec<_> = cells.iter().filter(|c| c.judged).collect();
+    assert!(judged.len() >= 12, "{} judged cells", judged.len());
+    for c in &judged {
+        let r = c.ratio.expect("judged cells have a ratio");
+        // Issue 20: never under-bound (the over-bound converged cells are docs/calibration.md's).
+        assert_ne!(c.verdict, Some(Verdict::UnderBound), "{c:?}");
+        if c.class == AgeClass::K1 {
+            assert!(r >= OVER_BOUND_RATIO, "{c:?}");
+            let d = c.direct_ratio.expect("direct ratio");
+            assert!(d > UNDER_BOUND_RATIO, "k=1 direct {d}: {c:?}");
+        }
+    }
 }

@@ -2,7 +2,8 @@
 //!
 //! The only place in the workspace with files, stdout, `anyhow` and progress bars. Exit status:
 //! 0 on success, 2 on bad input or usage (one line on stderr) and when a batch ran to its end
-//! with failed jobs (each in its summary), never a panic on input.
+//! with failed jobs (each in its summary), 1 when `validate` or `calibrate --check` finds a judged
+//! cell where the error model under-bounds the data, never a panic on input.
 
 use std::process::ExitCode;
 
@@ -37,6 +38,9 @@ enum Command {
     Solve(cmd::solve::Args),
     /// Calibrate the error model from raw code-minus-carrier (and check it against the data).
     Calibrate(cmd::calibrate::Args),
+    /// Check a calibration table on other data: restarted filters, empirical / propagated σ
+    /// per constellation, signal pair, elevation bin and filter age (exit 1 on under-bounding).
+    Validate(cmd::validate::Args),
     /// Compare propagated, elevation-only and equal weighting on the same data.
     Compare(cmd::compare::Args),
     /// Range-domain integrity monitoring at a known station.
@@ -70,6 +74,11 @@ fn main() -> ExitCode {
         // The reader of stdout left (`pvt-app inspect --json | head`): a quiet end, as other
         // Unix tools make it.
         Err(e) if is_broken_pipe(&e) => ExitCode::SUCCESS,
+        // A check that ran and found under-bounding cells: a verdict, not bad input.
+        Err(e) if e.downcast_ref::<cmd::validate::UnderBound>().is_some() => {
+            eprintln!("pvt-app: {e:#}");
+            ExitCode::from(1)
+        }
         Err(e) => {
             // One line: the context chain joined by ": ".
             eprintln!("pvt-app: {e:#}");
@@ -128,6 +137,7 @@ fn dispatch(cli: Cli) -> anyhow::Result<()> {
         Command::Satpos(a) => cmd::satpos::run(a),
         Command::Solve(a) => cmd::solve::run_cmd(a),
         Command::Calibrate(a) => cmd::calibrate::run(a),
+        Command::Validate(a) => cmd::validate::run(a),
         Command::Compare(a) => cmd::compare::run(a),
         Command::Monitor(a) => cmd::monitor::run(a),
         Command::Simulate(a) => cmd::simulate::run(a),

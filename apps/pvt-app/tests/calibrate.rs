@@ -1,7 +1,8 @@
 //! `pvt-app calibrate` end to end on the NIST day (issue 5 acceptance): the table fills every
-//! bin with data and σ falls with elevation; `--check` puts the propagated model within
-//! [0.75, 1.33] in every bin with ≥ 2000 epochs and every filter-age class, while the direct
-//! calibration under-predicts young filters; the table loads into `solve`; bad input exits 2.
+//! bin with data and σ falls with elevation; `--check` finds no judged cell where the propagated
+//! model under-bounds (> 1.15) and young filters within [0.80, 1.15], while the direct
+//! calibration under-predicts young filters; a table scaled down fails with exit 1; the table
+//! loads into `solve`; bad input exits 2.
 
 use std::path::{Path, PathBuf};
 use std::process::Output;
@@ -10,9 +11,13 @@ use std::sync::OnceLock;
 mod common;
 use common::{pvt_app, rinex};
 
-/// Issue 5: empirical / propagated σ must lie within this band.
-const RATIO_BOUNDS: (f64, f64) = (0.75, 1.33);
-/// Issue 5: bins with at least this many epochs are judged.
+/// Issue 20: empirical / propagated σ above this under-bounds (a failure), below the other
+/// over-bounds (a warning).
+const UNDER_BOUND: f64 = 1.15;
+const OVER_BOUND: f64 = 0.80;
+/// Issue 20: a judged cell has at least this many arcs.
+const MIN_ARCS: u64 = 20;
+/// Bins with at least this many samples are expected to be filled.
 const MIN_EPOCHS: u64 = 2000;
 /// Issue 5: σ_total of the lowest bin ≥ this × the highest.
 const LOW_OVER_HIGH: f64 = 1.5;
@@ -156,58 +161,104 @@ fn nist_table_fills_the_bins_and_sigma_falls_with_elevation() {
     );
 }
 
-/// The judged cells of one ratio table: (bin lower edge, class, ratio).
-fn judged(table: &serde_json::Value) -> Vec<(f64, String, f64)> {
+/// The judged cells of one system in a check's JSON: (bin lower edge, class, ratio, direct).
+fn judged(check: &serde_json::Value, system: &str) -> Vec<(f64, String, f64, Option<f64>)> {
     let mut out = Vec::new();
-    for b in table.as_array().expect("bins") {
-        if b["epochs"].as_u64().expect("epochs") < MIN_EPOCHS {
+    for c in check["cells"].as_array().expect("cells") {
+        if c["system"] != system || c["judged"] != true {
             continue;
         }
-        assert_eq!(b["judged"], true);
-        let cells = b["cells"].as_array().expect("cells");
-        assert_eq!(cells.len(), 4, "all four age classes filled");
-        for c in cells {
-            out.push((
-                f(b, "elevation_min_deg"),
-                c["class"].as_str().expect("class").to_string(),
-                f(c, "ratio"),
-            ));
-        }
+        assert!(c["arcs"].as_u64().expect("arcs") >= MIN_ARCS, "{c}");
+        out.push((
+            f(c, "elev_lo_deg"),
+            c["age_class"].as_str().expect("class").to_string(),
+            f(c, "ratio"),
+            c["direct_ratio"].as_f64(),
+        ));
     }
     out
 }
 
 #[test]
-fn nist_check_propagated_model_within_bounds_direct_under_predicts_young_filters() {
+fn nist_check_propagated_model_never_under_bounds_direct_under_predicts_young_filters() {
     let n = nist();
     let c = &n.check;
     assert_eq!(f(c, "smoothing_s"), 300.0);
     assert_eq!(c["max_epochs"], 60);
+    assert_eq!(f(c, "under_bound_above"), UNDER_BOUND);
+    assert_eq!(f(c, "over_bound_below"), OVER_BOUND);
     for system in ["G", "E"] {
-        let m = model(c, system);
-        let prop = judged(&m["propagated"]);
+        let prop = judged(c, system);
         assert!(prop.len() >= 4 * 4, "{system}: {} judged cells", prop.len());
-        for (e, class, r) in &prop {
+        // Issue 20: under-bounding (> 1.15) is a failure in any judged cell.
+        for (e, class, r, _) in &prop {
             assert!(
-                (RATIO_BOUNDS.0..=RATIO_BOUNDS.1).contains(r),
+                *r <= UNDER_BOUND,
                 "{system} {e}° k={class}: propagated ratio {r}"
             );
         }
-        let direct = judged(&m["direct"]);
-        assert_eq!(direct.len(), prop.len());
-        for (e, class, r) in &direct {
+        // The young filters, where the propagated model matters, are within the band.
+        for (e, class, r, d) in prop.iter().filter(|p| p.1 == "1" || p.1 == "2-4") {
+            assert!(
+                *r >= OVER_BOUND,
+                "{system} {e}° k={class}: propagated ratio {r}"
+            );
             if class == "1" {
-                assert!(
-                    *r > RATIO_BOUNDS.1,
-                    "{system} {e}°: direct ratio at k=1 {r}"
-                );
+                let d = d.expect("direct ratio");
+                assert!(d > UNDER_BOUND, "{system} {e}°: direct ratio at k=1 {d}");
             }
         }
-        assert_eq!(m["propagated_within_bounds"], true);
     }
     assert_eq!(c["pass"], true);
-    assert!(n.stderr.contains("propagated model:") && n.stderr.contains("direct calibration"));
-    assert!(n.stderr.contains("check: pass"));
+    assert_eq!(c["under_bound_cells"], 0);
+    assert!(n.stderr.contains("check: pass"), "{}", n.stderr);
+}
+
+#[test]
+fn issue_20_calibrate_check_fails_with_exit_1_when_the_model_under_bounds() {
+    // The NIST table with every σ scaled by 0.7, on its own data: `validate` (the code of
+    // --check) must find under-bounding cells and exit 1, after writing its cells.
+    let n = nist();
+    let dir = scratch("scaled");
+    let mut table = n.table.clone();
+    for m in table["models"].as_array_mut().expect("models") {
+        for b in m["bins"].as_array_mut().expect("bins") {
+            for key in ["sigma_wn_m", "sigma_gm_m", "sigma_nf_m", "sigma_smoothed_m"] {
+                if let Some(v) = b[key].as_f64() {
+                    b[key] = serde_json::json!(v * 0.7);
+                }
+            }
+        }
+    }
+    let path = dir.join("small.json");
+    std::fs::write(&path, table.to_string()).expect("table written");
+    let out = dir.join("cells.json");
+    let o = pvt_app(&[
+        "validate",
+        "--calibration",
+        path.to_str().expect("UTF-8 path"),
+        "--obs",
+        &rinex("NIST00USA_R_20230010000_01D_30S_MO.crx.gz"),
+        "--nav",
+        &rinex("BRDC00IGS_R_20230010000_01D_MN.rnx.gz"),
+        "--out",
+        out.to_str().expect("UTF-8 path"),
+    ]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("check: FAIL") && stderr.contains("under-bound"),
+        "{stderr}"
+    );
+    let v = read_json(&out);
+    assert_eq!(v["pass"], false);
+    let under = v["cells"]
+        .as_array()
+        .expect("cells")
+        .iter()
+        .filter(|c| c["judged"] == true && c["verdict"] == "under-bound")
+        .count();
+    assert!(under > 0 && v["under_bound_cells"] == under, "{under}");
 }
 
 #[test]

@@ -7,9 +7,10 @@
 //! data; both through [`RestartedCheck`].
 //!
 //! Independence: the filters started at the epochs of one arc share its errors, so a cell's
-//! sampling error is governed by its arcs, not its epochs. A cell is *judged* when at least
-//! [`CheckConfig::min_arcs`] arcs contribute to it; its ratio's standard error is estimated
-//! with the arcs as independent units (ratio estimator, delta method).
+//! sampling error is governed by its arcs, not its epochs. Its ratio's standard error is
+//! estimated with the arcs as independent units (ratio estimator, delta method), and a cell is
+//! *judged* when at least [`CheckConfig::min_arcs`] arcs contribute to it and that standard
+//! error is at most [`CheckConfig::max_ratio_se`].
 
 use std::collections::BTreeMap;
 
@@ -33,6 +34,10 @@ pub const OVER_BOUND_RATIO: f64 = 0.80;
 /// gives a cell (≥ 1): 20 arcs keep it at or below ≈ 0.16 for converged filters, less for young
 /// ones (m ≫ 1).
 pub const MIN_JUDGED_ARCS: u64 = 20;
+/// Largest standard error of a judged cell's ratio (the default of
+/// [`CheckConfig::max_ratio_se`]): an honest ratio of 1 then lies 2 standard errors from the
+/// under-bound limit, so that a verdict is a statement of the data, not of their sampling noise.
+pub const MAX_JUDGED_RATIO_SE: f64 = 0.075;
 /// Epochs each restarted filter runs for (the default of [`CheckConfig::max_epochs`]).
 pub const DEFAULT_CHECK_EPOCHS: u32 = 60;
 
@@ -59,6 +64,8 @@ pub struct CheckConfig {
     pub sigma_phase_m: f64,
     /// Arcs a cell needs to be judged.
     pub min_arcs: u64,
+    /// Largest standard error of the ratio (arcs as units) of a judged cell.
+    pub max_ratio_se: f64,
 }
 
 impl CheckConfig {
@@ -75,6 +82,7 @@ impl CheckConfig {
             form: Form::Simplified,
             sigma_phase_m: 0.0,
             min_arcs: MIN_JUDGED_ARCS,
+            max_ratio_se: MAX_JUDGED_RATIO_SE,
         }
     }
 
@@ -84,6 +92,7 @@ impl CheckConfig {
         positive("bin_deg", self.bin_deg)?;
         non_negative("min_arc_s", self.min_arc_s)?;
         non_negative("sigma_phase_m", self.sigma_phase_m)?;
+        positive("max_ratio_se", self.max_ratio_se)?;
         if self.max_epochs == 0 {
             return Err(Error::InvalidParameter {
                 name: "max_epochs",
@@ -186,7 +195,8 @@ pub struct CheckCell {
     /// Empirical σ over the direct calibration (`sigma_smoothed_m`, elevation only), when the
     /// table has one.
     pub direct_ratio: Option<f64>,
-    /// At least [`CheckConfig::min_arcs`] arcs and a ratio.
+    /// At least [`CheckConfig::min_arcs`] arcs and a ratio with a standard error of at most
+    /// [`CheckConfig::max_ratio_se`].
     pub judged: bool,
     /// What the ratio says (judged or not).
     pub verdict: Option<Verdict>,
@@ -206,6 +216,7 @@ pub struct ModelCheck {
     arc: Vec<[(u64, f64, f64); 4]>,
     arcs: u64,
     min_arcs: u64,
+    max_ratio_se: f64,
 }
 
 impl ModelCheck {
@@ -245,7 +256,9 @@ impl ModelCheck {
                 };
                 let a = sums[class as usize];
                 let ratio_se = c.ratio.and_then(|r| ratio_standard_error(&a, r));
-                let judged = c.ratio.is_some() && a.arcs >= self.min_arcs;
+                let judged = c.ratio.is_some()
+                    && a.arcs >= self.min_arcs
+                    && ratio_se.is_some_and(|se| se <= self.max_ratio_se);
                 out.push(CheckCell {
                     bin: i,
                     elevation_min_deg: c.elevation_min_deg,
@@ -402,6 +415,7 @@ impl RestartedCheck {
                     arc: vec![[(0, 0.0, 0.0); 4]; bins],
                     arcs: 0,
                     min_arcs: c.min_arcs,
+                    max_ratio_se: c.max_ratio_se,
                 };
                 self.models.entry(key.clone()).or_insert(new)
             }
@@ -435,10 +449,9 @@ fn check_arc(
             .propagated
             .add(s.elevation_rad, s.k, s.smoothed_cmc_m, sigma_m)
         {
-            if let (Some(i), Some(class)) = (
-                out.propagated.bin_of(s.elevation_rad),
-                AgeClass::of(s.k),
-            ) {
+            if let (Some(i), Some(class)) =
+                (out.propagated.bin_of(s.elevation_rad), AgeClass::of(s.k))
+            {
                 let a = &mut out.arc[i][class as usize];
                 a.0 += 1;
                 a.1 += s.smoothed_cmc_m * s.smoothed_cmc_m;
@@ -469,7 +482,12 @@ mod tests {
     }
 
     /// `arcs` arcs of `len` epochs of white code noise σ (seeded LCG + Box-Muller).
-    fn white_arcs(sigma_m: f64, arcs: usize, len: usize, elevation_deg: f64) -> Vec<Vec<CmcSample>> {
+    fn white_arcs(
+        sigma_m: f64,
+        arcs: usize,
+        len: usize,
+        elevation_deg: f64,
+    ) -> Vec<Vec<CmcSample>> {
         let mut state: u64 = 0x2545_f491_4f6c_dd1d;
         let mut uniform = move || {
             state = state
@@ -532,6 +550,46 @@ mod tests {
             assert!((c.ratio.expect("ratio") - 1.0).abs() < 4.0 * se, "{c:?}");
         }
         assert_eq!(check.verdict_counts(), (4, 0, 0));
+    }
+
+    #[test]
+    fn the_standard_error_matches_the_spread_of_independent_replicates() {
+        // 40 independent data sets of 25 arcs each (another seed per replicate through the
+        // arc times): the reported standard error against the replicates' observed spread.
+        const REPLICATES: usize = 40;
+        let mut config = CheckConfig::new(DT_S, T_S);
+        config.min_arc_s = 100.0;
+        let t = table(0.5);
+        let key = ModelKey::new('G', "C1C+C2W", Combination::IonoFree);
+        let all = white_arcs(0.5, 25 * REPLICATES, 300, 47.0);
+        let mut ratios = vec![Vec::new(); 4];
+        let mut ses = vec![Vec::new(); 4];
+        for chunk in all.chunks(25) {
+            let mut check = RestartedCheck::new(config).expect("valid");
+            for arc in chunk {
+                check.add_arc(&t, &key, arc).expect("checks");
+            }
+            let m = check.models().next().expect("model");
+            for c in m.cells() {
+                ratios[c.class as usize].push(c.ratio.expect("ratio"));
+                ses[c.class as usize].push(c.ratio_se.expect("se"));
+            }
+        }
+        for class in AgeClass::ALL {
+            let (ratios, ses) = (&ratios[class as usize], &ses[class as usize]);
+            assert_eq!(ratios.len(), REPLICATES);
+            let n = ratios.len() as f64;
+            let mean = ratios.iter().sum::<f64>() / n;
+            let spread =
+                (ratios.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+            let se = ses.iter().sum::<f64>() / n;
+            // The spread of 40 replicates is itself uncertain by ≈ 1/sqrt(2·39) ≈ 11 %.
+            assert!(
+                (se / spread - 1.0).abs() < 0.35,
+                "k={}: reported {se:.4} against observed {spread:.4}",
+                class.label()
+            );
+        }
     }
 
     #[test]

@@ -47,7 +47,7 @@ mod propagator;
 
 pub use check::{
     ArcCheck, CheckCell, CheckConfig, ModelCheck, RestartedCheck, Verdict, DEFAULT_CHECK_EPOCHS,
-    MIN_JUDGED_ARCS, OVER_BOUND_RATIO, UNDER_BOUND_RATIO,
+    MAX_JUDGED_RATIO_SE, MIN_JUDGED_ARCS, OVER_BOUND_RATIO, UNDER_BOUND_RATIO,
 };
 pub use combination::{FrequencyPair, F_L1_HZ, F_L2_HZ, F_L5_HZ, SPEED_OF_LIGHT_M_S};
 pub use detect::{ResetReason, SlipConfig};

@@ -10,22 +10,17 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context};
 use pvt::cmc::{CmcArc, CmcArcs, CmcConfig, CmcStats};
 use pvt::OrbitSource;
-use smooth::{Form, Propagator};
+use smooth::{CheckConfig, RestartedCheck};
 use stochastic::{
-    for_each_restarted_smoothing, AgeClass, ArcUse, CalibratedModel, Calibration,
-    CalibrationAccumulator, CalibrationConfig, CalibrationTable, Combination, ErrorModel, ModelKey,
-    RatioTable,
+    ArcUse, Calibration, CalibrationAccumulator, CalibrationConfig, CalibrationTable, Combination,
+    ModelKey,
 };
 
+use super::validate::Window;
 use crate::batch;
 use crate::output::write_atomically;
 use crate::plot::{line_chart, Series, Style};
 use crate::run::{expand_inputs, parse_systems, FileKind, Navigation};
-
-/// The paper's acceptance band of empirical over predicted σ (issue 5).
-pub const RATIO_BOUNDS: (f64, f64) = (0.75, 1.33);
-/// Bins with fewer epochs (raw samples of the checked arcs) are shown but not judged.
-pub const MIN_CHECK_EPOCHS: u64 = 2000;
 
 /// Options of `calibrate`.
 #[derive(clap::Args, Debug)]
@@ -88,15 +83,26 @@ pub struct Args {
     #[arg(long)]
     plots: Option<PathBuf>,
     /// Check the calibrated model against the data: smoothed code-minus-carrier of filters
-    /// started at every epoch against the propagated σ, per elevation bin and filter age.
+    /// started at every epoch against the propagated σ, per constellation, signal pair,
+    /// elevation bin and filter age (the check of `validate`, on the calibration data). Exit
+    /// status 1 when a judged cell under-bounds.
     #[arg(long)]
     check: bool,
     /// Epochs each filter of --check runs for.
-    #[arg(long, default_value_t = 60)]
+    #[arg(long, default_value_t = smooth::DEFAULT_CHECK_EPOCHS)]
     check_epochs: u32,
-    /// Also write the --check tables as JSON to this file.
+    /// Arcs a cell of --check needs to be judged (at least 2).
+    #[arg(long, default_value_t = smooth::MIN_JUDGED_ARCS)]
+    check_min_arcs: u64,
+    /// Also write the --check cells as JSON to this file (the format of `validate --out`).
     #[arg(long, requires = "check", conflicts_with = "out_dir")]
     check_out: Option<PathBuf>,
+    /// Only epochs at or after this time (ISO 8601, GPST).
+    #[arg(long)]
+    from: Option<String>,
+    /// Only epochs before this time (ISO 8601, GPST).
+    #[arg(long)]
+    to: Option<String>,
 }
 
 /// Where one calibration writes.
@@ -111,7 +117,7 @@ struct Outcome {
     /// The report (per-file lines, the table, the check).
     log: String,
     calibration: Calibration,
-    check: Option<Vec<CheckTables>>,
+    check: Option<RestartedCheck>,
     epochs: u64,
     samples: u64,
     interval_s: f64,
@@ -148,7 +154,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let outcome = calibrate_files(&args, &obs_files, orbits, &systems, combination, &outputs)?;
     eprint!("{}", outcome.log);
     eprintln!("pvt-app: wrote {}", out.display());
-    Ok(())
+    match &outcome.check {
+        Some(c) => super::validate::verdict_result(c),
+        None => Ok(()),
+    }
 }
 
 /// One calibration pooled over `paths`: the table (and check, plots) written to `outputs`.
@@ -165,8 +174,9 @@ fn calibrate_files(
     let mut interval_s: Option<f64> = None;
     let (mut epochs, mut samples) = (0, 0);
     let mut header = None;
+    let window = Window::parse(args.from.as_deref(), args.to.as_deref())?;
     for path in paths {
-        let file = read_arcs(path, orbits, systems, combination)?;
+        let file = read_arcs(path, orbits, systems, combination, window)?;
         let dt = file.interval_s;
         match interval_s {
             None => interval_s = Some(dt),
@@ -217,11 +227,17 @@ fn calibrate_files(
     log.push_str(&table_report(&calibration, &per_key, &config));
 
     let check = if args.check {
-        let c = run_check(&calibration.table, &used, &config, args.check_epochs)?;
-        log.push_str(&check_report(&c, &config, args.check_epochs));
+        let mut c = CheckConfig::new(config.interval_s, config.smoothing_s);
+        c.max_epochs = args.check_epochs;
+        c.bin_deg = config.bin_deg;
+        c.min_elevation_deg = config.min_elevation_deg;
+        c.min_arc_s = config.min_arc_s;
+        c.min_arcs = args.check_min_arcs;
+        let c = super::validate::check_arcs(&calibration.table, used.iter().copied(), c)?;
+        log.push_str(&super::validate::report_text(&c));
         if let Some(p) = outputs.check {
-            let text = serde_json::to_string_pretty(&check_json(&c, &config, args.check_epochs))
-                .context("encoding the check")?;
+            let json = super::validate::report_json(&c, Some(outputs.table));
+            let text = serde_json::to_string_pretty(&json).context("encoding the check")?;
             write_atomically(p, format!("{text}\n").as_bytes())?;
         }
         Some(c)
@@ -229,7 +245,10 @@ fn calibrate_files(
         None
     };
     if let Some(dir) = outputs.plots {
-        plots(dir, &calibration.table, check.as_ref())?;
+        plots(dir, &calibration.table)?;
+        if let Some(c) = &check {
+            super::validate::plots(dir, c)?;
+        }
     }
     Ok(Outcome {
         log,
@@ -289,7 +308,7 @@ fn run_batch(
     batch::finish(dir, &jobs, &reports, &table, "tables")
 }
 
-const SUMMARY_COLUMNS: [&str; 15] = [
+const SUMMARY_COLUMNS: [&str; 16] = [
     "input",
     "station",
     "day",
@@ -300,7 +319,8 @@ const SUMMARY_COLUMNS: [&str; 15] = [
     "arcs_short",
     "models",
     "check_judged_cells",
-    "check_outside_cells",
+    "check_over_bound_cells",
+    "check_under_bound_cells",
     "output",
     "seconds",
     "result",
@@ -355,18 +375,10 @@ fn summary_table(
                     .collect();
                 set("models", models.join("; "));
                 if let (true, Some(c)) = (check, &o.check) {
-                    let judged: usize = c
-                        .iter()
-                        .map(|t| {
-                            (0..t.propagated.bin_count())
-                                .filter(|&i| bin_epochs(&t.propagated, i) >= MIN_CHECK_EPOCHS)
-                                .count()
-                                * AgeClass::ALL.len()
-                        })
-                        .sum();
-                    let bad: usize = c.iter().map(|t| outside(&t.propagated).len()).sum();
-                    set("check_judged_cells", judged.to_string());
-                    set("check_outside_cells", bad.to_string());
+                    let (ok, over, under) = c.verdict_counts();
+                    set("check_judged_cells", (ok + over + under).to_string());
+                    set("check_over_bound_cells", over.to_string());
+                    set("check_under_bound_cells", under.to_string());
                 }
                 set("output", format!("{}.json", job.name));
                 set("seconds", batch::cell(Some(r.seconds), 2));
@@ -385,7 +397,7 @@ fn summary_table(
         "models",
     ];
     if check {
-        screen.extend(["check_judged_cells", "check_outside_cells"]);
+        screen.extend(["check_judged_cells", "check_under_bound_cells"]);
     }
     screen.push("result");
     batch::Table {
@@ -430,6 +442,9 @@ fn validate(args: &Args) -> anyhow::Result<()> {
     if args.check_epochs == 0 {
         bail!("--check-epochs must be at least 1");
     }
+    if args.check_min_arcs < 2 {
+        bail!("--check-min-arcs must be at least 2 (a standard error needs two arcs)");
+    }
     Ok(())
 }
 
@@ -439,20 +454,22 @@ const SECONDS_PER_DAY: f64 = 86_400.0;
 const MAX_NOISE_FLOOR_M: f64 = 10.0;
 
 /// The arcs of one observation file.
-struct FileArcs {
-    arcs: Vec<CmcArc>,
-    interval_s: f64,
-    summary: String,
+pub(crate) struct FileArcs {
+    pub(crate) arcs: Vec<CmcArc>,
+    pub(crate) interval_s: f64,
+    pub(crate) summary: String,
     epochs: u64,
     samples: u64,
     header: obs::ObsHeader,
 }
 
-fn read_arcs(
+/// The code-minus-carrier arcs of one observation file (epochs inside `window` only).
+pub(crate) fn read_arcs(
     path: &Path,
     orbits: &dyn OrbitSource,
     systems: &[obs::Constellation],
     combination: Combination,
+    window: Window,
 ) -> anyhow::Result<FileArcs> {
     let name = path.display();
     // The epochs in time order, the interval learnt from the first ones (obs::interval).
@@ -486,7 +503,9 @@ fn read_arcs(
         .collect();
     while let Some(epoch) = epochs.next() {
         let epoch = epoch?;
-        builder.push(&epoch);
+        if window.contains(epoch.epoch()) {
+            builder.push(&epoch);
+        }
         epochs.give_back(epoch);
     }
     let skipped = epochs.skipped();
@@ -648,246 +667,6 @@ fn table_report(
     t
 }
 
-/// The two ratio tables of one model.
-struct CheckTables {
-    key: ModelKey,
-    propagated: RatioTable,
-    direct: RatioTable,
-}
-
-/// Smoothed code-minus-carrier of filters started at every epoch of every used arc (raw arc
-/// mean removed), against the σ propagated with the calibrated model (the engine's simplified
-/// propagator, the same w_k) and against the direct calibration's `sigma_smoothed_m`.
-fn run_check(
-    table: &CalibrationTable,
-    arcs: &[&CmcArc],
-    config: &CalibrationConfig,
-    max_epochs: u32,
-) -> anyhow::Result<Vec<CheckTables>> {
-    let (dt, t_s) = (config.interval_s, config.smoothing_s);
-    let w_inf = (dt / t_s).min(1.0);
-    let mut out: BTreeMap<ModelKey, CheckTables> = BTreeMap::new();
-    for arc in arcs {
-        let Some(model) = table.model(arc.key.system, Some(&arc.key.signals), arc.key.combination)
-        else {
-            continue;
-        };
-        let tables = match out.get_mut(&arc.key) {
-            Some(t) => t,
-            None => {
-                let new = CheckTables {
-                    key: arc.key.clone(),
-                    propagated: RatioTable::new(config.bin_deg, config.min_elevation_deg)?,
-                    direct: RatioTable::new(config.bin_deg, config.min_elevation_deg)?,
-                };
-                out.entry(arc.key.clone()).or_insert(new)
-            }
-        };
-        check_arc(model, &arc.samples, dt, t_s, w_inf, max_epochs, tables)?;
-    }
-    Ok(out.into_values().collect())
-}
-
-fn check_arc(
-    model: &CalibratedModel,
-    samples: &[stochastic::CmcSample],
-    dt: f64,
-    t_s: f64,
-    w_inf: f64,
-    max_epochs: u32,
-    tables: &mut CheckTables,
-) -> anyhow::Result<()> {
-    let elevation_model = model.error_model();
-    let mut prop = Propagator::new(Form::Simplified, 0.0)?;
-    for_each_restarted_smoothing(samples, dt, t_s, max_epochs, |s| {
-        let params = elevation_model.params_at(s.elevation_rad);
-        let var = if s.k == 1 {
-            prop.restart(&params)
-        } else {
-            let w = (1.0 / f64::from(s.k)).max(w_inf);
-            let step_s = (samples[s.index].t_ns - samples[s.index - 1].t_ns) as f64 * 1e-9;
-            prop.advance(w, step_s, &params)
-        };
-        tables
-            .propagated
-            .add(s.elevation_rad, s.k, s.smoothed_cmc_m, var.sqrt());
-        if let Some(d) = model.sigma_smoothed_m_at(s.elevation_rad) {
-            tables.direct.add(s.elevation_rad, s.k, s.smoothed_cmc_m, d);
-        }
-    });
-    Ok(())
-}
-
-/// Epochs of bin `i`: its k = 1 samples (one filter starts at every epoch).
-fn bin_epochs(t: &RatioTable, i: usize) -> u64 {
-    t.cell(i, AgeClass::K1).map_or(0, |c| c.n)
-}
-
-/// Cells of judged bins (≥ [`MIN_CHECK_EPOCHS`]) outside [`RATIO_BOUNDS`].
-fn outside(t: &RatioTable) -> Vec<(usize, AgeClass, Option<f64>)> {
-    let mut bad = Vec::new();
-    for i in 0..t.bin_count() {
-        if bin_epochs(t, i) < MIN_CHECK_EPOCHS {
-            continue;
-        }
-        for class in AgeClass::ALL {
-            let r = t.cell(i, class).and_then(|c| c.ratio);
-            if !r.is_some_and(|r| (RATIO_BOUNDS.0..=RATIO_BOUNDS.1).contains(&r)) {
-                bad.push((i, class, r));
-            }
-        }
-    }
-    bad
-}
-
-fn ratio_table_text(t: &RatioTable) -> String {
-    let mut s = String::new();
-    let _ = write!(s, "  elev_deg    epochs");
-    for c in AgeClass::ALL {
-        let _ = write!(s, "  {:>12}", format!("k={}", c.label()));
-    }
-    let _ = writeln!(s);
-    for i in 0..t.bin_count() {
-        let n = bin_epochs(t, i);
-        if n == 0 {
-            continue;
-        }
-        let (lo, hi) = t.bin_edges_deg(i);
-        let judged = n >= MIN_CHECK_EPOCHS;
-        let _ = write!(s, "  {:>3.0}-{:<4.0}{:>8}", lo, hi, n);
-        for class in AgeClass::ALL {
-            let cell = t.cell(i, class);
-            let text = match cell.and_then(|c| c.ratio.map(|r| (r, c))) {
-                Some((r, c)) => {
-                    let mark = if judged && !(RATIO_BOUNDS.0..=RATIO_BOUNDS.1).contains(&r) {
-                        " *"
-                    } else {
-                        "  "
-                    };
-                    format!("{r:.2} ({:.3}){mark}", c.empirical_sigma_m)
-                }
-                None => "-".to_string(),
-            };
-            let _ = write!(s, "  {text:>12}");
-        }
-        if !judged {
-            let _ = write!(s, "  (< {MIN_CHECK_EPOCHS} epochs: not judged)");
-        }
-        let _ = writeln!(s);
-    }
-    s
-}
-
-fn check_report(checks: &[CheckTables], config: &CalibrationConfig, max_epochs: u32) -> String {
-    let mut s = String::new();
-    let _ = writeln!(
-        s,
-        "check: T = {} s, a filter started at every epoch of every used arc and run up to {} \
-         epochs, raw arc mean removed; cells: empirical σ / predicted σ (empirical σ in m); \
-         judged bins have ≥ {} epochs, * = outside [{}, {}]",
-        config.smoothing_s, max_epochs, MIN_CHECK_EPOCHS, RATIO_BOUNDS.0, RATIO_BOUNDS.1
-    );
-    let mut all_ok = true;
-    for c in checks {
-        let _ = writeln!(s, "{}, propagated model:", c.key);
-        s.push_str(&ratio_table_text(&c.propagated));
-        let _ = writeln!(
-            s,
-            "{}, direct calibration (sigma_smoothed_m, elevation only):",
-            c.key
-        );
-        s.push_str(&ratio_table_text(&c.direct));
-        let bad = outside(&c.propagated);
-        let judged = (0..c.propagated.bin_count())
-            .filter(|&i| bin_epochs(&c.propagated, i) >= MIN_CHECK_EPOCHS)
-            .count();
-        if bad.is_empty() {
-            let _ = writeln!(
-                s,
-                "{}: propagated model within [{}, {}] in all {judged} judged bins and age classes",
-                c.key, RATIO_BOUNDS.0, RATIO_BOUNDS.1
-            );
-        } else {
-            all_ok = false;
-            let _ = writeln!(
-                s,
-                "{}: propagated model outside [{}, {}] in {} of {} cells",
-                c.key,
-                RATIO_BOUNDS.0,
-                RATIO_BOUNDS.1,
-                bad.len(),
-                judged * AgeClass::ALL.len()
-            );
-        }
-    }
-    let _ = writeln!(
-        s,
-        "check: {}",
-        if all_ok { "pass" } else { "FAIL (see * above)" }
-    );
-    s
-}
-
-fn ratio_json(t: &RatioTable) -> serde_json::Value {
-    let bins: Vec<serde_json::Value> = (0..t.bin_count())
-        .filter(|&i| t.bin_samples(i) > 0)
-        .map(|i| {
-            let (lo, hi) = t.bin_edges_deg(i);
-            let cells: Vec<serde_json::Value> = AgeClass::ALL
-                .iter()
-                .filter_map(|&k| t.cell(i, k))
-                .map(|c| {
-                    serde_json::json!({
-                        "class": c.class.label(),
-                        "n": c.n,
-                        "mean_error_m": c.mean_error_m,
-                        "empirical_sigma_m": c.empirical_sigma_m,
-                        "rms_predicted_sigma_m": c.rms_predicted_sigma_m,
-                        "ratio": c.ratio,
-                    })
-                })
-                .collect();
-            serde_json::json!({
-                "elevation_min_deg": lo,
-                "elevation_max_deg": hi,
-                "epochs": bin_epochs(t, i),
-                "judged": bin_epochs(t, i) >= MIN_CHECK_EPOCHS,
-                "cells": cells,
-            })
-        })
-        .collect();
-    serde_json::Value::Array(bins)
-}
-
-fn check_json(
-    checks: &[CheckTables],
-    config: &CalibrationConfig,
-    max_epochs: u32,
-) -> serde_json::Value {
-    let models: Vec<serde_json::Value> = checks
-        .iter()
-        .map(|c| {
-            serde_json::json!({
-                "system": c.key.system.to_string(),
-                "signals": c.key.signals,
-                "combination": c.key.combination.as_str(),
-                "propagated_within_bounds": outside(&c.propagated).is_empty(),
-                "propagated": ratio_json(&c.propagated),
-                "direct": ratio_json(&c.direct),
-            })
-        })
-        .collect();
-    serde_json::json!({
-        "smoothing_s": config.smoothing_s,
-        "interval_s": config.interval_s,
-        "max_epochs": max_epochs,
-        "min_epochs": MIN_CHECK_EPOCHS,
-        "bounds": [RATIO_BOUNDS.0, RATIO_BOUNDS.1],
-        "pass": checks.iter().all(|c| outside(&c.propagated).is_empty()),
-        "models": models,
-    })
-}
-
 /// Up to `n` indices spread evenly over `0..len`.
 fn spread(len: usize, n: usize) -> Vec<usize> {
     if len <= n {
@@ -920,11 +699,7 @@ const PALETTE_LEN: usize = 6;
 /// Figure 2 shows lags up to this many intervals.
 const ACF_PLOT_LAGS: f64 = 16.0 * (1.0 + 1e-9);
 
-fn plots(
-    dir: &Path,
-    table: &CalibrationTable,
-    check: Option<&Vec<CheckTables>>,
-) -> anyhow::Result<()> {
+fn plots(dir: &Path, table: &CalibrationTable) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     for m in table.models() {
         let k = m.key();
@@ -1085,61 +860,6 @@ fn plots(
                 style: Style::Line,
             }],
         )?;
-
-        if let Some(c) = check.and_then(|c| c.iter().find(|c| &c.key == k)) {
-            let centre = |t: &RatioTable, i: usize| {
-                let (lo, hi) = t.bin_edges_deg(i);
-                0.5 * (lo + hi)
-            };
-            let ratios = |t: &RatioTable, class: AgeClass| -> Vec<(f64, f64)> {
-                (0..t.bin_count())
-                    .filter(|&i| bin_epochs(t, i) >= MIN_CHECK_EPOCHS)
-                    .filter_map(|i| {
-                        t.cell(i, class)
-                            .and_then(|c| c.ratio)
-                            .map(|r| (centre(t, i), r))
-                    })
-                    .collect()
-            };
-            let x: Vec<f64> = (0..c.propagated.bin_count())
-                .filter(|&i| bin_epochs(&c.propagated, i) > 0)
-                .map(|i| centre(&c.propagated, i))
-                .collect();
-            let (x0, x1) = (
-                x.first().copied().unwrap_or(0.0),
-                x.last().copied().unwrap_or(90.0),
-            );
-            let mut series: Vec<Series> = AgeClass::ALL
-                .iter()
-                .map(|&a| Series {
-                    name: format!("model k={}", a.label()),
-                    points: ratios(&c.propagated, a),
-                    style: Style::Line,
-                })
-                .collect();
-            for b in [RATIO_BOUNDS.0, RATIO_BOUNDS.1] {
-                series.push(Series {
-                    name: format!("{b}"),
-                    points: vec![(x0, b), (x1, b)],
-                    style: Style::Dashed,
-                });
-            }
-            series.extend(AgeClass::ALL.iter().map(|&a| Series {
-                name: format!("direct k={}", a.label()),
-                points: ratios(&c.direct, a),
-                style: Style::Dashed,
-            }));
-            line_chart(
-                &dir.join(format!("{stem}_check.svg")),
-                &format!(
-                    "{k}: empirical / predicted σ of the smoothed CmC (T = {} s)",
-                    table.smoothing_s()
-                ),
-                "elevation (deg)",
-                "ratio",
-                &series,
-            )?;
-        }
     }
     Ok(())
 }

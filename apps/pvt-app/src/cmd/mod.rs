@@ -9,3 +9,4 @@ pub mod propagate;
 pub mod satpos;
 pub mod simulate;
 pub mod solve;
+pub mod validate;

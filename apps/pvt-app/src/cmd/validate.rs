@@ -1,0 +1,562 @@
+//! `pvt-app validate`: the restarted-filter check of a given calibration table on other data
+//! (other days, other stations with the same receiver type; docs/calibration.md): filters
+//! started at every epoch of every arc, empirical over propagated σ per constellation, signal
+//! pair, elevation bin and filter age, with an asymmetric verdict per cell
+//! (`smooth::RestartedCheck`). `calibrate --check` is the same check on the calibration data:
+//! both print, write and plot it through this module.
+//!
+//! Exit status: 1 when a judged cell under-bounds (ratio > 1.15: the model promises a smaller
+//! error than the data have), after everything was written; 0 otherwise (over-bounding is a
+//! warning with its cost); 2 on bad input.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context};
+use pvt::OrbitSource;
+use smooth::{
+    ArcCheck, CheckCell, CheckConfig, Form, ModelCheck, RestartedCheck, Verdict,
+    DEFAULT_CHECK_EPOCHS, MIN_JUDGED_ARCS, OVER_BOUND_RATIO, UNDER_BOUND_RATIO,
+};
+use stochastic::{AgeClass, CalibrationTable, Combination};
+
+use crate::output::write_atomically;
+use crate::plot::{line_chart, Series, Style};
+use crate::run::{expand_inputs, parse_systems, FileKind, Navigation};
+
+/// Options of `validate`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The calibration table to validate (JSON, docs/calibration-table.md).
+    #[arg(long)]
+    calibration: PathBuf,
+    /// Observation files (RINEX 2/3/4, CRINEX, gzip), pooled; they must share one interval.
+    #[arg(long, num_args = 1.., action = clap::ArgAction::Append, required = true)]
+    obs: Vec<PathBuf>,
+    /// Navigation files, for the elevations.
+    #[arg(long, num_args = 1.., action = clap::ArgAction::Append, required = true)]
+    nav: Vec<PathBuf>,
+    /// Precise orbits (SP3) for the elevations instead of the broadcast ones.
+    #[arg(long)]
+    sp3: Option<PathBuf>,
+    /// RINEX clock files replacing the SP3 clocks (needs --sp3).
+    #[arg(long, num_args = 1.., action = clap::ArgAction::Append)]
+    clk: Vec<PathBuf>,
+    /// Constellations, by RINEX letter (G, R, E, C, J).
+    #[arg(long, default_value = "G,E", value_delimiter = ',')]
+    systems: Vec<String>,
+    /// Code/phase combination.
+    #[arg(long, default_value = "iono-free", value_parser = ["iono-free", "divergence-free", "single"])]
+    combination: String,
+    /// Hatch time constant T (s, within (0, 3600]); default the table's `smoothing_s`.
+    #[arg(long)]
+    smoothing_s: Option<f64>,
+    /// Epochs each restarted filter runs for (at least 1).
+    #[arg(long, default_value_t = DEFAULT_CHECK_EPOCHS)]
+    check_epochs: u32,
+    /// Elevation bin width (deg), within (0, 90].
+    #[arg(long, default_value_t = 5.0)]
+    bin_deg: f64,
+    /// Lower edge of the first bin (deg), within [0, 90).
+    #[arg(long, default_value_t = 5.0)]
+    elevation_mask_deg: f64,
+    /// Arcs shorter than this (s, within [0, 86400]) are not used.
+    #[arg(long, default_value_t = 900.0)]
+    min_arc_s: f64,
+    /// Arcs a cell needs to be judged (at least 2).
+    #[arg(long, default_value_t = MIN_JUDGED_ARCS)]
+    min_arcs: u64,
+    /// Propagator form of the prediction: the engine's `simplified` (carrier noise neglected)
+    /// or `exact` (with --sigma-phase-m).
+    #[arg(long, default_value = "simplified", value_parser = ["simplified", "exact"])]
+    propagator: String,
+    /// White carrier noise σ_Φ of the combination (m, within [0, 1]) for the exact form.
+    #[arg(long, default_value_t = 0.0)]
+    sigma_phase_m: f64,
+    /// Only epochs at or after this time (ISO 8601, GPST, e.g. 2024-01-01T12:07:30).
+    #[arg(long)]
+    from: Option<String>,
+    /// Only epochs before this time (ISO 8601, GPST).
+    #[arg(long)]
+    to: Option<String>,
+    /// The cells as JSON: {"cells": [{"system", "signals", "elev_lo_deg", ...}]}.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Folder for the ratio plots (one per model).
+    #[arg(long)]
+    plots: Option<PathBuf>,
+}
+
+/// A judged cell under-bounds: the exit status is 1 (not 2: the input was fine).
+#[derive(Debug)]
+pub struct UnderBound {
+    /// Judged cells with ratio > 1.15.
+    pub cells: usize,
+}
+
+impl std::fmt::Display for UnderBound {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} judged cell(s) under-bound (empirical / propagated σ > {UNDER_BOUND_RATIO}): the \
+             table promises a smaller error than the data have",
+            self.cells
+        )
+    }
+}
+
+impl std::error::Error for UnderBound {}
+
+/// An epoch window in GPST nanoseconds: [from, to).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Window {
+    from_ns: Option<i64>,
+    to_ns: Option<i64>,
+}
+
+impl Window {
+    /// From the `--from` / `--to` options.
+    pub fn parse(from: Option<&str>, to: Option<&str>) -> anyhow::Result<Window> {
+        let one = |name: &str, v: Option<&str>| -> anyhow::Result<Option<i64>> {
+            v.map(|s| {
+                obs::Epoch::parse_iso8601(s, obs::TimeSystem::Gpst)
+                    .map(|e| e.gpst_ns())
+                    .with_context(|| {
+                        format!(
+                            "{name} {s:?}: expected an ISO 8601 time such as 2024-01-01T12:07:30"
+                        )
+                    })
+            })
+            .transpose()
+        };
+        let w = Window {
+            from_ns: one("--from", from)?,
+            to_ns: one("--to", to)?,
+        };
+        if let (Some(a), Some(b)) = (w.from_ns, w.to_ns) {
+            if b <= a {
+                bail!("--to must be later than --from");
+            }
+        }
+        Ok(w)
+    }
+
+    /// Whether an epoch is inside.
+    pub fn contains(&self, t: obs::Epoch) -> bool {
+        let ns = t.gpst_ns();
+        self.from_ns.is_none_or(|a| ns >= a) && self.to_ns.is_none_or(|b| ns < b)
+    }
+}
+
+/// Parses `--propagator`.
+pub fn parse_form(s: &str) -> anyhow::Result<Form> {
+    match s {
+        "simplified" => Ok(Form::Simplified),
+        "exact" => Ok(Form::Exact),
+        other => bail!("--propagator {other:?}: expected simplified or exact"),
+    }
+}
+
+/// Runs `validate`.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    use crate::run::{check_range, Range, MAX_SMOOTHING_S};
+    for (name, v, range) in [
+        ("--bin-deg", args.bin_deg, Range::above(0.0, 90.0)),
+        (
+            "--elevation-mask-deg",
+            args.elevation_mask_deg,
+            Range::below(0.0, 90.0),
+        ),
+        ("--min-arc-s", args.min_arc_s, Range::closed(0.0, 86_400.0)),
+        (
+            "--sigma-phase-m",
+            args.sigma_phase_m,
+            Range::closed(0.0, 1.0),
+        ),
+    ] {
+        check_range(name, v, range)?;
+    }
+    if let Some(t) = args.smoothing_s {
+        check_range("--smoothing-s", t, Range::above(0.0, MAX_SMOOTHING_S))?;
+    }
+    if args.check_epochs == 0 {
+        bail!("--check-epochs must be at least 1");
+    }
+    if args.min_arcs < 2 {
+        bail!("--min-arcs must be at least 2 (a standard error needs two arcs)");
+    }
+    let form = parse_form(&args.propagator)?;
+    let window = Window::parse(args.from.as_deref(), args.to.as_deref())?;
+    let systems = parse_systems(&args.systems)?;
+    let combination: Combination = args
+        .combination
+        .parse()
+        .map_err(|e| anyhow::anyhow!("--combination: {e}"))?;
+    let table = crate::run::load_table(Some(&args.calibration))?;
+    let obs_files = expand_inputs(&args.obs, FileKind::Observation)?;
+    let store = Navigation::load(&expand_inputs(&args.nav, FileKind::Navigation)?, &systems)?.store;
+    let precise = crate::run::load_precise(args.sp3.as_deref(), &args.clk)?;
+    let orbits: &dyn OrbitSource = match &precise {
+        Some(p) => p,
+        None => &store,
+    };
+
+    let mut arcs = Vec::new();
+    let mut interval_s: Option<f64> = None;
+    for path in &obs_files {
+        let file = super::calibrate::read_arcs(path, orbits, &systems, combination, window)?;
+        match interval_s {
+            None => interval_s = Some(file.interval_s),
+            Some(first) if (first - file.interval_s).abs() > 1e-6 * first => bail!(
+                "{}: epoch interval {} s differs from the first file's {first} s: validate each \
+                 interval separately",
+                path.display(),
+                file.interval_s
+            ),
+            Some(_) => {}
+        }
+        eprint!("{}", file.summary);
+        arcs.extend(file.arcs);
+    }
+    let interval_s = interval_s.context("no observation file given")?;
+    if let Some(t) = table.interval_s() {
+        if (t - interval_s).abs() > 1e-6 * t {
+            eprintln!(
+                "pvt-app: warning: {} was calibrated at {t} s, the data are at {interval_s} s: the \
+                 white/Gauss-Markov split depends on the interval",
+                args.calibration.display()
+            );
+        }
+    }
+    let mut config = CheckConfig::new(interval_s, args.smoothing_s.unwrap_or(table.smoothing_s()));
+    config.max_epochs = args.check_epochs;
+    config.bin_deg = args.bin_deg;
+    config.min_elevation_deg = args.elevation_mask_deg;
+    config.min_arc_s = args.min_arc_s;
+    config.form = form;
+    config.sigma_phase_m = args.sigma_phase_m;
+    config.min_arcs = args.min_arcs;
+    let check = check_arcs(&table, &arcs, config)?;
+    eprint!("{}", report_text(&check));
+    if let Some(out) = &args.out {
+        let json = report_json(&check, Some(&args.calibration));
+        let text = serde_json::to_string_pretty(&json).context("encoding the cells")?;
+        write_atomically(out, format!("{text}\n").as_bytes())?;
+        eprintln!("pvt-app: wrote {}", out.display());
+    }
+    if let Some(dir) = &args.plots {
+        plots(dir, &check)?;
+    }
+    verdict_result(&check)
+}
+
+/// The check of `table` on `arcs`.
+pub fn check_arcs<'a>(
+    table: &CalibrationTable,
+    arcs: impl IntoIterator<Item = &'a pvt::cmc::CmcArc>,
+    config: CheckConfig,
+) -> anyhow::Result<RestartedCheck> {
+    let mut check = RestartedCheck::new(config).context("check settings")?;
+    let mut no_model = std::collections::BTreeSet::new();
+    for arc in arcs {
+        let r = check
+            .add_arc(table, &arc.key, &arc.samples)
+            .with_context(|| format!("{} arc", arc.sat))?;
+        if r == ArcCheck::NoModel {
+            no_model.insert(arc.key.to_string());
+        }
+    }
+    for key in no_model {
+        eprintln!("pvt-app: warning: the table has no model for {key}: its arcs are not checked");
+    }
+    Ok(check)
+}
+
+/// Ok, or [`UnderBound`] when a judged cell under-bounds.
+pub fn verdict_result(check: &RestartedCheck) -> anyhow::Result<()> {
+    let (_, _, under) = check.verdict_counts();
+    if under > 0 {
+        return Err(UnderBound { cells: under }.into());
+    }
+    Ok(())
+}
+
+/// `k=1`, `k=2-4`, `k=5-10`, `k>10`.
+fn age_label(c: AgeClass) -> String {
+    let l = c.label();
+    if l.starts_with('>') {
+        format!("k{l}")
+    } else {
+        format!("k={l}")
+    }
+}
+
+fn cell_text(c: &CheckCell) -> String {
+    let Some(r) = c.ratio else {
+        return "-".into();
+    };
+    let se = c.ratio_se.map_or(String::new(), |s| format!("±{s:.2}"));
+    let mark = match (c.judged, c.verdict) {
+        (true, Some(Verdict::UnderBound)) => "!",
+        (true, Some(Verdict::OverBound)) => "~",
+        (true, _) => " ",
+        (false, _) => "?",
+    };
+    format!("{r:.2}{se}[{}]{mark}", c.arcs)
+}
+
+fn model_text(s: &mut String, m: &ModelCheck) {
+    let table_note = if m.table_signals() == m.key().signals {
+        String::new()
+    } else {
+        format!(" (the table's {} model)", m.table_signals())
+    };
+    let _ = writeln!(s, "{}{table_note}, {} arcs:", m.key(), m.arcs());
+    let _ = write!(s, "  elev_deg  epochs");
+    for c in AgeClass::ALL {
+        let _ = write!(s, "  {:>17}", age_label(c));
+    }
+    let _ = writeln!(s, "  | direct k=1 .. >10");
+    let cells = m.cells();
+    let mut bins: Vec<usize> = cells.iter().map(|c| c.bin).collect();
+    bins.dedup();
+    for bin in bins {
+        let row: Vec<&CheckCell> = cells.iter().filter(|c| c.bin == bin).collect();
+        let Some(first) = row.first() else { continue };
+        let _ = write!(
+            s,
+            "  {:>3.0}-{:<4.0}{:>8}",
+            first.elevation_min_deg, first.elevation_max_deg, first.epochs
+        );
+        for class in AgeClass::ALL {
+            let text = row
+                .iter()
+                .find(|c| c.class == class)
+                .map_or("-".to_string(), |c| cell_text(c));
+            let _ = write!(s, "  {text:>17}");
+        }
+        let _ = write!(s, "  |");
+        for class in AgeClass::ALL {
+            let d = row
+                .iter()
+                .find(|c| c.class == class)
+                .and_then(|c| c.direct_ratio)
+                .map_or("-".to_string(), |d| format!("{d:.2}"));
+            let _ = write!(s, " {d:>5}");
+        }
+        let _ = writeln!(s);
+    }
+    for c in cells.iter().filter(|c| c.judged) {
+        let Some(r) = c.ratio else { continue };
+        match c.verdict {
+            Some(Verdict::OverBound) => {
+                let _ = writeln!(
+                    s,
+                    "  warning: {} {:.0}-{:.0}° {}: over-bound, ratio {r:.3}: the propagated σ \
+                     (and a protection level this line dominates) is {:.2}× what the data need",
+                    m.key(),
+                    c.elevation_min_deg,
+                    c.elevation_max_deg,
+                    age_label(c.class),
+                    1.0 / r
+                );
+            }
+            Some(Verdict::UnderBound) => {
+                let _ = writeln!(
+                    s,
+                    "  FAIL: {} {:.0}-{:.0}° {}: under-bound, ratio {r:.3}: the data's σ is \
+                     {r:.2}× the propagated one",
+                    m.key(),
+                    c.elevation_min_deg,
+                    c.elevation_max_deg,
+                    age_label(c.class)
+                );
+            }
+            _ => {}
+        }
+    }
+    let (ok, over, under) = m.verdict_counts();
+    let _ = writeln!(
+        s,
+        "{}: {} judged cells: {ok} ok, {over} over-bound, {under} under-bound",
+        m.key(),
+        ok + over + under
+    );
+}
+
+/// The check on screen: per model a table of cells `ratio±se[arcs]` with `!` under-bound,
+/// `~` over-bound (judged cells), `?` not judged; the direct ratios; warnings with their cost;
+/// the verdict line.
+pub fn report_text(check: &RestartedCheck) -> String {
+    let c = check.config();
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "check: T = {} s, {} propagator, a filter started at every epoch of every arc ≥ {} s and \
+         run up to {} epochs, raw arc mean removed. Cells: empirical σ / propagated σ ± standard \
+         error [arcs]; judged with ≥ {} arcs and a standard error ≤ {}: ok within \
+         [{OVER_BOUND_RATIO}, {UNDER_BOUND_RATIO}], ! under-bound (a failure), ~ over-bound (a \
+         warning); ? not judged",
+        c.smoothing_s,
+        match c.form {
+            Form::Exact => "exact",
+            _ => "simplified",
+        },
+        c.min_arc_s,
+        c.max_epochs,
+        c.min_arcs,
+        c.max_ratio_se
+    );
+    for m in check.models() {
+        model_text(&mut s, m);
+    }
+    let (short, no_model) = check.arcs_left_out();
+    if short + no_model > 0 {
+        let _ = writeln!(
+            s,
+            "  arcs left out: {short} shorter than {} s, {no_model} without a model",
+            c.min_arc_s
+        );
+    }
+    let (ok, over, under) = check.verdict_counts();
+    let judged = ok + over + under;
+    let line = if judged == 0 {
+        "check: no judged cell (too few arcs)".to_string()
+    } else if under > 0 {
+        format!("check: FAIL: {under} of {judged} judged cells under-bound ({over} over-bound)")
+    } else if over > 0 {
+        format!("check: pass with warnings: {over} of {judged} judged cells over-bound, none under-bound")
+    } else {
+        format!("check: pass: all {judged} judged cells within [{OVER_BOUND_RATIO}, {UNDER_BOUND_RATIO}]")
+    };
+    let _ = writeln!(s, "{line}");
+    s
+}
+
+/// The check as JSON: settings, a summary per model, and `cells`.
+pub fn report_json(check: &RestartedCheck, table: Option<&Path>) -> serde_json::Value {
+    let c = check.config();
+    let num = |v: Option<f64>| v.filter(|x| x.is_finite());
+    let mut cells = Vec::new();
+    let mut models = Vec::new();
+    for m in check.models() {
+        let k = m.key();
+        let (ok, over, under) = m.verdict_counts();
+        models.push(serde_json::json!({
+            "system": k.system.to_string(),
+            "signals": k.signals,
+            "table_signals": m.table_signals(),
+            "combination": k.combination.as_str(),
+            "arcs": m.arcs(),
+            "judged_cells": ok + over + under,
+            "ok": ok,
+            "over_bound": over,
+            "under_bound": under,
+        }));
+        for cell in m.cells() {
+            cells.push(serde_json::json!({
+                "system": k.system.to_string(),
+                "signals": k.signals,
+                "combination": k.combination.as_str(),
+                "elev_lo_deg": cell.elevation_min_deg,
+                "elev_hi_deg": cell.elevation_max_deg,
+                "age_class": cell.class.label(),
+                "epochs": cell.epochs,
+                "samples": cell.samples,
+                "arcs": cell.arcs,
+                "ratio": num(cell.ratio),
+                "ratio_se": num(cell.ratio_se),
+                "empirical_sigma_m": num(Some(cell.empirical_sigma_m)),
+                "predicted_sigma_m": num(Some(cell.predicted_sigma_m)),
+                "direct_ratio": num(cell.direct_ratio),
+                "judged": cell.judged,
+                "verdict": cell.verdict.map(|v| v.as_str()),
+                // Over-bound: how much larger σ (and a PL this line dominates) is than needed.
+                "pl_inflation": num(cell.ratio.filter(|&r| r > 0.0 && r < OVER_BOUND_RATIO).map(|r| 1.0 / r)),
+            }));
+        }
+    }
+    let (ok, over, under) = check.verdict_counts();
+    serde_json::json!({
+        "table": table.map(|p| p.display().to_string()),
+        "smoothing_s": c.smoothing_s,
+        "interval_s": c.interval_s,
+        "max_epochs": c.max_epochs,
+        "min_arc_s": c.min_arc_s,
+        "min_arcs": c.min_arcs,
+        "max_ratio_se": c.max_ratio_se,
+        "propagator": match c.form { Form::Exact => "exact", _ => "simplified" },
+        "sigma_phase_m": c.sigma_phase_m,
+        "over_bound_below": OVER_BOUND_RATIO,
+        "under_bound_above": UNDER_BOUND_RATIO,
+        "judged_cells": ok + over + under,
+        "over_bound_cells": over,
+        "under_bound_cells": under,
+        "pass": under == 0,
+        "models": models,
+        "cells": cells,
+    })
+}
+
+/// Per model `DIR/<system>_<signals>_<combination>_check.svg`: the propagated ratio of the judged
+/// cells per age class against elevation (lines), the direct ones (dashed), and the two bounds.
+pub fn plots(dir: &Path, check: &RestartedCheck) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    for m in check.models() {
+        let k = m.key();
+        let stem = format!(
+            "{}_{}_{}",
+            k.system,
+            k.signals.replace('+', "-"),
+            k.combination.as_str()
+        );
+        let cells = m.cells();
+        let centre = |c: &CheckCell| 0.5 * (c.elevation_min_deg + c.elevation_max_deg);
+        let (x0, x1) = cells
+            .iter()
+            .map(centre)
+            .fold((90.0f64, 0.0f64), |(a, b), x| (a.min(x), b.max(x)));
+        let (x0, x1) = if x0 <= x1 { (x0, x1) } else { (0.0, 90.0) };
+        let mut series: Vec<Series> = AgeClass::ALL
+            .iter()
+            .map(|&a| Series {
+                name: format!("model k={}", a.label()),
+                points: cells
+                    .iter()
+                    .filter(|c| c.judged && c.class == a)
+                    .filter_map(|c| c.ratio.map(|r| (centre(c), r)))
+                    .collect(),
+                style: Style::Line,
+            })
+            .collect();
+        for b in [OVER_BOUND_RATIO, UNDER_BOUND_RATIO] {
+            series.push(Series {
+                name: format!("{b}"),
+                points: vec![(x0, b), (x1, b)],
+                style: Style::Dashed,
+            });
+        }
+        series.extend(AgeClass::ALL.iter().map(|&a| {
+            Series {
+                name: format!("direct k={}", a.label()),
+                points: cells
+                    .iter()
+                    .filter(|c| c.judged && c.class == a)
+                    .filter_map(|c| c.direct_ratio.map(|r| (centre(c), r)))
+                    .collect(),
+                style: Style::Dashed,
+            }
+        }));
+        line_chart(
+            &dir.join(format!("{stem}_check.svg")),
+            &format!(
+                "{k}: empirical / predicted σ of the smoothed CmC (T = {} s, judged cells)",
+                check.config().smoothing_s
+            ),
+            "elevation (deg)",
+            "ratio",
+            &series,
+        )?;
+    }
+    Ok(())
+}
