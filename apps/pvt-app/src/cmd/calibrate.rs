@@ -305,7 +305,18 @@ fn run_batch(
         },
     )?;
     let table = summary_table(&jobs, &reports, args.check);
-    batch::finish(dir, &jobs, &reports, &table, "tables")
+    batch::finish(dir, &jobs, &reports, &table, "tables")?;
+    // A check that under-bounds in any job: exit 1 (after every output was written).
+    let under: usize = reports
+        .iter()
+        .flatten()
+        .filter_map(|r| r.outcome.check.as_ref())
+        .map(|c| c.verdict_counts().2)
+        .sum();
+    if under > 0 {
+        return Err(super::validate::UnderBound { cells: under }.into());
+    }
+    Ok(())
 }
 
 const SUMMARY_COLUMNS: [&str; 16] = [
