@@ -69,6 +69,7 @@ pub mod constants;
 pub mod corrections;
 pub mod engine;
 mod error;
+mod fault_mode;
 pub mod geodesy;
 mod lsq;
 mod orbit;
@@ -77,6 +78,7 @@ pub mod sim;
 pub use biases::{clock_reference_code, CodeBiases};
 pub use engine::OrbitSource;
 pub use error::Error;
+pub use fault_mode::{q_inverse, FaultModeConfig, FaultModeLevels, FaultModeUse, FAULT_GROUPS};
 pub use lsq::{
     chi_square_quantile, protection_levels, solve, Delays, FaultTest, Line, NoDelays, Solution,
     SolveError, SolverConfig,

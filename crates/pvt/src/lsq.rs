@@ -5,6 +5,7 @@ use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 use crate::constants::{C_M_PER_S, OMEGA_E_GPS_RAD_PER_S};
 use crate::corrections::earth_rotation;
+use crate::fault_mode::{fault_mode_levels, FaultModeConfig, FaultModeLevels, FaultModeUse};
 use crate::geodesy::{ecef_to_geodetic, enu_rotation, Geodetic};
 
 /// Iterations stop when the position update is smaller than this (m).
@@ -55,16 +56,24 @@ pub struct SolverConfig {
     pub p_false_alarm: Option<f64>,
     /// Try to exclude one faulty line of sight when the test fails.
     pub exclude: bool,
+    /// When to compute the fault-mode protection levels (solution separation,
+    /// docs/algorithms/fault-mode-pl.md).
+    pub fault_mode: FaultModeUse,
+    /// Their integrity allocation and prior fault probabilities.
+    pub fault_model: FaultModeConfig,
 }
 
 impl Default for SolverConfig {
-    /// K_H = 6.0, K_V = 5.33, P_FA = 1e-5, exclusion of one faulty line on.
+    /// K_H = 6.0, K_V = 5.33, P_FA = 1e-5, exclusion of one faulty line on, fault-mode
+    /// protection levels after an exclusion with the default allocation.
     fn default() -> Self {
         SolverConfig {
             k_h: 6.0,
             k_v: 5.33,
             p_false_alarm: Some(1e-5),
             exclude: true,
+            fault_mode: FaultModeUse::AfterExclusion,
+            fault_model: FaultModeConfig::default(),
         }
     }
 }
@@ -94,6 +103,13 @@ pub enum SolveError {
         index: usize,
         /// What is wrong.
         what: &'static str,
+    },
+    /// Fault-mode protection levels were asked for and the subset without line `index` cannot
+    /// be solved: a fault on it could not be bounded.
+    #[error("fault mode of line of sight {index} cannot be monitored (its subset has too few lines)")]
+    FaultModeUnmonitorable {
+        /// The line whose subset is singular.
+        index: usize,
     },
     /// The residual test failed and no single exclusion restored consistency.
     #[error("fault detected (test statistic {statistic:.1} > threshold {threshold:.1}), no exclusion passes")]
@@ -149,6 +165,9 @@ pub struct Solution {
     pub vpl_m: f64,
     /// The residual test of the final solution.
     pub test: FaultTest,
+    /// Fault-mode levels (solution separation) when computed: then `hpl_m` and `vpl_m` are
+    /// the larger of the fault-free and the fault-mode levels.
+    pub fault_mode: Option<FaultModeLevels>,
     /// Iterations of the final solve.
     pub iterations: usize,
 }
@@ -224,6 +243,7 @@ pub fn solve(
         }
     }
     let all: Vec<usize> = (0..lines.len()).collect();
+    let always = config.fault_mode == FaultModeUse::Always;
     let first = solve_subset(
         lines,
         &all,
@@ -232,6 +252,7 @@ pub fn solve(
         prior_ecef_m,
         config,
         model_sigmas_m,
+        always,
     )?;
     if config.p_false_alarm.is_none() {
         return Ok(first);
@@ -239,7 +260,8 @@ pub fn solve(
     let Some(threshold) = first.test.threshold else {
         return Ok(first);
     };
-    if first.test.statistic <= threshold {
+    let separated = first.fault_mode.is_some_and(|f| f.detected);
+    if first.test.statistic <= threshold && !separated {
         return Ok(first);
     }
     let fail = SolveError::FaultNotExcluded {
@@ -260,13 +282,14 @@ pub fn solve(
             Some(first.pos_ecef_m),
             config,
             model_sigmas_m,
+            config.fault_mode != FaultModeUse::Off,
         ) else {
             continue;
         };
         let passes = match s.test.threshold {
             Some(t) => s.test.statistic <= t,
             None => false,
-        };
+        } && !s.fault_mode.is_some_and(|f| f.detected);
         if passes
             && best
                 .as_ref()
@@ -279,6 +302,7 @@ pub fn solve(
     best.ok_or(fail)
 }
 
+#[allow(clippy::too_many_arguments)]
 fn solve_subset(
     lines: &[Line],
     subset: &[usize],
@@ -287,6 +311,7 @@ fn solve_subset(
     prior_ecef_m: Option<[f64; 3]>,
     config: &SolverConfig,
     model_sigmas_m: Option<&[f64]>,
+    with_fault_mode: bool,
 ) -> Result<Solution, SolveError> {
     // Unknowns: x, y, z, then one clock per group that has a line.
     let mut group_col: Vec<Option<usize>> = vec![None; n_groups];
@@ -423,7 +448,33 @@ fn solve_subset(
     let pdop = q_xyz.trace().max(0.0).sqrt();
     let hdop = (q_enu[(0, 0)] + q_enu[(1, 1)]).max(0.0).sqrt();
     let vdop = q_enu[(2, 2)].max(0.0).sqrt();
-    let (hpl_m, vpl_m) = protection_levels(&cov_enu_m2, config.k_h, config.k_v);
+    let (mut hpl_m, mut vpl_m) = protection_levels(&cov_enu_m2, config.k_h, config.k_v);
+    let fault_mode = if with_fault_mode {
+        let var_m2: Vec<f64> = subset
+            .iter()
+            .map(|&i| match model_sigmas_m {
+                Some(model) => model[i] * model[i],
+                None => lines[i].sigma_m * lines[i].sigma_m,
+            })
+            .collect();
+        let groups: Vec<usize> = subset.iter().map(|&i| lines[i].clock_group).collect();
+        let levels = fault_mode_levels(
+            &h,
+            &w,
+            &var_m2,
+            &r,
+            &rot,
+            &groups,
+            subset,
+            &config.fault_model,
+        )
+        .map_err(|index| SolveError::FaultModeUnmonitorable { index })?;
+        hpl_m = hpl_m.max(levels.hpl_m);
+        vpl_m = vpl_m.max(levels.vpl_m);
+        Some(levels)
+    } else {
+        None
+    };
     let statistic: f64 = r.iter().zip(w.iter()).map(|(ri, wi)| ri * ri * wi).sum();
     let dof = n - m;
     let threshold = match (config.p_false_alarm, dof) {
@@ -451,6 +502,7 @@ fn solve_subset(
             dof,
         },
         iterations,
+        fault_mode,
     })
 }
 
@@ -685,6 +737,109 @@ mod tests {
             });
         }
         (rx, lines)
+    }
+
+    fn enu_error(s: &Solution, rx: [f64; 3]) -> [f64; 3] {
+        let rot = rotation(&ecef_to_geodetic(rx));
+        let d = Vector3::new(
+            s.pos_ecef_m[0] - rx[0],
+            s.pos_ecef_m[1] - rx[1],
+            s.pos_ecef_m[2] - rx[2],
+        );
+        let e = rot * d;
+        [e[0], e[1], e[2]]
+    }
+
+    #[test]
+    fn fault_mode_levels_bound_every_undetected_bias_brute_force() {
+        // Noise-free ranges with a bias b on one line, b swept from 0 to 60 m in 5 cm steps:
+        // whenever the epoch is solved without a detection, the position error is within the
+        // fault-mode levels (the worst undetected bias is the one just below detection).
+        let (rx, clean) = scene(9, 2);
+        let mut config = SolverConfig::default();
+        config.fault_mode = FaultModeUse::Always;
+        config.exclude = false;
+        for faulty in 0..clean.len() {
+            let mut worst_v: f64 = 0.0;
+            let mut detected_at = None;
+            for step in 0..=1200 {
+                let b = 0.05 * step as f64;
+                let mut lines = clean.clone();
+                lines[faulty].range_m += b;
+                match solve(&lines, 2, &NoDelays, None, &config, None) {
+                    Ok(s) => {
+                        let f = s.fault_mode.expect("fault mode asked for");
+                        assert!(!f.detected && s.excluded.is_none());
+                        let e = enu_error(&s, rx);
+                        let h = (e[0] * e[0] + e[1] * e[1]).sqrt();
+                        assert!(h <= s.hpl_m && e[2].abs() <= s.vpl_m, "line {faulty} b {b}: {e:?} {s:?}");
+                        assert!(s.hpl_m >= f.hpl_m && s.vpl_m >= f.vpl_m);
+                        worst_v = worst_v.max(e[2].abs() / s.vpl_m);
+                    }
+                    Err(SolveError::FaultNotExcluded { .. }) => {
+                        detected_at.get_or_insert(b);
+                    }
+                    Err(e) => panic!("line {faulty} b {b}: {e}"),
+                }
+            }
+            // A large bias is detected: the test is not vacuous.
+            assert!(detected_at.is_some(), "line {faulty}: 60 m never detected");
+            assert!(worst_v > 0.0);
+        }
+    }
+
+    #[test]
+    fn fault_mode_levels_exceed_the_fault_free_ones_and_name_a_mode() {
+        let (_, lines) = scene(10, 2);
+        let mut config = SolverConfig::default();
+        let ff = solve(&lines, 2, &NoDelays, None, &config, None).expect("solvable");
+        assert!(ff.fault_mode.is_none(), "off without an exclusion by default");
+        config.fault_mode = FaultModeUse::Always;
+        let fm = solve(&lines, 2, &NoDelays, None, &config, None).expect("solvable");
+        let f = fm.fault_mode.expect("computed");
+        assert!(f.hpl_m > ff.hpl_m && f.vpl_m > ff.vpl_m, "{f:?} vs {} {}", ff.hpl_m, ff.vpl_m);
+        assert!(f.vpl_mode.is_some());
+        assert!(f.max_test_ratio < 1e-6, "noise-free: no separation");
+        // Five lines for five unknowns: no subset can be solved, no fault can be bounded.
+        let few = &lines[..5];
+        assert!(matches!(
+            solve(few, 2, &NoDelays, None, &config, None),
+            Err(SolveError::FaultModeUnmonitorable { .. })
+        ));
+    }
+
+    #[test]
+    fn fault_mode_monte_carlo_no_misleading_epoch_with_noise_and_faults() {
+        // 4000 trials of unit white noise plus a bias of 0-15 m on each line in turn: the solutions
+        // that pass both tests are within the fault-mode levels.
+        let (rx, clean) = scene(10, 2);
+        let mut config = SolverConfig::default();
+        config.fault_mode = FaultModeUse::Always;
+        config.exclude = false;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(20);
+        let noise = Normal::new(0.0, 1.0).expect("normal");
+        let (mut solved, mut misleading, mut detected) = (0, 0, 0);
+        for trial in 0..4000 {
+            let mut lines = clean.clone();
+            for l in &mut lines {
+                l.range_m += noise.sample(&mut rng);
+            }
+            let faulty = trial % lines.len();
+            lines[faulty].range_m += 15.0 * trial as f64 / 4000.0;
+            match solve(&lines, 2, &NoDelays, None, &config, None) {
+                Ok(s) => {
+                    solved += 1;
+                    let e = enu_error(&s, rx);
+                    if (e[0] * e[0] + e[1] * e[1]).sqrt() > s.hpl_m || e[2].abs() > s.vpl_m {
+                        misleading += 1;
+                    }
+                }
+                Err(SolveError::FaultNotExcluded { .. }) => detected += 1,
+                Err(e) => panic!("{e}"),
+            }
+        }
+        assert_eq!(misleading, 0, "{solved} solved, {detected} detected");
+        assert!(solved > 1000 && detected > 1000, "{solved} solved, {detected} detected");
     }
 
     #[test]
