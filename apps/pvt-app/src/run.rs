@@ -90,6 +90,23 @@ pub struct RunArgs {
     /// off).
     #[arg(long, default_value_t = 1e-5)]
     pub pfa: f64,
+    /// Fault-mode protection levels (solution separation, docs/algorithms/fault-mode-pl.md):
+    /// `after-exclusion` (on the solution left after an exclusion), `always` (every epoch; the
+    /// separation test also detects) or `off`.
+    #[arg(long, default_value = "after-exclusion", value_parser = ["off", "after-exclusion", "always"])]
+    pub fault_mode_pl: String,
+    /// Prior probability of a fault on one satellite per epoch, per constellation, within
+    /// (0, 0.5), e.g. `G=1e-5,E=3e-5` (default 1e-5 each).
+    #[arg(long, value_delimiter = ',')]
+    pub p_sat: Vec<String>,
+    /// Propagator of the smoothed-range σ: `simplified` (carrier noise neglected) or `exact`
+    /// (with --sigma-phase-m).
+    #[arg(long, default_value = "simplified", value_parser = ["simplified", "exact"])]
+    pub propagator: String,
+    /// White carrier noise σ_Φ of the smoothed phase combination (m, within [0, 1]) for
+    /// `--propagator exact`.
+    #[arg(long, default_value_t = 0.0)]
+    pub sigma_phase_m: f64,
     /// Truth: the marker's ECEF position `X,Y,Z` (m, negative values as they are:
     /// `--truth -1288398.574,...`), within 1 km below and 10 km above the WGS-84 ellipsoid; the
     /// header antenna offset is added.
@@ -748,7 +765,30 @@ pub fn engine_config(
     solver.k_v = args.k_v;
     solver.p_false_alarm = (args.pfa > 0.0).then_some(args.pfa);
     solver.exclude = true;
+    solver.fault_mode = match args.fault_mode_pl.as_str() {
+        "off" => pvt::FaultModeUse::Off,
+        "always" => pvt::FaultModeUse::Always,
+        _ => pvt::FaultModeUse::AfterExclusion,
+    };
+    for (s, v) in parse_kv(&args.p_sat, "--p-sat")? {
+        let p: f64 = v
+            .parse()
+            .with_context(|| format!("--p-sat: cannot read {v:?} as a probability"))?;
+        if !(p.is_finite() && p > 0.0 && p < 0.5) {
+            bail!("--p-sat {s}: {p} is not within (0, 0.5)");
+        }
+        if let Some(slot) = solver.fault_model.p_sat.get_mut(s.index()) {
+            *slot = p;
+        }
+    }
     config.solver = solver;
+    config.propagator = crate::cmd::validate::parse_form(&args.propagator)?;
+    check_range(
+        "--sigma-phase-m",
+        args.sigma_phase_m,
+        Range::closed(0.0, 1.0),
+    )?;
+    config.sigma_phase_m = args.sigma_phase_m;
     config.signal_override = signal_override;
     config.klobuchar = klobuchar;
     config.beidou_geo = args.beidou_geo;

@@ -245,6 +245,11 @@ pub struct EngineConfig {
     /// The nominal epoch interval (s), as [`obs::interval`] learnt it from the epochs; `None`
     /// takes the header's INTERVAL (and without one, each filter's smallest spacing).
     pub interval_s: Option<f64>,
+    /// Propagator form of every line of sight's σ (ALGORITHM.md §3): `Simplified` (the
+    /// default, carrier noise neglected) or `Exact` with [`EngineConfig::sigma_phase_m`].
+    pub propagator: smooth::Form,
+    /// White carrier noise σ_Φ of the smoothed phase combination (m) for the exact form.
+    pub sigma_phase_m: f64,
 }
 
 impl EngineConfig {
@@ -271,6 +276,8 @@ impl EngineConfig {
             klobuchar: None,
             beidou_geo: false,
             interval_s: None,
+            propagator: smooth::Form::Simplified,
+            sigma_phase_m: 0.0,
         }
     }
 }
@@ -926,6 +933,8 @@ impl<'a> Engine<'a> {
                         Combination::Single => Variant::SingleFrequency,
                     };
                     cfg.pair = plan.pair;
+                    cfg.form = self.config.propagator;
+                    cfg.sigma_phase_m = self.config.sigma_phase_m;
                     cfg.hatch =
                         smooth::HatchConfig::new(self.config.smoothing_s, self.nominal_dt_s)
                             .unwrap_or_default();

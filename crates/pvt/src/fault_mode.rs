@@ -205,7 +205,10 @@ pub(crate) fn fault_mode_levels(
     // Per axis (E, N, U): integrity and false-alarm budgets.
     let p_hmi = [config.p_hmi_h / 2.0, config.p_hmi_h / 2.0, config.p_hmi_v];
     let p_fa = [config.p_fa_h / 2.0, config.p_fa_h / 2.0, config.p_fa_v];
-    let k_fa: Vec<f64> = p_fa.iter().map(|p| q_inverse(p / (2.0 * n as f64))).collect();
+    let k_fa: Vec<f64> = p_fa
+        .iter()
+        .map(|p| q_inverse(p / (2.0 * n as f64)))
+        .collect();
     let mut pl = [0.0f64; 3];
     for q in 0..3 {
         pl[q] = q_inverse(p_hmi[q] / (2.0 * modes)) * axis_var(&g0, q).max(0.0).sqrt();

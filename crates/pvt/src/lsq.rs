@@ -106,7 +106,9 @@ pub enum SolveError {
     },
     /// Fault-mode protection levels were asked for and the subset without line `index` cannot
     /// be solved: a fault on it could not be bounded.
-    #[error("fault mode of line of sight {index} cannot be monitored (its subset has too few lines)")]
+    #[error(
+        "fault mode of line of sight {index} cannot be monitored (its subset has too few lines)"
+    )]
     FaultModeUnmonitorable {
         /// The line whose subset is singular.
         index: usize,
@@ -772,7 +774,10 @@ mod tests {
                         assert!(!f.detected && s.excluded.is_none());
                         let e = enu_error(&s, rx);
                         let h = (e[0] * e[0] + e[1] * e[1]).sqrt();
-                        assert!(h <= s.hpl_m && e[2].abs() <= s.vpl_m, "line {faulty} b {b}: {e:?} {s:?}");
+                        assert!(
+                            h <= s.hpl_m && e[2].abs() <= s.vpl_m,
+                            "line {faulty} b {b}: {e:?} {s:?}"
+                        );
                         assert!(s.hpl_m >= f.hpl_m && s.vpl_m >= f.vpl_m);
                         worst_v = worst_v.max(e[2].abs() / s.vpl_m);
                     }
@@ -793,11 +798,19 @@ mod tests {
         let (_, lines) = scene(10, 2);
         let mut config = SolverConfig::default();
         let ff = solve(&lines, 2, &NoDelays, None, &config, None).expect("solvable");
-        assert!(ff.fault_mode.is_none(), "off without an exclusion by default");
+        assert!(
+            ff.fault_mode.is_none(),
+            "off without an exclusion by default"
+        );
         config.fault_mode = FaultModeUse::Always;
         let fm = solve(&lines, 2, &NoDelays, None, &config, None).expect("solvable");
         let f = fm.fault_mode.expect("computed");
-        assert!(f.hpl_m > ff.hpl_m && f.vpl_m > ff.vpl_m, "{f:?} vs {} {}", ff.hpl_m, ff.vpl_m);
+        assert!(
+            f.hpl_m > ff.hpl_m && f.vpl_m > ff.vpl_m,
+            "{f:?} vs {} {}",
+            ff.hpl_m,
+            ff.vpl_m
+        );
         assert!(f.vpl_mode.is_some());
         assert!(f.max_test_ratio < 1e-6, "noise-free: no separation");
         // Five lines for five unknowns: no subset can be solved, no fault can be bounded.
@@ -839,7 +852,10 @@ mod tests {
             }
         }
         assert_eq!(misleading, 0, "{solved} solved, {detected} detected");
-        assert!(solved > 1000 && detected > 1000, "{solved} solved, {detected} detected");
+        assert!(
+            solved > 1000 && detected > 1000,
+            "{solved} solved, {detected} detected"
+        );
     }
 
     #[test]

@@ -50,6 +50,76 @@ pub struct Args {
     /// First epoch (GPST, `YYYY-MM-DDTHH:MM:SS`); default 2024-06-01T00:00:00.
     #[arg(long)]
     start: Option<String>,
+    /// A ramp fault `SAT:START_S:RATE_M_S` (e.g. `G05:600:0.1`): from START_S seconds after the
+    /// first epoch, the satellite's code and carrier grow by RATE_M_S per second (a signal-in-
+    /// space fault; `fault_m` in truth_errors.csv). Repeatable.
+    #[arg(long, action = clap::ArgAction::Append, allow_hyphen_values = true)]
+    fault: Vec<String>,
+    /// A step fault `SAT:START_S:STEP_M` (e.g. `E11:600:20`): code and carrier jump by STEP_M.
+    /// Repeatable.
+    #[arg(long, action = clap::ArgAction::Append, allow_hyphen_values = true)]
+    fault_step: Vec<String>,
+}
+
+/// Largest fault accepted: a step of 10 km or a ramp of 100 m/s is far beyond any test's need.
+const MAX_FAULT_STEP_M: f64 = 1e4;
+const MAX_FAULT_RATE_M_S: f64 = 100.0;
+
+/// Parses `SAT:START_S:VALUE` of `--fault` / `--fault-step`.
+fn parse_fault(
+    option: &str,
+    text: &str,
+    systems: &[obs::Constellation],
+    duration_s: f64,
+    ramp: bool,
+) -> anyhow::Result<pvt::sim::SimFault> {
+    let what = if ramp { "RATE_M_S" } else { "STEP_M" };
+    let usage = || {
+        format!(
+            "{option} {text:?}: expected SAT:START_S:{what}, e.g. G05:600:{}",
+            if ramp { "0.1" } else { "20" }
+        )
+    };
+    let parts: Vec<&str> = text.split(':').collect();
+    let [sat, start, value] = parts.as_slice() else {
+        bail!("{}", usage());
+    };
+    let sat = obs::Sat::parse(sat.trim()).with_context(usage)?;
+    if !systems.contains(&sat.system) {
+        bail!(
+            "{option} {text:?}: {} is not among the simulated constellations",
+            sat.system
+        );
+    }
+    let start_s: f64 = start
+        .trim()
+        .parse()
+        .ok()
+        .filter(|v: &f64| v.is_finite())
+        .with_context(usage)?;
+    if !(0.0..duration_s).contains(&start_s) {
+        bail!("{option} {text:?}: START_S {start_s} is not within [0, {duration_s}) s");
+    }
+    let value: f64 = value
+        .trim()
+        .parse()
+        .ok()
+        .filter(|v: &f64| v.is_finite())
+        .with_context(usage)?;
+    let max = if ramp {
+        MAX_FAULT_RATE_M_S
+    } else {
+        MAX_FAULT_STEP_M
+    };
+    if value.abs() > max {
+        bail!("{option} {text:?}: {what} {value} is not within [-{max}, {max}]");
+    }
+    Ok(pvt::sim::SimFault {
+        sat,
+        start_ns: (start_s * 1e3).round() as i64 * 1_000_000,
+        step_m: if ramp { 0.0 } else { value },
+        rate_m_s: if ramp { value } else { 0.0 },
+    })
 }
 
 /// Paths and counts of a written scenario.
@@ -105,6 +175,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(s) = &args.start {
         config.start = Epoch::parse_iso8601(s, TimeSystem::Gpst)
             .with_context(|| format!("--start: cannot read {s:?} as YYYY-MM-DDTHH:MM:SS"))?;
+    }
+    for f in &args.fault {
+        let fault = parse_fault("--fault", f, &config.systems, config.duration_s, true)?;
+        config.faults.push(fault);
+    }
+    for f in &args.fault_step {
+        let fault = parse_fault("--fault-step", f, &config.systems, config.duration_s, false)?;
+        config.faults.push(fault);
     }
     crate::output::protect(args.model.as_deref());
     let table = load_table(args.model.as_deref())?;
@@ -246,7 +324,7 @@ pub fn write_scenario(
             let p = &l.params;
             let _ = writeln!(
                 text,
-                "{time},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.4},{:.15e},{:.4},{:.4},{:.4},{:.4},{},{},{:.6},{:.6},{:.3},{:.6}",
+                "{time},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.4},{:.15e},{:.4},{:.4},{:.4},{:.4},{},{},{:.6},{:.6},{:.3},{:.6},{:.4}",
                 l.sat,
                 l.elevation_rad.to_degrees(),
                 l.azimuth_rad.to_degrees(),
@@ -267,6 +345,7 @@ pub fn write_scenario(
                 p.sigma_gm_m(),
                 p.tau_s(),
                 p.sigma_nf_m(),
+                l.fault_m,
             );
         }
         err_file
@@ -314,7 +393,7 @@ pub fn write_scenario(
 pub const ERRORS_HEADER: &str = "time_gpst,sat,elevation_deg,azimuth_deg,code_error_m,\
 code_error_1_m,code_error_2_m,phase_error_1_m,phase_error_2_m,geometric_range_m,sat_clock_s,\
 receiver_clock_m,troposphere_m,iono_1_m,clean_range_m,ambiguity_1_cycles,ambiguity_2_cycles,\
-sigma_wn_m,sigma_gm_m,tau_s,sigma_nf_m\n";
+sigma_wn_m,sigma_gm_m,tau_s,sigma_nf_m,fault_m\n";
 
 fn truth_json(
     sim: &Simulator,
@@ -409,5 +488,11 @@ fn truth_json(
         "orbits": "broadcast ephemerides are exact (signal-in-space error 0); zero group delays",
         "slips": slips,
         "gaps": gaps,
+        "faults": c.faults.iter().map(|f| json!({
+            "sat": f.sat.to_string(),
+            "start_gpst": c.start.add_ns(f.start_ns).iso8601(),
+            "step_m": f.step_m,
+            "rate_m_s": f.rate_m_s,
+        })).collect::<Vec<_>>(),
     })
 }

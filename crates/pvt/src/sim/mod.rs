@@ -120,6 +120,34 @@ pub struct SimConfig {
     pub slips_per_hour: f64,
     /// Data gaps per hour (same rounding).
     pub gaps_per_hour: f64,
+    /// Signal-in-space faults injected (a step or ramp on one satellite's range, code and
+    /// carrier alike): what fault detection and the fault-mode protection levels must handle.
+    pub faults: Vec<SimFault>,
+}
+
+/// A range fault on one satellite from `start_ns` (since the scenario's first epoch) on: the
+/// same error on code and carrier of both frequencies (a satellite clock or orbit fault, which
+/// carrier smoothing and code-minus-carrier tests cannot see).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimFault {
+    /// The faulty satellite.
+    pub sat: Sat,
+    /// Onset, ns after the first epoch.
+    pub start_ns: i64,
+    /// Step at the onset (m).
+    pub step_m: f64,
+    /// Ramp rate from the onset (m/s).
+    pub rate_m_s: f64,
+}
+
+impl SimFault {
+    /// The range error (m) at `since_start_ns` after the first epoch.
+    pub fn error_m(&self, since_start_ns: i64) -> f64 {
+        if since_start_ns < self.start_ns {
+            return 0.0;
+        }
+        self.step_m + self.rate_m_s * (since_start_ns - self.start_ns) as f64 * 1e-9
+    }
 }
 
 impl SimConfig {
@@ -137,6 +165,7 @@ impl SimConfig {
             carrier_sigma_m: DEFAULT_CARRIER_SIGMA_M,
             slips_per_hour: DEFAULT_SLIPS_PER_HOUR,
             gaps_per_hour: DEFAULT_GAPS_PER_HOUR,
+            faults: Vec::new(),
         }
     }
 }
@@ -236,6 +265,8 @@ pub struct LosTruth {
     pub ambiguities_cycles: [i64; 2],
     /// Model parameters of the iono-free error at this epoch.
     pub params: ModelParams,
+    /// Injected fault on this range at this epoch ([`SimFault`], m; 0 without one).
+    pub fault_m: f64,
 }
 
 /// The truth of one epoch.
@@ -845,14 +876,23 @@ impl Simulator {
                 continue;
             }
             let clock_m = C_M_PER_S * (rx_clock_s + isb_s);
+            let since_ns = t.ns_since(self.config.start);
+            let fault_m: f64 = self
+                .config
+                .faults
+                .iter()
+                .filter(|f| f.sat == sat)
+                .map(|f| f.error_m(since_ns))
+                .sum();
             let clean = g.range_m + clock_m - C_M_PER_S * g.clock_s + tropo;
             let lli = slip.filter(|e| e.lli).map(|_| 1u8);
             let mut values = [Obs::default(); 4];
             for (f, freq) in [f1, f2].into_iter().enumerate() {
                 let scale = (f1 / freq).powi(2);
                 let lambda = C_M_PER_S / freq;
-                let code = clean + iono1 * scale + eps[f];
-                let phase = (clean - iono1 * scale + eta[f]) / lambda + pass.amb[f] as f64;
+                let code = clean + fault_m + iono1 * scale + eps[f];
+                let phase =
+                    (clean + fault_m - iono1 * scale + eta[f]) / lambda + pass.amb[f] as f64;
                 values[2 * f] = Obs::value(rinex3(code));
                 values[2 * f + 1] = Obs {
                     value: Some(rinex3(phase)),
@@ -876,6 +916,7 @@ impl Simulator {
                 phase_errors_m: eta,
                 ambiguities_cycles: pass.amb,
                 params: p_if,
+                fault_m,
             });
         }
         SimEpoch {
