@@ -56,8 +56,52 @@ fn compare(obs: &str, nav: &str, name: &str) -> serde_json::Value {
         &std::fs::read_to_string(out.join("report.json")).expect("report.json"),
     )
     .expect("JSON");
+    let md = std::fs::read_to_string(out.join("report.md")).expect("report.md");
+    check_comparatives(&md);
     let _ = std::fs::remove_dir_all(&out);
     json
+}
+
+/// Issue 20: a comparative never joins two numbers that print the same ("worse on mean HPL
+/// (3.11 m against 3.11 m)"), and better/worse follows the order of the numbers.
+fn check_comparatives(md: &str) {
+    let mut rest = md;
+    let mut seen = 0;
+    while let Some(at) = rest.find(" against ") {
+        let before = &rest[..at];
+        let after = &rest[at + " against ".len()..];
+        rest = after;
+        let Some(open) = before.rfind('(') else {
+            continue;
+        };
+        let a = before[open + 1..].trim_end_matches(" m");
+        let b = after.split(" m)").next().unwrap_or_default();
+        let (Ok(x), Ok(y)) = (a.parse::<f64>(), b.parse::<f64>()) else {
+            continue;
+        };
+        seen += 1;
+        assert_ne!(a, b, "equal numbers compared: {}", &before[open..]);
+        let word = &before[..open];
+        if word.ends_with("a better H95 ")
+            || word.ends_with("a better V95 ")
+            || word.ends_with("a better mean HPL ")
+            || word.ends_with("a better mean VPL ")
+        {
+            assert!(x < y, "'better' with {x} against {y}");
+        }
+        if word.ends_with("a worse H95 ")
+            || word.ends_with("a worse V95 ")
+            || word.ends_with("a worse mean HPL ")
+            || word.ends_with("a worse mean VPL ")
+        {
+            assert!(x > y, "'worse' with {x} against {y}");
+        }
+    }
+    assert!(
+        md.contains("**Stanford counts**") && md.contains("**Availability where both can solve.**"),
+        "{md}"
+    );
+    let _ = seen;
 }
 
 fn check_keys_and_claims(json: &serde_json::Value) {
@@ -85,6 +129,31 @@ fn check_keys_and_claims(json: &serde_json::Value) {
         "HAL 40 / VAL 35"
     );
     assert_eq!(f(p, "misleading_h") + f(p, "misleading_v"), 0.0);
+    // Issue 20: the Stanford counts partition the epochs at both stressing limits, per axis.
+    for mode in ["propagated", "elevation", "equal"] {
+        let m = &json["modes"][mode];
+        let epochs = m["epochs"].as_u64().expect("epochs");
+        let st = m["stanford"].as_array().expect("stanford counts");
+        assert_eq!(st.len(), 2);
+        for c in st {
+            for axis in ["h", "v"] {
+                let sum: u64 = c[axis]
+                    .as_array()
+                    .expect("counts")
+                    .iter()
+                    .map(|x| x.as_u64().expect("count"))
+                    .sum();
+                assert_eq!(sum, epochs, "{mode} {c}");
+            }
+        }
+        let left_out = m["epochs_not_common"].as_u64().expect("left out");
+        assert!(
+            left_out >= epochs - m["solved"].as_u64().expect("solved"),
+            "{mode}"
+        );
+        let n = &m["normalised_error"];
+        assert!(n["v_rms"].as_f64().is_some_and(|v| v > 0.0), "{mode}: {n}");
+    }
 }
 
 #[test]

@@ -65,6 +65,67 @@ pub struct ModeReport {
     pub sats_mean: Option<f64>,
     /// Availability for VAL = 5, 6, ..., 50 m at the HAL given: `[[val_m, availability], ...]`.
     pub availability_curve: Vec<(f64, f64)>,
+    /// Stanford counts at stressing alert limits (issue 20), with truth.
+    pub stanford: Vec<StanfordCounts>,
+    /// Normalised position error |e|/σ (formal σ of the solution) per axis, with truth.
+    pub normalised_error: Option<NormalisedPosition>,
+    /// Availability at HAL/VAL over the epochs where every mode has a solution (the epochs where
+    /// the elevation mode waits for converged filters left out), and how many were left out.
+    pub availability_common: Option<f64>,
+    /// Epochs left out of `availability_common`.
+    pub epochs_not_common: usize,
+}
+
+/// The alert limits (HAL, VAL) of the Stanford counts: where code positioning is stressed and
+/// where it is not.
+pub const STANFORD_LIMITS_M: [(f64, f64); 2] = [(10.0, 15.0), (40.0, 35.0)];
+
+/// Stanford-diagram counts of one mode at one pair of alert limits, per axis: `unavailable`
+/// (no solution, or PL ≥ AL), `nominal` (error ≤ PL < AL), `mi` (PL < error < AL: misleading),
+/// `hmi` (PL < AL ≤ error: hazardously misleading).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct StanfordCounts {
+    /// Horizontal alert limit (m), as an integer number of metres.
+    pub hal_m: u32,
+    /// Vertical alert limit (m).
+    pub val_m: u32,
+    /// Horizontal: nominal, MI, HMI, unavailable.
+    pub h: [usize; 4],
+    /// Vertical: nominal, MI, HMI, unavailable.
+    pub v: [usize; 4],
+}
+
+/// The axis counts [nominal, mi, hmi, unavailable] of one epoch's error and PL at AL.
+fn stanford_class(error_m: Option<f64>, pl_m: Option<f64>, al_m: f64) -> usize {
+    match (error_m, pl_m) {
+        (Some(e), Some(pl)) if pl < al_m => {
+            if e <= pl {
+                0
+            } else if e < al_m {
+                1
+            } else {
+                2
+            }
+        }
+        _ => 3,
+    }
+}
+
+/// |error| / formal σ of the solved epochs with truth: RMS and the share beyond 2 and 3 (a
+/// Gaussian with an honest σ: 1, 0.0455, 0.0027; the horizontal uses σ_H = sqrt(σ_E² + σ_N²)
+/// and |e_H|/σ_H, RMS 1 when honest).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct NormalisedPosition {
+    /// Epochs.
+    pub n: usize,
+    /// RMS of e_H / σ_H.
+    pub h_rms: f64,
+    /// RMS of e_U / σ_U.
+    pub v_rms: f64,
+    /// Share with |e_U| / σ_U > 2.
+    pub v_over_2: f64,
+    /// Share with |e_U| / σ_U > 3.
+    pub v_over_3: f64,
 }
 
 /// Parses `HAL,VAL`.
@@ -91,6 +152,9 @@ struct Fix {
     hpl_m: f64,
     vpl_m: f64,
     used: usize,
+    /// Formal σ: horizontal sqrt(σ_E² + σ_N²) and vertical (m).
+    sigma_h_m: f64,
+    sigma_v_m: f64,
 }
 
 /// What the report keeps of an epoch (a few numbers: the runs stream, memory stays small).
@@ -155,6 +219,82 @@ pub fn mode_report(out: &ModeRun, hal: f64, val: f64) -> ModeReport {
         availability_curve: (5..=50)
             .map(|val| (f64::from(val), availability(out, hal, f64::from(val))))
             .collect(),
+        stanford: if truth {
+            STANFORD_LIMITS_M
+                .iter()
+                .map(|&(al_h, al_v)| {
+                    let mut c = StanfordCounts {
+                        hal_m: al_h as u32,
+                        val_m: al_v as u32,
+                        ..StanfordCounts::default()
+                    };
+                    for r in &out.epochs {
+                        let (e_h, e_v) = r.error_hv_m.unzip();
+                        c.h[stanford_class(e_h, r.fix.map(|f| f.hpl_m), al_h)] += 1;
+                        c.v[stanford_class(e_v, r.fix.map(|f| f.vpl_m), al_v)] += 1;
+                    }
+                    c
+                })
+                .collect()
+        } else {
+            Vec::new()
+        },
+        normalised_error: normalised_position(&with_truth),
+        availability_common: None,
+        epochs_not_common: 0,
+    }
+}
+
+fn normalised_position(with_truth: &[((f64, f64), Fix)]) -> Option<NormalisedPosition> {
+    let q: Vec<(f64, f64)> = with_truth
+        .iter()
+        .filter(|(_, f)| f.sigma_h_m > 0.0 && f.sigma_v_m > 0.0)
+        .map(|((h, v), f)| (h / f.sigma_h_m, v / f.sigma_v_m))
+        .filter(|(a, b)| a.is_finite() && b.is_finite())
+        .collect();
+    if q.is_empty() {
+        return None;
+    }
+    let n = q.len() as f64;
+    let h: Vec<f64> = q.iter().map(|x| x.0).collect();
+    let v: Vec<f64> = q.iter().map(|x| x.1).collect();
+    Some(NormalisedPosition {
+        n: q.len(),
+        h_rms: rms(&h),
+        v_rms: rms(&v),
+        v_over_2: v.iter().filter(|&&x| x > 2.0).count() as f64 / n,
+        v_over_3: v.iter().filter(|&&x| x > 3.0).count() as f64 / n,
+    })
+}
+
+/// Availability of every mode over the epochs where all modes solved; fills
+/// `availability_common` and `epochs_not_common`.
+fn common_availability<'a>(
+    reports: &mut BTreeMap<&'a str, ModeReport>,
+    runs: &[(&'a str, ModeRun)],
+    hal: f64,
+    val: f64,
+) {
+    let n = runs.iter().map(|(_, r)| r.epochs.len()).min().unwrap_or(0);
+    let common: Vec<usize> = (0..n)
+        .filter(|&i| runs.iter().all(|(_, r)| r.epochs[i].fix.is_some()))
+        .collect();
+    for (name, run) in runs {
+        let Some(rep) = reports.get_mut(name) else {
+            continue;
+        };
+        rep.epochs_not_common = run.epochs.len() - common.len();
+        rep.availability_common = (!common.is_empty()).then(|| {
+            common
+                .iter()
+                .filter(|&&i| {
+                    run.epochs[i]
+                        .fix
+                        .is_some_and(|f| f.hpl_m < hal && f.vpl_m < val)
+                })
+                .count() as f64
+                / common.len() as f64
+        });
     }
 }
 
@@ -387,10 +527,15 @@ fn mode_run(
     let meta = run_streaming(args, weighting, true, &mut |_, row| {
         epochs.push(EpochPoint {
             time: row.result.time,
-            fix: row.result.solution.as_ref().map(|s| Fix {
-                hpl_m: s.hpl_m,
-                vpl_m: s.vpl_m,
-                used: s.used.len(),
+            fix: row.result.solution.as_ref().map(|s| {
+                let [e, n, u] = s.sigma_enu_m();
+                Fix {
+                    hpl_m: s.hpl_m,
+                    vpl_m: s.vpl_m,
+                    used: s.used.len(),
+                    sigma_h_m: e.hypot(n),
+                    sigma_v_m: u,
+                }
             }),
             error_hv_m: row.error_enu_m.map(|e| (e[0].hypot(e[1]), e[2].abs())),
         });
@@ -435,10 +580,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         tracks = tracks.or(t);
         outputs.push((name, run));
     }
-    let reports: BTreeMap<&str, ModeReport> = outputs
+    let mut reports: BTreeMap<&str, ModeReport> = outputs
         .iter()
         .map(|(n, o)| (*n, mode_report(o, hal, val)))
         .collect();
+    common_availability(&mut reports, &outputs, hal, val);
     // The run's interval, learnt from the epochs (obs::interval); one epoch: any value.
     let dt_s = outputs[0].1.interval_s.unwrap_or(1.0);
     let normalised = match &mut truth_errors {
@@ -545,23 +691,7 @@ fn report_md(
     s.push_str(&table(reports, hal, val));
     let (p, e) = (&reports["propagated"], &reports["elevation"]);
     let _ = writeln!(s);
-    let _ = writeln!(
-        s,
-        "**What differs and why.** The propagated model weights every line of sight from its first \
-         epoch with the σ its own filter history earns (age since reset, elevation, gaps, the \
-         Gauss-Markov multipath memory), so it uses {} lines of sight per epoch against {} for \
-         the elevation-only model, which must wait 3T = {:.0} s after every reset until the filter \
-         has converged and then assumes the converged σ of its elevation. {} {}",
-        fmt_opt2(p.sats_mean),
-        fmt_opt2(e.sats_mean),
-        3.0 * args.run.smoothing_s,
-        if p.solved > e.solved {
-            format!("It also solves {} epochs the elevation model cannot (its filters had not converged yet).", p.solved - e.solved)
-        } else {
-            String::new()
-        },
-        worse_note(p, e)
-    );
+    s.push_str(&claims_md(p, e, hal, val));
     if let Some(cells) = normalised {
         let _ = writeln!(
             s,
@@ -629,43 +759,6 @@ fn report_md(
         let _ = writeln!(s, "![{title}]({file})");
     }
     s
-}
-
-/// A sentence where propagated weighting is worse on a figure, with the reason.
-fn worse_note(p: &ModeReport, e: &ModeReport) -> String {
-    let mut worse = Vec::new();
-    if let (Some(a), Some(b)) = (p.h95_m, e.h95_m) {
-        if a > b {
-            worse.push(format!("H95 ({a:.3} m against {b:.3} m)"));
-        }
-    }
-    if let (Some(a), Some(b)) = (p.v95_m, e.v95_m) {
-        if a > b {
-            worse.push(format!("V95 ({a:.3} m against {b:.3} m)"));
-        }
-    }
-    if let (Some(a), Some(b)) = (p.hpl_mean_m, e.hpl_mean_m) {
-        if a > b {
-            worse.push(format!("mean HPL ({a:.2} m against {b:.2} m)"));
-        }
-    }
-    if let (Some(a), Some(b)) = (p.vpl_mean_m, e.vpl_mean_m) {
-        if a > b {
-            worse.push(format!("mean VPL ({a:.2} m against {b:.2} m)"));
-        }
-    }
-    if worse.is_empty() {
-        "Propagated weighting is no worse on any figure of the table.".into()
-    } else {
-        format!(
-            "Propagated weighting is worse on {}: the young filters it admits carry larger σ (they \
-             raise the mean protection level at the epochs they join) and noisier ranges than the \
-             converged ones the elevation model waits for; the elevation model, on the other hand, \
-             has no solution at all until its filters converge and under-bounds young filters \
-             (its σ does not follow filter age).",
-            worse.join(", ")
-        )
-    }
 }
 
 fn plots(
@@ -892,4 +985,195 @@ fn sigma_rising_setting(dir: &Path, tracks: &mut Tracks) -> anyhow::Result<()> {
         "σ (m)",
         &series,
     )
+}
+
+/// How two figures compare at the precision they are printed with: the sentence never says
+/// "lower" of two numbers that print the same.
+fn compare_figure(
+    name: &str,
+    unit: &str,
+    decimals: usize,
+    p: Option<f64>,
+    e: Option<f64>,
+    lower_is_better: bool,
+) -> Option<String> {
+    let (a, b) = (p?, e?);
+    let (sa, sb) = (format!("{a:.decimals$}"), format!("{b:.decimals$}"));
+    let word = if sa == sb {
+        return Some(format!("the same {name} ({sa}{unit} each)"));
+    } else if (a < b) == lower_is_better {
+        "a better"
+    } else {
+        "a worse"
+    };
+    Some(format!("{word} {name} ({sa}{unit} against {sb}{unit})"))
+}
+
+/// The report's claims, propagated against elevation-only, each generated from a number of its
+/// tables: figures compared at their printed precision, the Stanford counts, the normalised
+/// errors, the availability over common epochs. Nothing here is true by construction.
+pub fn claims_md(p: &ModeReport, e: &ModeReport, hal: f64, val: f64) -> String {
+    let mut s = String::new();
+    let figures: Vec<String> = [
+        compare_figure("H95", " m", 3, p.h95_m, e.h95_m, true),
+        compare_figure("V95", " m", 3, p.v95_m, e.v95_m, true),
+        compare_figure("mean HPL", " m", 2, p.hpl_mean_m, e.hpl_mean_m, true),
+        compare_figure("mean VPL", " m", 2, p.vpl_mean_m, e.vpl_mean_m, true),
+    ]
+    .into_iter()
+    .flatten()
+    .collect();
+    if !figures.is_empty() {
+        let _ = writeln!(
+            s,
+            "**Accuracy and protection levels.** Against the elevation-only model, propagated \
+             weighting has {}.\n",
+            figures.join(", ")
+        );
+    }
+    let _ =
+        writeln!(
+        s,
+        "**Availability where both can solve.** {} epochs have no solution in at least one mode \
+         (the elevation-only model waits for converged filters): they are left out here. Over \
+         the other epochs availability at HAL {hal} m / VAL {val} m is {} (propagated) and {} \
+         (elevation-only).\n",
+        p.epochs_not_common,
+        p.availability_common.map_or("n/a".into(), |a| format!("{a:.4}")),
+        e.availability_common.map_or("n/a".into(), |a| format!("{a:.4}")),
+    );
+    if !p.stanford.is_empty() {
+        let _ = writeln!(
+            s,
+            "**Stanford counts** (nominal / MI / HMI / unavailable; unavailable: no solution or PL \
+             ≥ AL):\n\n| mode | HAL/VAL (m) | horizontal | vertical |\n|---|---|---|---|"
+        );
+        for (name, r) in [("propagated", p), ("elevation", e)] {
+            for c in &r.stanford {
+                let f = |x: &[usize; 4]| format!("{} / {} / {} / {}", x[0], x[1], x[2], x[3]);
+                let _ = writeln!(
+                    s,
+                    "| {name} | {}/{} | {} | {} |",
+                    c.hal_m,
+                    c.val_m,
+                    f(&c.h),
+                    f(&c.v)
+                );
+            }
+        }
+        let _ = writeln!(s);
+        for (name, r) in [("propagated", p), ("elevation", e)] {
+            let mi: usize = r
+                .stanford
+                .iter()
+                .map(|c| c.h[1] + c.h[2] + c.v[1] + c.v[2])
+                .sum();
+            let _ = writeln!(
+                s,
+                "{name}: {} at these limits.",
+                if mi == 0 {
+                    "no misleading epoch".to_string()
+                } else {
+                    format!("{mi} misleading axis-epochs")
+                }
+            );
+        }
+        let _ = writeln!(s);
+    }
+    if let (Some(a), Some(b)) = (p.normalised_error, e.normalised_error) {
+        let _ = writeln!(
+            s,
+            "**Normalised position error** (|error| / formal σ; honest: RMS 1, vertical beyond 2σ \
+             4.55 %, beyond 3σ 0.27 %):\n\n| mode | epochs | H RMS | V RMS | V > 2σ | V > 3σ |\n|---|---|---|---|---|---|"
+        );
+        for (name, x) in [("propagated", a), ("elevation", b)] {
+            let _ = writeln!(
+                s,
+                "| {name} | {} | {:.2} | {:.2} | {:.2} % | {:.2} % |",
+                x.n,
+                x.h_rms,
+                x.v_rms,
+                100.0 * x.v_over_2,
+                100.0 * x.v_over_3
+            );
+        }
+        let _ = writeln!(s);
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn report(h95: f64, vpl: f64) -> ModeReport {
+        ModeReport {
+            epochs: 10,
+            solved: 10,
+            h_rms_m: Some(1.0),
+            v_rms_m: Some(1.0),
+            h95_m: Some(h95),
+            v95_m: Some(2.0),
+            hpl_mean_m: Some(3.11),
+            vpl_mean_m: Some(vpl),
+            availability: 1.0,
+            availability_val35: 1.0,
+            misleading_h: Some(0),
+            misleading_v: Some(0),
+            sats_mean: Some(13.17),
+            availability_curve: Vec::new(),
+            stanford: Vec::new(),
+            normalised_error: None,
+            availability_common: Some(1.0),
+            epochs_not_common: 0,
+        }
+    }
+
+    #[test]
+    fn issue_20_comparatives_follow_the_printed_numbers() {
+        // Propagated wins H95, loses VPL, ties the HPL at its printed precision.
+        let p = report(0.500, 4.00);
+        let e = report(0.600, 3.90);
+        let text = claims_md(&p, &e, 40.0, 35.0);
+        assert!(
+            text.contains("a better H95 (0.500 m against 0.600 m)"),
+            "{text}"
+        );
+        assert!(
+            text.contains("a worse mean VPL (4.00 m against 3.90 m)"),
+            "{text}"
+        );
+        assert!(text.contains("the same mean HPL (3.11 m each)"), "{text}");
+        assert!(text.contains("the same V95 (2.000 m each)"), "{text}");
+        // The other way round: the elevation-only model wins H95, propagated the VPL.
+        let text = claims_md(&e, &p, 40.0, 35.0);
+        assert!(
+            text.contains("a worse H95 (0.600 m against 0.500 m)"),
+            "{text}"
+        );
+        assert!(
+            text.contains("a better mean VPL (3.90 m against 4.00 m)"),
+            "{text}"
+        );
+        // 3.114 against 3.106 prints 3.11 both: never "worse on mean HPL (3.11 m against 3.11 m)".
+        let mut a = report(0.5, 4.0);
+        a.hpl_mean_m = Some(3.114);
+        let mut b = report(0.5, 4.0);
+        b.hpl_mean_m = Some(3.106);
+        let text = claims_md(&a, &b, 40.0, 35.0);
+        assert!(
+            text.contains("the same mean HPL (3.11 m each)")
+                && !text.contains("3.11 m against 3.11 m"),
+            "{text}"
+        );
+    }
+
+    #[test]
+    fn issue_20_stanford_classes() {
+        assert_eq!(stanford_class(Some(1.0), Some(2.0), 10.0), 0);
+        assert_eq!(stanford_class(Some(3.0), Some(2.0), 10.0), 1);
+        assert_eq!(stanford_class(Some(11.0), Some(2.0), 10.0), 2);
+        assert_eq!(stanford_class(Some(1.0), Some(10.0), 10.0), 3);
+        assert_eq!(stanford_class(None, None, 10.0), 3);
+    }
 }
