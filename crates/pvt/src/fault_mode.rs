@@ -8,8 +8,10 @@
 //! passes, the error of x₀ along axis q is bounded, for a fault on line k, by T_k,q + |e_k,q|
 //! with e_k the (fault-free) error of x_k, which gives
 //!
-//!     PL_q = max( K_ff,q σ₀,q ,  max_k ( T_k,q + K_md,k,q σ_k,q ) ),
-//!     K_ff,q = Q⁻¹(P_HMI,q / (2 (n + 1))),   K_md,k,q = Q⁻¹(P_HMI,q / (2 p_k (n + 1))),
+//! ```text
+//! PL_q = max( K_ff,q σ₀,q ,  max_k ( T_k,q + K_md,k,q σ_k,q ) ),
+//! K_ff,q = Q⁻¹(P_HMI,q / (2 (n + 1))),   K_md,k,q = Q⁻¹(P_HMI,q / (2 p_k (n + 1))),
+//! ```
 //!
 //! p_k the prior probability of a fault on line k (per constellation). Horizontal: east and north
 //! each with half of P_HMI,H, HPL = sqrt(PL_E² + PL_N²).
