@@ -216,7 +216,15 @@ fn issue_18_calibrate_pools_glonass_channels_and_checks_the_pool() {
     let table = std::env::temp_dir().join(format!("pvt-gnss-{}-gre.json", std::process::id()));
     let table_text = table.display().to_string();
     let o = pvt_app(&[
-        "calibrate", "--obs", &obs, "--nav", &nav, "--systems", "G,R,E", "--out", &table_text,
+        "calibrate",
+        "--obs",
+        &obs,
+        "--nav",
+        &nav,
+        "--systems",
+        "G,R,E",
+        "--out",
+        &table_text,
     ]);
     let stderr = String::from_utf8_lossy(&o.stderr).to_string();
     assert!(o.status.success(), "{stderr}");

@@ -287,6 +287,11 @@ pub struct EngineConfig {
     /// What a loss-of-lock flag repeated on consecutive epochs means (default
     /// [`smooth::LliRule::FirstOfRun`]).
     pub lli: smooth::LliRule,
+    /// Propagator form of every line of sight's σ (ALGORITHM.md §3): `Simplified` (the
+    /// default, carrier noise neglected) or `Exact` with [`EngineConfig::sigma_phase_m`].
+    pub propagator: smooth::Form,
+    /// White carrier noise σ_Φ of the smoothed phase combination (m) for the exact form.
+    pub sigma_phase_m: f64,
 }
 
 impl EngineConfig {
@@ -314,6 +319,8 @@ impl EngineConfig {
             beidou_geo: false,
             interval_s: None,
             lli: smooth::LliRule::default(),
+            propagator: smooth::Form::Simplified,
+            sigma_phase_m: 0.0,
         }
     }
 }
@@ -973,6 +980,8 @@ impl<'a> Engine<'a> {
                     };
                     cfg.pair = plan.pair;
                     cfg.slips.lli = self.config.lli;
+                    cfg.form = self.config.propagator;
+                    cfg.sigma_phase_m = self.config.sigma_phase_m;
                     cfg.hatch =
                         smooth::HatchConfig::new(self.config.smoothing_s, self.nominal_dt_s)
                             .unwrap_or_default();
