@@ -12,6 +12,7 @@ mod batch;
 mod cmd;
 mod output;
 mod plot;
+mod rtcm_input;
 mod run;
 mod spill;
 mod stats;
@@ -45,6 +46,8 @@ enum Command {
     Simulate(cmd::simulate::Args),
     /// The embedded default: simulate, calibrate, solve with both weightings, compare.
     Demo(cmd::demo::Args),
+    /// RINEX 3.05 observation and navigation files from an RTCM 3 capture.
+    Convert(cmd::convert::Args),
 }
 
 fn main() -> ExitCode {
@@ -132,5 +135,6 @@ fn dispatch(cli: Cli) -> anyhow::Result<()> {
         Command::Monitor(a) => cmd::monitor::run(a),
         Command::Simulate(a) => cmd::simulate::run(a),
         Command::Demo(a) => cmd::demo::run(a),
+        Command::Convert(a) => cmd::convert::run(a),
     }
 }

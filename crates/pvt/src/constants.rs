@@ -42,6 +42,8 @@ pub const F_L2_HZ: f64 = 1_227.60e6;
 pub const F_L5_HZ: f64 = 1_176.45e6;
 /// Galileo E5b / BeiDou B2I frequency (Hz).
 pub const F_E5B_HZ: f64 = 1_207.14e6;
+/// Galileo E5 (AltBOC, E5a + E5b) / BeiDou B2 (B2a + B2b) centre frequency (Hz).
+pub const F_E5_HZ: f64 = 1_191.795e6;
 /// Galileo E6 frequency (Hz).
 pub const F_E6_HZ: f64 = 1_278.75e6;
 /// BeiDou B1I frequency (Hz).

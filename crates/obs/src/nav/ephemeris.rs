@@ -237,8 +237,9 @@ fn sow_to_ns(sow: f64) -> DecodeResult<i64> {
     Ok(((sow * 1e6).round() as i64) * 1000)
 }
 
-/// The epoch with seconds-of-week `sow` nearest to `near` (within half a week), on `near`'s clock.
-pub(crate) fn resolve_sow(near: Epoch, sow: f64) -> DecodeResult<Epoch> {
+/// The epoch with seconds-of-week `sow` nearest to `near` (within half a week), on `near`'s clock;
+/// an error for a time of week beyond ±1e9 s or NaN.
+pub fn resolve_sow(near: Epoch, sow: f64) -> Result<Epoch, String> {
     let sow_ns = sow_to_ns(sow)?;
     let (week, _) = near.week_ns();
     let mut ns = week * NS_PER_WEEK + sow_ns;

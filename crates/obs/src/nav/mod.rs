@@ -43,7 +43,9 @@ mod rinex3;
 mod rinex4;
 pub mod writer;
 
-pub use ephemeris::{is_beidou_geo, Ephemeris, GlonassEphemeris, KeplerEphemeris, NavMessage};
+pub use ephemeris::{
+    is_beidou_geo, resolve_sow, Ephemeris, GlonassEphemeris, KeplerEphemeris, NavMessage,
+};
 
 /// Ionosphere model coefficients.
 #[derive(Debug, Clone, PartialEq)]

@@ -1,11 +1,12 @@
-//! A RINEX 3.05 navigation writer for Keplerian broadcast ephemerides (GPS LNAV, QZSS LNAV,
-//! Galileo I/NAV and F/NAV).
+//! A RINEX 3.05 navigation writer for broadcast ephemerides (GPS LNAV, QZSS LNAV, Galileo
+//! I/NAV and F/NAV, BeiDou D1/D2, GLONASS FDMA).
 //!
 //! Values are written as `D19.12` (13 significant digits, `e` exponent). A value read from
 //! RINEX, or passed through [`round_to_field`], is written back unchanged, so for such
 //! ephemerides write → [`crate::nav::read`] gives records equal to the ones written (tested).
-//! GLONASS, BeiDou, NavIC and SBAS records are refused (`InvalidInput`): nothing in the project
-//! writes them yet.
+//! NavIC and SBAS records are refused (`InvalidInput`): nothing in the project writes them yet.
+//! GLONASS values in km come back as km × 1000, equal to the metres written within 1e-12
+//! relative.
 //!
 //! ```
 //! use obs::nav::writer::{NavWriter, NavWriterConfig};
@@ -133,22 +134,16 @@ impl<W: Write> NavWriter<W> {
         writeln!(self.out, "{content:<60}{label}")
     }
 
-    /// Writes one ephemeris record. Refused: GLONASS and non-GPS/QZSS/Galileo Keplerian
-    /// records, a reference time with a fraction of a second, values that do not fit.
+    /// Writes one ephemeris record. Refused: NavIC and SBAS records, a reference time with a fraction of a second, values that do not fit.
     pub fn write_ephemeris(&mut self, eph: &Ephemeris) -> io::Result<()> {
         let k = match eph {
             Ephemeris::Kepler(k) => k,
-            Ephemeris::Glonass(g) => {
-                return Err(invalid(format!(
-                    "{}: GLONASS records are not written",
-                    g.sat
-                )))
-            }
+            Ephemeris::Glonass(g) => return self.write_glonass(g),
         };
         let system = k.sat.system;
         if !matches!(
             system,
-            Constellation::Gps | Constellation::Qzss | Constellation::Galileo
+            Constellation::Gps | Constellation::Qzss | Constellation::Galileo | Constellation::BeiDou
         ) {
             return Err(invalid(format!(
                 "{}: records of this system are not written",
@@ -168,6 +163,7 @@ impl<W: Write> NavWriter<W> {
             self.line.push_str(&format_d19(v)?);
         }
         let galileo = system == Constellation::Galileo;
+        let beidou = system == Constellation::BeiDou;
         let tx = match k.transmission {
             // Seconds of the week of toe (negative before its start, as in broadcast files).
             Some(t) => k.toe_sow_s + t.seconds_since(k.toe),
@@ -193,7 +189,7 @@ impl<W: Write> NavWriter<W> {
                 accuracy,
                 f64::from(k.health),
                 k.tgd_s,
-                if galileo {
+                if galileo || beidou {
                     k.tgd2_s.unwrap_or(0.0)
                 } else {
                     f64::from(k.iodc.unwrap_or(0))
@@ -201,6 +197,9 @@ impl<W: Write> NavWriter<W> {
             ],
             if galileo {
                 &[tx][..]
+            } else if beidou {
+                // BeiDou: transmission time, AODC.
+                &[tx, f64::from(k.iodc.unwrap_or(0))][..]
             } else {
                 &[tx, k.fit_interval_s / 3600.0][..]
             },
@@ -208,6 +207,45 @@ impl<W: Write> NavWriter<W> {
         for row in rows {
             self.line.push_str("\n    ");
             for &v in row {
+                self.line.push_str(&format_d19(v)?);
+            }
+        }
+        self.line.push('\n');
+        self.out.write_all(self.line.as_bytes())
+    }
+
+    /// A GLONASS record (RINEX 3.04 layout, three orbit lines; tb and the frame time on UTC):
+    /// -τn, +γn, tk as seconds of the UTC week; positions in km; health, channel, age.
+    fn write_glonass(&mut self, g: &crate::nav::GlonassEphemeris) -> io::Result<()> {
+        self.line.clear();
+        let toc = epoch_text(g.toc).ok_or_else(|| {
+            invalid(format!("{}: tb {} is not a whole second", g.sat, g.toc.iso8601()))
+        })?;
+        let tk = match g.transmission {
+            Some(t) => {
+                let (_, ns) = t.to_system(crate::TimeSystem::Utc).week_ns();
+                ns as f64 / NS_PER_S as f64
+            }
+            None => 0.9999e9,
+        };
+        let _ = write!(self.line, "{}{toc}", g.sat);
+        for v in [g.minus_tau_n_s, g.gamma_n, tk] {
+            self.line.push_str(&format_d19(v)?);
+        }
+        let km = |v: f64| v / 1000.0;
+        let rows: [[f64; 4]; 3] = [
+            [km(g.pos_m[0]), km(g.vel_m_per_s[0]), km(g.acc_m_per_s2[0]), f64::from(g.health)],
+            [
+                km(g.pos_m[1]),
+                km(g.vel_m_per_s[1]),
+                km(g.acc_m_per_s2[1]),
+                f64::from(g.frequency_channel),
+            ],
+            [km(g.pos_m[2]), km(g.vel_m_per_s[2]), km(g.acc_m_per_s2[2]), g.age_days],
+        ];
+        for row in rows {
+            self.line.push_str("\n    ");
+            for v in row {
                 self.line.push_str(&format_d19(v)?);
             }
         }
@@ -365,7 +403,7 @@ mod tests {
     #[test]
     fn refuses_what_it_cannot_write() {
         let mut w = NavWriter::new(Vec::new(), &NavWriterConfig::default()).expect("header");
-        let mut k = kepler(Sat::new(Constellation::BeiDou, 7), NavMessage::BdsD1);
+        let mut k = kepler(Sat::new(Constellation::Navic, 7), NavMessage::NavicLnav);
         assert!(w.write_ephemeris(&Ephemeris::Kepler(k.clone())).is_err());
         k.sat = Sat::new(Constellation::Gps, 7);
         k.toc = k.toc.add_ns(1);
