@@ -13,6 +13,7 @@ mod cmd;
 mod output;
 mod plot;
 mod rtcm_input;
+mod source;
 mod run;
 mod spill;
 mod stats;
@@ -48,6 +49,9 @@ enum Command {
     Demo(cmd::demo::Args),
     /// RINEX 3.05 observation and navigation files from an RTCM 3 capture.
     Convert(cmd::convert::Args),
+    /// Positions and protection levels from an RTCM 3 stream (file, stdin, TCP, NTRIP), epoch by
+    /// epoch.
+    Live(cmd::live::Args),
 }
 
 fn main() -> ExitCode {
@@ -136,5 +140,6 @@ fn dispatch(cli: Cli) -> anyhow::Result<()> {
         Command::Simulate(a) => cmd::simulate::run(a),
         Command::Demo(a) => cmd::demo::run(a),
         Command::Convert(a) => cmd::convert::run(a),
+        Command::Live(a) => cmd::live::run(a),
     }
 }

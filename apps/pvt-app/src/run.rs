@@ -1270,76 +1270,18 @@ pub fn run_stream(
         notes.push(format!("{}: {w}", obs_path.display()));
     }
     config.interval_s = stream.interval().interval_s;
-    // A constellation the file has no signals for (a GPS-only station in a batch with the
-    // default G,E) is left out with a note, as long as another one remains; signals named
-    // with --signals that are not in the file stay an error.
-    let (present, absent): (Vec<Constellation>, Vec<Constellation>) =
-        config.systems.iter().partition(|&&sys| {
-            let wanted = config.signal_override.get(&sys).map(String::as_str);
-            wanted.is_some()
-                || pvt::engine::plan_signals(&header, sys, config.combination, None).is_some()
-        });
-    notes.extend(skipped_codes_note(obs_path, &header));
-    if !present.is_empty() && !absent.is_empty() {
-        for sys in &absent {
-            notes.push(format!(
-                "{}: no {} signals for {sys} in the file, left out",
-                obs_path.display(),
-                config.combination
-            ));
-        }
-        config.systems = present;
-    }
-    for (sys, spec) in &config.signal_override {
-        let absent: Vec<&str> = spec
-            .split('+')
-            .map(str::trim)
-            .filter(|c| {
-                obs::ObsCode::parse(c)
-                    .and_then(|c| header.code_index(*sys, c))
-                    .is_none()
-            })
-            .collect();
-        if !absent.is_empty() {
-            let codes: Vec<String> = header
-                .codes(*sys)
-                .iter()
-                .filter(|c| c.kind() == obs::ObsKind::Pseudorange)
-                .map(|c| c.to_string())
-                .collect();
-            bail!(
-                "--signals {sys}={spec}: {} has no {} for {sys}; its {sys} pseudoranges: {}",
-                obs_path.display(),
-                absent.join(", "),
-                if codes.is_empty() {
-                    "none".to_string()
-                } else {
-                    codes.join(" ")
-                }
-            );
-        }
-    }
-    let table_name = args
-        .calibration
-        .as_ref()
-        .map_or("the built-in table".to_string(), |p| {
-            p.display().to_string()
-        });
     let config_interval = config.interval_s;
-    if let Some(p) = &args.calibration {
-        if let Some(note) = table_interval_note(&inputs.table, config_interval) {
-            notes.push(format!("{}: {note}", p.display()));
-        }
-    }
-    let mut engine = Engine::new(&header, inputs.orbits(), &inputs.table, config)
-        .with_context(|| format!("{} with {table_name}", obs_path.display()))?;
-    if let Some(b) = &inputs.biases {
-        engine = engine.with_code_biases(b);
-    }
-    let signals: Vec<(Constellation, String)> = engine
-        .plans()
-        .map(|p| (p.system, p.label.clone()))
-        .collect();
+    let (engine, signals) = build_engine(
+        args,
+        obs_path,
+        &header,
+        config,
+        inputs.orbits(),
+        &inputs.table,
+        inputs.biases.as_ref(),
+        &mut notes,
+    )?;
+    let mut engine = engine;
     let mut meta = RunMeta {
         header,
         truth_ecef_m,
@@ -1431,6 +1373,93 @@ pub fn run_stream(
         }
     }
     Ok(meta)
+}
+
+/// The engine of a run on `header`: constellations without signals left out (with a note, as
+/// long as another remains), `--signals` checked against the header, the table's interval
+/// note; returns it with the signals chosen per constellation. `solve` and `live` build theirs
+/// here.
+#[allow(clippy::too_many_arguments)]
+pub fn build_engine<'a>(
+    args: &RunArgs,
+    obs_path: &Path,
+    header: &ObsHeader,
+    mut config: EngineConfig,
+    orbits: &'a dyn OrbitSource,
+    table: &CalibrationTable,
+    biases: Option<&'a pvt::CodeBiases>,
+    notes: &mut Vec<String>,
+) -> anyhow::Result<(Engine<'a>, Vec<(Constellation, String)>)> {
+    // A constellation the file has no signals for (a GPS-only station in a batch with the
+    // default G,E) is left out with a note, as long as another one remains; signals named
+    // with --signals that are not in the file stay an error.
+    let (present, absent): (Vec<Constellation>, Vec<Constellation>) =
+        config.systems.iter().partition(|&&sys| {
+            let wanted = config.signal_override.get(&sys).map(String::as_str);
+            wanted.is_some()
+                || pvt::engine::plan_signals(&header, sys, config.combination, None).is_some()
+        });
+    notes.extend(skipped_codes_note(obs_path, header));
+    if !present.is_empty() && !absent.is_empty() {
+        for sys in &absent {
+            notes.push(format!(
+                "{}: no {} signals for {sys} in the file, left out",
+                obs_path.display(),
+                config.combination
+            ));
+        }
+        config.systems = present;
+    }
+    for (sys, spec) in &config.signal_override {
+        let absent: Vec<&str> = spec
+            .split('+')
+            .map(str::trim)
+            .filter(|c| {
+                obs::ObsCode::parse(c)
+                    .and_then(|c| header.code_index(*sys, c))
+                    .is_none()
+            })
+            .collect();
+        if !absent.is_empty() {
+            let codes: Vec<String> = header
+                .codes(*sys)
+                .iter()
+                .filter(|c| c.kind() == obs::ObsKind::Pseudorange)
+                .map(|c| c.to_string())
+                .collect();
+            bail!(
+                "--signals {sys}={spec}: {} has no {} for {sys}; its {sys} pseudoranges: {}",
+                obs_path.display(),
+                absent.join(", "),
+                if codes.is_empty() {
+                    "none".to_string()
+                } else {
+                    codes.join(" ")
+                }
+            );
+        }
+    }
+    let table_name = args
+        .calibration
+        .as_ref()
+        .map_or("the built-in table".to_string(), |p| {
+            p.display().to_string()
+        });
+    if let Some(p) = &args.calibration {
+        if let Some(note) = table_interval_note(table, config.interval_s) {
+            notes.push(format!("{}: {note}", p.display()));
+        }
+    }
+    let mut engine = Engine::new(header, orbits, table, config)
+        .with_context(|| format!("{} with {table_name}", obs_path.display()))?;
+    if let Some(b) = biases {
+        engine = engine.with_code_biases(b);
+    }
+    let signals: Vec<(Constellation, String)> = engine
+        .plans()
+        .map(|p| (p.system, p.label.clone()))
+        .collect();
+    Ok((engine, signals))
 }
 
 /// What [`expand_inputs`] looks for in a directory or a glob.

@@ -144,6 +144,7 @@ pub struct FrameReader<R: Read> {
     chunk: Vec<u8>,
     received: Instant,
     ended: bool,
+    keep_partial: bool,
 }
 
 impl<R: Read> FrameReader<R> {
@@ -155,7 +156,15 @@ impl<R: Read> FrameReader<R> {
             chunk: vec![0; CHUNK_BYTES],
             received: Instant::now(),
             ended: false,
+            keep_partial: false,
         }
+    }
+
+    /// At the end of the source, keep the bytes of a frame it cut (a connection that will be
+    /// replaced: if the new one goes on where the old one stopped the frame completes, else
+    /// its CRC fails and the framer resynchronises).
+    pub fn keep_partial_frames(&mut self, keep: bool) {
+        self.keep_partial = keep;
     }
 
     /// The next frame and the instant its last byte was read; `Ok(None)` at the end of the
@@ -176,6 +185,9 @@ impl<R: Read> FrameReader<R> {
             };
             if n == 0 {
                 self.ended = true;
+                if self.keep_partial {
+                    return Ok(None);
+                }
                 self.framer.finish();
                 continue;
             }

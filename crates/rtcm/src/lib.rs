@@ -75,6 +75,7 @@ pub struct RtcmReader<R: Read> {
     decoder: Decoder,
     received: Instant,
     ended: bool,
+    reconnectable: bool,
 }
 
 impl<R: Read> RtcmReader<R> {
@@ -85,7 +86,22 @@ impl<R: Read> RtcmReader<R> {
             decoder: Decoder::new(options),
             received: Instant::now(),
             ended: false,
+            reconnectable: false,
         }
+    }
+
+    /// For a source that will be replaced when it ends (a network connection): its end then
+    /// keeps a cut frame and the epoch being assembled; [`RtcmReader::finish`] closes them.
+    pub fn set_reconnectable(&mut self, reconnectable: bool) {
+        self.reconnectable = reconnectable;
+        self.frames.keep_partial_frames(reconnectable);
+    }
+
+    /// Closes the epoch being assembled (the final end of a reconnectable stream); its events
+    /// come from [`RtcmReader::next_event`].
+    pub fn finish(&mut self) {
+        self.decoder.finish();
+        self.reconnectable = false;
     }
 
     /// The next event; `Ok(None)` at the end of the stream (the epoch being assembled is closed
@@ -106,6 +122,9 @@ impl<R: Read> RtcmReader<R> {
                 }
                 None => {
                     self.ended = true;
+                    if self.reconnectable {
+                        return Ok(None);
+                    }
                     self.decoder.finish();
                 }
             }

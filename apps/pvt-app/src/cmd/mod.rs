@@ -5,6 +5,7 @@ pub mod compare;
 pub mod convert;
 pub mod demo;
 pub mod inspect;
+pub mod live;
 pub mod monitor;
 pub mod propagate;
 pub mod satpos;

@@ -726,7 +726,7 @@ fn pos_line(row: &Row) -> String {
 }
 
 /// One JSON object (a line) with the CSV's keys.
-fn json_line(row: &Row, with_truth: bool) -> anyhow::Result<String> {
+pub fn json_line(row: &Row, with_truth: bool) -> anyhow::Result<String> {
     let header = csv_header(with_truth);
     let line = csv_line(row, with_truth);
     let mut obj = serde_json::Map::new();
