@@ -26,7 +26,8 @@
 //! let mut w = BitWriter::new();
 //! w.put(12, 1005).put(12, 7).put(6, 0).put(4, 0).put(38, 10_000).put(2, 0);
 //! w.put(38, -20_000).put(2, 0).put(38, 30_000);
-//! let mut frames = rtcm::FrameReader::new(w.frame().as_slice());
+//! let bytes = w.frame();
+//! let mut frames = rtcm::FrameReader::new(bytes.as_slice());
 //! let mut decoder = Decoder::new(DecoderOptions::default());
 //! while let Some((frame, _received)) = frames.next_frame()? {
 //!     decoder.decode(&frame.payload);
