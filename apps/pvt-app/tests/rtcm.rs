@@ -208,3 +208,159 @@ fn issue_24_week_rollover_equals_convbin() {
         &[],
     );
 }
+
+/// Position and protection-level agreement of `live` (full MSM resolution, ephemerides as
+/// sent) with `solve` on the converted RINEX (ranges to 1 mm, ephemerides to 13 digits) (m).
+const LIVE_VS_SOLVE_M: f64 = 0.01;
+
+/// CSV rows by time.
+fn rows(csv: &str) -> (Vec<String>, Vec<BTreeMap<String, String>>) {
+    let mut lines = csv.lines();
+    let header: Vec<String> = lines
+        .next()
+        .expect("a header line")
+        .split(',')
+        .map(String::from)
+        .collect();
+    let rows = lines
+        .map(|l| {
+            header
+                .iter()
+                .cloned()
+                .zip(l.split(',').map(String::from))
+                .collect()
+        })
+        .collect();
+    (header, rows)
+}
+
+fn run_ok(args: &[&str]) -> (String, String) {
+    let out = pvt_app(args);
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(out.status.success(), "{args:?}: {stderr}");
+    (String::from_utf8_lossy(&out.stdout).into_owned(), stderr)
+}
+
+#[test]
+fn issue_24_live_equals_solve_on_the_converted_rinex() {
+    let file = rtcm("week-rollover-STR24.rtcm3");
+    let truth = common::truth_csv();
+    let dir = scratch("live");
+    let (obs, nav, _) = convert(&file, &dir, &["--marker", "STR2"]);
+    let (solved, _) = run_ok(&[
+        "solve",
+        "--obs",
+        obs.to_str().expect("path"),
+        "--nav",
+        nav.to_str().expect("path"),
+        "--ephemeris",
+        "transmitted",
+        "--truth-csv",
+        &truth,
+    ]);
+    let (live, live_err) = run_ok(&[
+        "live", "--source", &file, "--date", "2018-07-14", "--marker", "STR2", "--truth-csv",
+        &truth,
+    ]);
+    let (h1, a) = rows(&solved);
+    let (h2, b) = rows(&live);
+    assert_eq!(h1, h2, "same columns as solve");
+    assert_eq!(a.len(), b.len(), "same epochs");
+    assert!(a.len() > 1000);
+    let mut largest: f64 = 0.0;
+    let mut solved_rows = 0;
+    for (x, y) in a.iter().zip(&b) {
+        for k in ["time_gpst", "week", "tow_s", "status", "n_sats", "excluded", "n_seen"] {
+            assert_eq!(x[k], y[k], "{k} at {}", x["time_gpst"]);
+        }
+        for k in ["x_m", "y_m", "z_m", "hpl_m", "vpl_m", "err_e_m", "err_n_m", "err_u_m"] {
+            if x[k].is_empty() {
+                assert!(y[k].is_empty());
+                continue;
+            }
+            let d = (x[k].parse::<f64>().expect("number") - y[k].parse::<f64>().expect("number")).abs();
+            largest = largest.max(d);
+            assert!(d <= LIVE_VS_SOLVE_M, "{k} at {}: solve {} live {}", x["time_gpst"], x[k], y[k]);
+        }
+        solved_rows += usize::from(!x["x_m"].is_empty());
+    }
+    assert!(solved_rows > 1000, "{solved_rows} solved");
+    // The week boundary (GPST 2018-07-15 00:00:00, week 2009 → 2010) leaves no gap.
+    let tows: Vec<(i64, f64)> = b
+        .iter()
+        .map(|r| (r["week"].parse().expect("week"), r["tow_s"].parse().expect("tow")))
+        .collect();
+    assert!(tows.iter().any(|t| t.0 == 2009) && tows.iter().any(|t| t.0 == 2010));
+    for w in tows.windows(2) {
+        let dt = (w[1].0 - w[0].0) as f64 * 604_800.0 + w[1].1 - w[0].1;
+        assert!((dt - 1.0).abs() < 1e-9, "gap {dt} s after {:?}", w[0]);
+    }
+    let h95 = common::summary_number(&live_err, "H95");
+    let v95 = common::summary_number(&live_err, "V95");
+    eprintln!(
+        "live = solve on {} rows (largest difference {largest:.4} m); vs truth H95 {h95} m, V95 {v95} m",
+        a.len()
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn issue_24_every_capture_converts_and_reads_back() {
+    let dir = scratch("all");
+    for (name, extra) in [
+        ("sept.rtcm", vec!["--marker", "DAV1"]),
+        ("trimble.rtcm", vec![]),
+        ("week-rollover-STR24.rtcm3", vec!["--marker", "STR2"]),
+        ("dropped-packets-STR24.rtcm3", vec!["--marker", "STR2"]),
+        ("GMSD7_20121014.rtcm3", vec!["--marker", "GMSD", "--date", "2012-10-14"]),
+    ] {
+        let (obs, nav, stderr) = convert(&rtcm(name), &dir, &extra);
+        let (text, _) = run_ok(&["inspect", obs.to_str().expect("path")]);
+        assert!(text.contains("no record skipped"), "{name}: {text}");
+        let epochs = read_values(&obs).keys().map(|k| k.0).collect::<std::collections::BTreeSet<_>>().len();
+        assert!(epochs > 50, "{name}: {epochs} epochs");
+        let navfile = obs::nav::read(std::io::BufReader::new(std::fs::File::open(&nav).expect("nav")))
+            .expect("navigation reads back");
+        assert!(navfile.skipped.is_empty(), "{name}: {:?}", navfile.skipped);
+        let said: usize = stderr
+            .split(" ephemerides")
+            .next()
+            .and_then(|s| s.rsplit(", ").next())
+            .and_then(|n| n.trim().parse().ok())
+            .expect("the ephemeris count");
+        assert_eq!(navfile.ephemerides.len(), said, "{name}");
+        if name.starts_with("GMSD") {
+            assert!(stderr.contains("BeiDou time tags are GPS time"), "{stderr}");
+        }
+        if name == "trimble.rtcm" {
+            assert_eq!(said, 0, "no ephemerides in that capture");
+        } else {
+            assert!(said > 0, "{name}");
+        }
+    }
+    // Without --date a capture that cannot date itself is refused, naming the option.
+    let out = pvt_app(&["convert", &rtcm("GMSD7_20121014.rtcm3"), "--out", dir.to_str().expect("path")]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--date"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn issue_24_bad_options_are_refused_with_one_line() {
+    let file = rtcm("sept.rtcm");
+    for args in [
+        vec!["live", "--source", "ftp://host:21"],
+        vec!["live", "--source", "tcp://host"],
+        vec!["live", "--source", "/no/such/capture.rtcm3"],
+        vec!["live", "--source", file.as_str(), "--replay-speed", "0"],
+        vec!["live", "--source", file.as_str(), "--stall-s", "-1"],
+        vec!["live", "--source", "-", "--replay-speed", "2"],
+        vec!["convert", file.as_str(), "--out", "/tmp", "--date", "yesterday"],
+        vec!["convert", "/no/such/capture.rtcm3", "--out", "/tmp"],
+    ] {
+        let out = pvt_app(&args);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
+        assert_eq!(stderr.trim_end().lines().count(), 1, "{args:?}: {stderr}");
+    }
+}
