@@ -364,3 +364,120 @@ fn issue_24_bad_options_are_refused_with_one_line() {
         assert_eq!(stderr.trim_end().lines().count(), 1, "{args:?}: {stderr}");
     }
 }
+
+/// How the test caster serves.
+#[derive(Clone, Copy, PartialEq)]
+enum Serve {
+    /// Raw bytes over TCP.
+    Tcp,
+    /// NTRIP 1: `ICY 200 OK`, raw bytes.
+    Ntrip1,
+    /// NTRIP 2: HTTP/1.1 200 with chunked transfer.
+    Ntrip2,
+}
+
+/// A caster on 127.0.0.1 that serves `bytes` over two connections, the first dropped at
+/// `split` (inside a frame), the second going on from there; then it stops listening.
+fn caster(bytes: Vec<u8>, split: usize, serve: Serve) -> (u16, std::thread::JoinHandle<Vec<String>>) {
+    use std::io::{BufRead, Write};
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").expect("a local port");
+    let port = listener.local_addr().expect("address").port();
+    let handle = std::thread::spawn(move || {
+        let mut requests = Vec::new();
+        for part in [&bytes[..split], &bytes[split..]] {
+            let (stream, _) = listener.accept().expect("live connects");
+            let mut reader = std::io::BufReader::new(stream.try_clone().expect("clone"));
+            let mut w = stream;
+            if serve != Serve::Tcp {
+                let mut request = String::new();
+                loop {
+                    let mut line = String::new();
+                    if reader.read_line(&mut line).unwrap_or(0) == 0 || line == "\r\n" {
+                        break;
+                    }
+                    request.push_str(&line);
+                }
+                // user:pass in Base64 (RFC 4648) is dXNlcjpwYXNz.
+                let authorised = request.starts_with("GET /STR24 ")
+                    && request.contains("Authorization: Basic dXNlcjpwYXNz\r\n");
+                requests.push(request);
+                if !authorised {
+                    let _ = w.write_all(b"HTTP/1.1 401 Unauthorized\r\n\r\n");
+                    continue;
+                }
+                let head: &[u8] = if serve == Serve::Ntrip1 {
+                    b"ICY 200 OK\r\n\r\n"
+                } else {
+                    b"HTTP/1.1 200 OK\r\nContent-Type: gnss/data\r\nTransfer-Encoding: chunked\r\n\r\n"
+                };
+                w.write_all(head).expect("response");
+            }
+            // Odd chunk sizes, so that chunks and frames do not line up.
+            for chunk in part.chunks(1777) {
+                let ok = if serve == Serve::Ntrip2 {
+                    w.write_all(format!("{:x}\r\n", chunk.len()).as_bytes())
+                        .and_then(|_| w.write_all(chunk))
+                        .and_then(|_| w.write_all(b"\r\n"))
+                } else {
+                    w.write_all(chunk)
+                };
+                if ok.is_err() {
+                    break;
+                }
+            }
+            // The drop: the connection closes without the chunked terminator.
+        }
+        requests
+    });
+    (port, handle)
+}
+
+#[test]
+fn issue_24_loopback_caster_drop_and_reconnect_lose_nothing() {
+    let file = rtcm("week-rollover-STR24.rtcm3");
+    let bytes = std::fs::read(&file).expect("capture");
+    let split = bytes.len() / 2 + 7;
+    let common_args = ["--date", "2018-07-14", "--marker", "STR2"];
+    let mut reference_args = vec!["live", "--source", file.as_str()];
+    reference_args.extend_from_slice(&common_args);
+    let (reference, _) = run_ok(&reference_args);
+    assert!(reference.lines().count() > 1000);
+    for serve in [Serve::Tcp, Serve::Ntrip1, Serve::Ntrip2] {
+        let (port, handle) = caster(bytes.clone(), split, serve);
+        let source = match serve {
+            Serve::Tcp => format!("tcp://127.0.0.1:{port}"),
+            _ => format!("ntrip://user:pass@127.0.0.1:{port}/STR24"),
+        };
+        let mut args = vec![
+            "live",
+            "--source",
+            source.as_str(),
+            "--reconnect-max-s",
+            "0.05",
+            "--max-reconnects",
+            "2",
+        ];
+        args.extend_from_slice(&common_args);
+        let (rows, stderr) = run_ok(&args);
+        let requests = handle.join().expect("caster");
+        assert_eq!(rows, reference, "{source}: the rows of the uninterrupted file\n{stderr}");
+        assert!(stderr.contains("reconnections 1"), "{stderr}");
+        assert!(stderr.contains("gave up after 2 failed connection attempt(s)"), "{stderr}");
+        if serve != Serve::Tcp {
+            assert_eq!(requests.len(), 2);
+        }
+    }
+    // Wrong credentials: refused with the caster's answer, not retried for ever.
+    let (port, _handle) = caster(bytes[..1000].to_vec(), 500, Serve::Ntrip2);
+    let out = pvt_app(&[
+        "live",
+        "--source",
+        &format!("ntrip://user:wrong@127.0.0.1:{port}/STR24"),
+        "--reconnect-max-s",
+        "0.05",
+        "--max-reconnects",
+        "1",
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("not authorised"), "{stderr}");
+}
