@@ -245,6 +245,10 @@ impl Latency {
     }
 }
 
+/// A replayed file whose next epoch is this far (s of data) ahead of the pace starts a new
+/// pace there instead of waiting.
+const REPLAY_GAP_S: f64 = 60.0;
+
 /// Ctrl-C seen.
 static STOP: AtomicBool = AtomicBool::new(false);
 
@@ -341,6 +345,13 @@ fn read_stream(
                 Ok(Some((ev, mut at))) => {
                     if let (Event::Epoch(rec), Some(speed)) = (&ev, replay_speed) {
                         if let Some(t) = rec.time {
+                            // A gap in the data (another capture appended) is not waited out.
+                            if pace.is_some_and(|(t0, w0)| {
+                                t.seconds_since(t0) - w0.elapsed().as_secs_f64() * speed
+                                    > REPLAY_GAP_S
+                            }) {
+                                pace = None;
+                            }
                             let (t0, w0) = *pace.get_or_insert((t, Instant::now()));
                             let due = w0
                                 + Duration::from_secs_f64((t.seconds_since(t0) / speed).max(0.0));
@@ -462,6 +473,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut epoch = ObsEpoch::default();
     let mut compact: Vec<Compact> = Vec::new();
     let mut latency = Latency::new();
+    // Epochs held while the interval was learnt: their latency is the learning, not counted.
+    let mut learning_epochs = 0u64;
     let mut t0: Option<Epoch> = None;
     let mut last_time: Option<Epoch> = None;
     let (mut dropped_values, mut out_of_order, mut stalls) = (0usize, 0u64, 0u64);
@@ -563,6 +576,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let (Some(eng), Some(m), Some(h)) = (engine.as_mut(), meta.as_ref(), header.as_ref()) else {
             continue;
         };
+        let learning = held.len() > 1;
         for (rec, at) in held.drain(..) {
             dropped_values += fill_epoch(&rec, h, &mut epoch);
             let Some(result) = eng.process(&epoch) else { continue };
@@ -572,7 +586,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             };
             let row = Row { result, error_enu_m };
             write_row(&mut out, &args.format, &row, m.truth_ecef_m.is_some())?;
-            latency.add(at.elapsed().as_secs_f64());
+            if learning {
+                learning_epochs += 1;
+            } else {
+                latency.add(at.elapsed().as_secs_f64());
+            }
             let t0 = *t0.get_or_insert(row.result.time);
             compact.push(Compact {
                 t_s: row.result.time.seconds_since(t0),
@@ -610,7 +628,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             };
             let row = Row { result, error_enu_m };
             write_row(&mut out, &args.format, &row, m.truth_ecef_m.is_some())?;
-            latency.add(at.elapsed().as_secs_f64());
+            let _ = at;
+            learning_epochs += 1;
             let t0 = *t0.get_or_insert(row.result.time);
             compact.push(Compact {
                 t_s: row.result.time.seconds_since(t0),
@@ -646,12 +665,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     match (latency.quantile_s(0.5), latency.quantile_s(0.99)) {
         (Some(a), Some(b)) => s.push_str(&format!(
-            "latency (last byte of an epoch to its line): median {:.3} ms, 99 % {:.3} ms ({} epochs)\n",
+            "latency (last byte of an epoch to its line): median {:.3} ms, 99 % {:.3} ms ({} \
+             epochs; the first {learning_epochs}, held while the interval was learnt, not \
+             counted)\n",
             a * 1e3,
             b * 1e3,
             latency.n
         )),
-        _ => s.push_str("latency n/a (no epoch)\n"),
+        _ => s.push_str(&format!(
+            "latency n/a (no epoch after the first {learning_epochs}, held while the interval \
+             was learnt)\n"
+        )),
     }
     if let Ok(sh) = shared.lock() {
         s.push_str(&format!(
