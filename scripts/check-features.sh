@@ -13,10 +13,10 @@ for crate in obs stochastic; do
 done
 run cargo test -p obs --features serde --lib -q
 # smooth and pvt take stochastic without its default features: nothing here may need serde.
-run cargo check -p smooth -p pvt --all-targets
-# The four library crates pack and their packages build on their own (issue 12). Together:
-# smooth and pvt need their path dependencies, unpublished, in the same run.
-run cargo package -p obs -p stochastic -p smooth -p pvt --allow-dirty -q
+run cargo check -p smooth -p pvt -p rtcm --all-targets
+# The library crates pack and their packages build on their own (issue 12). Together:
+# smooth, pvt and rtcm need their path dependencies, unpublished, in the same run.
+run cargo package -p obs -p stochastic -p smooth -p pvt -p rtcm --allow-dirty -q
 # No public item without docs and no broken intra-doc link (issue 12).
 RUSTDOCFLAGS="-D warnings" run cargo doc --workspace --no-deps -q
 echo "check-features: ok" >&2
