@@ -8,6 +8,18 @@ use std::time::Duration;
 
 use anyhow::{bail, Context};
 
+/// A caster's refusal (no such mount point, wrong credentials): retrying would not help.
+#[derive(Debug)]
+pub struct Refused(pub String);
+
+impl std::fmt::Display for Refused {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for Refused {}
+
 /// A parsed `--source`.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Source {
@@ -223,10 +235,17 @@ fn ntrip(
         }
     }
     if status.starts_with("SOURCETABLE") || sourcetable {
-        bail!("ntrip://{host}:{port}/{mount}: the caster has no such mount point (it sent its source table)");
+        return Err(Refused(format!(
+            "ntrip://{host}:{port}/{mount}: the caster has no such mount point (it sent its \
+             source table)"
+        ))
+        .into());
     }
     if status.contains(" 401") {
-        bail!("ntrip://{host}:{port}/{mount}: not authorised ({status}): check USER:PASS");
+        return Err(Refused(format!(
+            "ntrip://{host}:{port}/{mount}: not authorised ({status}): check USER:PASS"
+        ))
+        .into());
     }
     if !ok {
         bail!("ntrip://{host}:{port}/{mount}: the caster answered {status:?}");

@@ -479,5 +479,7 @@ fn issue_24_loopback_caster_drop_and_reconnect_lose_nothing() {
         "1",
     ]);
     let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2));
     assert!(stderr.contains("not authorised"), "{stderr}");
+    assert_eq!(stderr.trim_end().lines().count(), 1, "refused at once: {stderr}");
 }

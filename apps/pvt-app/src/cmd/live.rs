@@ -306,7 +306,7 @@ fn read_stream(
                     }
                 }
                 Err(e) => {
-                    if !network {
+                    if !network || e.downcast_ref::<crate::source::Refused>().is_some() {
                         let _ = tx.send(Msg::End(Some(format!("{e:#}"))));
                         return;
                     }
@@ -646,16 +646,19 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     out.flush().context("writing the rows")?;
     drop(out);
-    if let Some(n) = &end_note {
-        eprintln!("pvt-app: {n}");
-    }
     let Some(meta) = meta else {
+        if let Some(n) = end_note {
+            bail!("{n}");
+        }
         let s = shared.lock().map(|s| (s.report.clone(), s.frames)).ok();
         let detail = s
             .map(|(r, f)| report_lines(&r, &f).join("; "))
             .unwrap_or_default();
         bail!("{source_name}: no observation epoch could be decoded ({detail})");
     };
+    if let Some(n) = &end_note {
+        eprintln!("pvt-app: {n}");
+    }
     for n in &meta.notes {
         eprintln!("pvt-app: {n}");
     }
