@@ -17,7 +17,9 @@ mod figures;
 mod output;
 mod plot;
 mod report;
+mod rtcm_input;
 mod run;
+mod source;
 mod spill;
 mod stats;
 mod truth;
@@ -60,6 +62,11 @@ enum Command {
     Demo(cmd::demo::Args),
     /// Configuration files: `config --print COMMAND [OPTIONS]` writes the effective one.
     Config(config::Args),
+    /// RINEX 3.05 observation and navigation files from an RTCM 3 capture.
+    Convert(cmd::convert::Args),
+    /// Positions and protection levels from an RTCM 3 stream (file, stdin, TCP, NTRIP), epoch by
+    /// epoch.
+    Live(cmd::live::Args),
 }
 
 fn main() -> ExitCode {
@@ -249,5 +256,7 @@ fn dispatch(cli: Cli) -> anyhow::Result<()> {
         Command::Simulate(a) => cmd::simulate::run(a),
         Command::Demo(a) => cmd::demo::run(a),
         Command::Config(a) => config_command(a),
+        Command::Convert(a) => cmd::convert::run(a),
+        Command::Live(a) => cmd::live::run(a),
     }
 }

@@ -2,8 +2,10 @@
 
 pub mod calibrate;
 pub mod compare;
+pub mod convert;
 pub mod demo;
 pub mod inspect;
+pub mod live;
 pub mod monitor;
 pub mod propagate;
 pub mod satpos;
