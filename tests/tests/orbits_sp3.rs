@@ -155,10 +155,6 @@ enum Reference {
     Wum,
 }
 
-fn compare() -> &'static Comparison {
-    compare_with(Reference::Cod)
-}
-
 fn compare_with(reference: Reference) -> &'static Comparison {
     static COD: OnceLock<Comparison> = OnceLock::new();
     static WUM: OnceLock<Comparison> = OnceLock::new();

@@ -198,13 +198,82 @@ fn issue_18_glonass_helps_on_brux_as_one_session() {
 
 #[test]
 fn issue_18_every_constellation_helps_on_cut0() {
-    // CUT0 2015-194: GPS, GLONASS, Galileo, BeiDou, QZSS in a BNC-written RINEX 3.03 file.
+    // CUT0 2015-194: GPS, GLONASS, Galileo, BeiDou, QZSS in a BNC-written RINEX 3.03 file. With
+    // all of them one more epoch is solved (G+E has too few satellites there) and R14, 11 m off,
+    // is excluded once (fault-mode PLs there): the mean PLs compare on the epochs both solve.
     let stations = data().join("stations");
     let obs = stations.join("CUT0194M.15O").display().to_string();
     let nav = stations.join("BRDC194M.15P").display().to_string();
-    let ge = run(&obs, &nav, "G,E");
-    let all = run(&obs, &nav, "all");
-    helps_or_is_neutral(&all, &ge);
+    let pls = |systems: &str| -> (std::collections::BTreeMap<String, (f64, f64)>, String) {
+        let out = std::env::temp_dir().join(format!(
+            "pvt-gnss-{}-cut0-{}.csv",
+            std::process::id(),
+            systems.len()
+        ));
+        let o = pvt_app(&[
+            "solve",
+            "--obs",
+            &obs,
+            "--nav",
+            &nav,
+            "--systems",
+            systems,
+            "--truth-csv",
+            &truth_csv(),
+            "--out",
+            &out.display().to_string(),
+        ]);
+        let stderr = String::from_utf8_lossy(&o.stderr).to_string();
+        assert!(o.status.success(), "{stderr}");
+        let text = std::fs::read_to_string(&out).expect("csv");
+        let _ = std::fs::remove_file(&out);
+        let mut lines = text.lines();
+        let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+        let col = |n: &str| header.iter().position(|h| *h == n).expect("column");
+        let (t, h, v) = (col("time_gpst"), col("hpl_m"), col("vpl_m"));
+        let rows = lines
+            .filter_map(|l| {
+                let f: Vec<&str> = l.split(',').collect();
+                Some((f[t].to_string(), (f[h].parse().ok()?, f[v].parse().ok()?)))
+            })
+            .collect();
+        (rows, stderr)
+    };
+    let (ge_pl, ge_text) = pls("G,E");
+    let (all_pl, all_text) = pls("all");
+    let common: Vec<&String> = ge_pl.keys().filter(|t| all_pl.contains_key(*t)).collect();
+    assert!(
+        common.len() + 2 >= ge_pl.len().max(all_pl.len()),
+        "{common:?}"
+    );
+    let mean = |m: &std::collections::BTreeMap<String, (f64, f64)>, f: fn(&(f64, f64)) -> f64| {
+        common.iter().map(|t| f(&m[*t])).sum::<f64>() / common.len() as f64
+    };
+    for (name, f) in [
+        ("HPL", (|p: &(f64, f64)| p.0) as fn(&(f64, f64)) -> f64),
+        ("VPL", |p| p.1),
+    ] {
+        assert!(
+            mean(&all_pl, f) < mean(&ge_pl, f),
+            "mean {name} on common epochs {} vs {}",
+            mean(&all_pl, f),
+            mean(&ge_pl, f)
+        );
+    }
+    let figure = |text: &str, key: &str| summary_number(text, key);
+    for key in ["H95", "V95"] {
+        assert!(
+            figure(&all_text, key) <= 1.05 * figure(&ge_text, key),
+            "{key}: {all_text}"
+        );
+    }
+    for text in [&ge_text, &all_text] {
+        let from = text.rfind("misleading H").expect("misleading figures");
+        assert_eq!(
+            figure(text, "misleading H") + summary_number(&text[from..], ", V"),
+            0.0
+        );
+    }
 }
 
 #[test]
