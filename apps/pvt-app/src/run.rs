@@ -870,10 +870,8 @@ pub fn engine_config(
     config.signal_override = signal_override;
     config.klobuchar = klobuchar;
     config.beidou_geo = args.beidou_geo;
-    config.lli = match args.lli.as_str() {
-        "every-flag" => smooth::LliRule::EveryFlag,
-        _ => smooth::LliRule::FirstOfRun,
-    };
+    // The value parser admits only the rules' names.
+    config.lli = smooth::LliRule::from_name(&args.lli).unwrap_or_default();
     Ok(config)
 }
 

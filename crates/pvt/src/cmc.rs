@@ -283,11 +283,11 @@ impl<'a> CmcArcs<'a> {
                     let mut cfg = *cfg;
                     let mut channel = None;
                     let plan = if so.sat.system == Constellation::Glonass {
-                        let known = self
-                            .glonass_slots
-                            .get(&so.sat.prn)
-                            .copied()
-                            .or_else(|| self.orbits.glonass_channel(so.sat));
+                        let known = crate::engine::glonass_channel_of(
+                            &self.glonass_slots,
+                            self.orbits,
+                            so.sat,
+                        );
                         let Some(k) = known else {
                             self.stats.no_frequency_channel += 1;
                             continue;
@@ -310,10 +310,11 @@ impl<'a> CmcArcs<'a> {
                     })
                 }
             };
-            // The observation in the satellite's own wavelengths.
-            let Some(ob) = observation(&track.plan, so.obs) else {
-                self.stats.missing_code += 1;
-                continue;
+            // GLONASS: the phases again in the satellite's own wavelengths (the codes, read
+            // above, are the same).
+            let ob = match track.channel {
+                Some(_) => observation(&track.plan, so.obs).unwrap_or(ob),
+                None => ob,
             };
             let Ok(out) = track.filter.update(t_ns, &ob, el, &model) else {
                 continue;

@@ -60,6 +60,19 @@ pub trait OrbitSource {
     }
 }
 
+/// The FDMA frequency channel of GLONASS satellite `sat`: the observation header's
+/// `GLONASS SLOT / FRQ #` (`slots`, by slot), else the orbit source's navigation records.
+pub(crate) fn glonass_channel_of(
+    slots: &BTreeMap<u8, i8>,
+    orbits: &dyn OrbitSource,
+    sat: Sat,
+) -> Option<i8> {
+    slots
+        .get(&sat.prn)
+        .copied()
+        .or_else(|| orbits.glonass_channel(sat))
+}
+
 /// Signal flight time of a pseudorange (ns, rounded).
 fn flight_ns(pseudorange_m: f64) -> i64 {
     seconds_to_ns(pseudorange_m / C_M_PER_S)
@@ -1182,10 +1195,7 @@ impl<'a> Engine<'a> {
     /// The FDMA frequency channel of a GLONASS satellite: the observation header's
     /// `GLONASS SLOT / FRQ #`, else its navigation records.
     fn glonass_channel(&self, sat: Sat) -> Option<i8> {
-        self.glonass_slots
-            .get(&sat.prn)
-            .copied()
-            .or_else(|| self.store.glonass_channel(sat))
+        glonass_channel_of(&self.glonass_slots, self.store, sat)
     }
 
     /// A first position from raw codes (equal weights), when there is no prior.

@@ -87,6 +87,14 @@ pub enum LliRule {
 }
 
 impl LliRule {
+    /// Every rule.
+    pub const ALL: [LliRule; 2] = [LliRule::FirstOfRun, LliRule::EveryFlag];
+
+    /// The rule of a command-line name ([`LliRule::name`]).
+    pub fn from_name(name: &str) -> Option<LliRule> {
+        LliRule::ALL.into_iter().find(|r| r.name() == name)
+    }
+
     /// The command-line name.
     pub fn name(self) -> &'static str {
         match self {

@@ -146,7 +146,7 @@ impl EngineArgs {
             // Not options of `live` yet: solve's defaults (run.rs).
             antex: Vec::new(),
             continuous: false,
-            lli: "first-of-run".into(),
+            lli: smooth::LliRule::default().name().into(),
             fault_mode_pl: "after-exclusion".into(),
             p_sat: Vec::new(),
             propagator: "simplified".into(),
