@@ -163,6 +163,25 @@ fn solve_batch_over_the_shared_data_equals_single_runs() {
             batch_csv == single_csv,
             "{name}: batch output differs from the single run"
         );
+        // Lines of sight per constellation (G, E by default) add up to the mean per epoch.
+        let by_system: f64 = row["sats_by_system"]
+            .split("; ")
+            .map(|item| {
+                let (sys, n) = item.split_once(' ').expect("letter and count");
+                assert!(
+                    matches!(sys, "G" | "E"),
+                    "{name}: {sys} in {}",
+                    row["sats_by_system"]
+                );
+                n.parse::<f64>().expect("count")
+            })
+            .sum();
+        let sats: f64 = row["sats_mean"].parse().expect("sats_mean");
+        assert!(
+            (by_system - sats).abs() <= 0.15,
+            "{name}: {} vs {sats}",
+            row["sats_by_system"]
+        );
         let epochs: usize = row["epochs"].parse().expect("epochs");
         assert_eq!(
             epochs + 1,

@@ -78,6 +78,42 @@ fn issue_18_every_constellation_helps_on_tlse() {
     );
     assert!(all.2 < ge.2, "mean HPL {} vs {}", all.2, ge.2);
     assert_eq!(all.3, 0, "misleading epochs");
+    // The summary's lines of sight per constellation: they add up to the total, G and E use
+    // the same lines with or without R and C beside them, R and C appear only when asked for.
+    let by_system = |stderr: &str| -> Vec<(char, f64)> {
+        let key = "lines of sight used per epoch by constellation: ";
+        let line = stderr
+            .lines()
+            .find_map(|l| l.strip_prefix(key))
+            .unwrap_or_else(|| panic!("no per-constellation line in {stderr}"));
+        line.split(", ")
+            .map(|item| {
+                let (sys, n) = item.split_once(' ').expect("letter and count");
+                (
+                    sys.chars().next().expect("letter"),
+                    n.parse().expect("count"),
+                )
+            })
+            .collect()
+    };
+    let (ge_sys, all_sys) = (by_system(&ge.5), by_system(&all.5));
+    for (systems, total) in [(&ge_sys, ge.4), (&all_sys, all.4)] {
+        let sum: f64 = systems.iter().map(|x| x.1).sum();
+        assert!(
+            (sum - total).abs() <= 0.05 * systems.len() as f64 + 0.05,
+            "{systems:?} vs {total}"
+        );
+    }
+    let of = |v: &[(char, f64)], c: char| v.iter().find(|x| x.0 == c).map(|x| x.1);
+    assert_eq!(ge_sys.iter().map(|x| x.0).collect::<String>(), "GE");
+    assert_eq!(all_sys.iter().map(|x| x.0).collect::<String>(), "GREC");
+    for c in ['G', 'E'] {
+        let (a, b) = (
+            of(&ge_sys, c).expect("in G,E"),
+            of(&all_sys, c).expect("in all"),
+        );
+        assert!((a - b).abs() <= 0.3, "{c}: {a} with G,E vs {b} with all");
+    }
 }
 
 #[test]

@@ -618,16 +618,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 latency.add(at.elapsed().as_secs_f64());
             }
             let t0 = *t0.get_or_insert(row.result.time);
-            compact.push(Compact {
-                t_s: row.result.time.seconds_since(t0),
-                status: row.result.status.word(),
-                solution: row
-                    .result
-                    .solution
-                    .as_ref()
-                    .map(|s| (s.hpl_m, s.vpl_m, s.used.len(), s.excluded.is_some())),
-                error_enu_m: row.error_enu_m,
-            });
+            compact.push(Compact::of(&row, t0));
         }
     }
     // The end: epochs still held (a stream shorter than the learning) are computed now.
@@ -662,16 +653,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             let _ = at;
             learning_epochs += 1;
             let t0 = *t0.get_or_insert(row.result.time);
-            compact.push(Compact {
-                t_s: row.result.time.seconds_since(t0),
-                status: row.result.status.word(),
-                solution: row
-                    .result
-                    .solution
-                    .as_ref()
-                    .map(|s| (s.hpl_m, s.vpl_m, s.used.len(), s.excluded.is_some())),
-                error_enu_m: row.error_enu_m,
-            });
+            compact.push(Compact::of(&row, t0));
         }
         meta = Some(m);
     }

@@ -5,7 +5,7 @@ use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
-use obs::TimeSystem;
+use obs::{Constellation, TimeSystem};
 use pvt::engine::Weighting;
 
 use crate::batch;
@@ -72,6 +72,33 @@ pub struct Compact {
     pub solution: Option<(f64, f64, usize, bool)>,
     /// ENU error against the truth (m).
     pub error_enu_m: Option<[f64; 3]>,
+    /// Lines of sight the solution used, per constellation ([`Constellation::index`]; saturates
+    /// at 255).
+    pub used_by_system: [u8; 7],
+}
+
+impl Compact {
+    /// The compact record of a row, `t0` the run's first epoch.
+    pub fn of(row: &Row, t0: obs::Epoch) -> Compact {
+        let mut used_by_system = [0u8; 7];
+        if let Some(sol) = &row.result.solution {
+            for line in sol.used.iter().filter_map(|&i| row.result.lines.get(i)) {
+                let n = &mut used_by_system[line.sat.system.index()];
+                *n = n.saturating_add(1);
+            }
+        }
+        Compact {
+            t_s: row.result.time.seconds_since(t0),
+            status: row.result.status.word(),
+            solution: row
+                .result
+                .solution
+                .as_ref()
+                .map(|s| (s.hpl_m, s.vpl_m, s.used.len(), s.excluded.is_some())),
+            error_enu_m: row.error_enu_m,
+            used_by_system,
+        }
+    }
 }
 
 /// Where the rows go: a temporary sibling of the output file (renamed when complete) or stdout.
@@ -296,16 +323,7 @@ fn solve_into(
         }
         missing.add(&row.result);
         let t0 = *t0.get_or_insert(row.result.time);
-        compact.push(Compact {
-            t_s: row.result.time.seconds_since(t0),
-            status: row.result.status.word(),
-            solution: row
-                .result
-                .solution
-                .as_ref()
-                .map(|s| (s.hpl_m, s.vpl_m, s.used.len(), s.excluded.is_some())),
-            error_enu_m: row.error_enu_m,
-        });
+        compact.push(Compact::of(&row, t0));
         Ok(())
     });
     let meta = match result {
@@ -512,7 +530,7 @@ fn run_batch(
 /// time). The later jobs decode in their own thread, epoch by epoch.
 const PREFETCH_EPOCHS: usize = 2048;
 
-const SUMMARY_COLUMNS: [&str; 24] = [
+const SUMMARY_COLUMNS: [&str; 25] = [
     "input",
     "station",
     "day",
@@ -520,6 +538,7 @@ const SUMMARY_COLUMNS: [&str; 24] = [
     "solved",
     "solved_pct",
     "sats_mean",
+    "sats_by_system",
     "h_rms_m",
     "v_rms_m",
     "h95_m",
@@ -541,8 +560,9 @@ const SUMMARY_COLUMNS: [&str; 24] = [
 
 /// The columns of the batch summary that are statistics over the epochs: "n/a" when they have
 /// nothing to be computed from.
-const STATISTICS: [&str; 12] = [
+const STATISTICS: [&str; 13] = [
     "sats_mean",
+    "sats_by_system",
     "h_rms_m",
     "v_rms_m",
     "h95_m",
@@ -611,6 +631,7 @@ fn summary_table(jobs: &[batch::Job], reports: &[anyhow::Result<JobReport>]) -> 
                         Some(solved.iter().map(f).fold(0.0, f64::max))
                     };
                     set("sats_mean", batch::cell(mean(|x| x.2 as f64), 1));
+                    set("sats_by_system", used_by_system_text(&o.compact, "; "));
                     set("hpl_mean_m", batch::cell(mean(|x| x.0), 2));
                     set("hpl_max_m", batch::cell(max(|x| x.0), 2));
                     set("vpl_mean_m", batch::cell(mean(|x| x.1), 2));
@@ -1019,6 +1040,33 @@ fn enu_to_ecef_cov(sol: &pvt::Solution) -> [[f64; 3]; 3] {
     out
 }
 
+/// Mean lines of sight used per solved epoch, per constellation that has any.
+pub fn used_by_system_means(rows: &[Compact]) -> Vec<(Constellation, f64)> {
+    let solved: Vec<&Compact> = rows.iter().filter(|r| r.solution.is_some()).collect();
+    if solved.is_empty() {
+        return Vec::new();
+    }
+    Constellation::ALL
+        .into_iter()
+        .filter_map(|sys| {
+            let total: u64 = solved
+                .iter()
+                .map(|r| u64::from(r.used_by_system[sys.index()]))
+                .sum();
+            (total > 0).then(|| (sys, total as f64 / solved.len() as f64))
+        })
+        .collect()
+}
+
+/// [`used_by_system_means`] as text: `G 8.7, R 6.0` (`sep` between constellations).
+fn used_by_system_text(rows: &[Compact], sep: &str) -> String {
+    used_by_system_means(rows)
+        .iter()
+        .map(|(sys, n)| format!("{} {n:.1}", sys.letter()))
+        .collect::<Vec<_>>()
+        .join(sep)
+}
+
 /// The one-screen summary printed at the end of a run.
 pub fn summary(rows: &[Compact], meta: &RunMeta) -> String {
     let n = rows.len();
@@ -1048,6 +1096,14 @@ pub fn summary(rows: &[Compact], meta: &RunMeta) -> String {
             solved.iter().map(|x| x.0).fold(0.0, f64::max),
             solved.iter().map(|x| x.1).fold(0.0, f64::max),
         );
+        let per_system = used_by_system_means(rows);
+        if per_system.len() > 1 {
+            let _ = writeln!(
+                s,
+                "lines of sight used per epoch by constellation: {}",
+                used_by_system_text(rows, ", ")
+            );
+        }
     }
     if solved.is_empty() {
         let _ = writeln!(s, "no solved epoch: lines of sight used, HPL, VPL n/a");
