@@ -105,12 +105,11 @@ impl OrbitSource for EphemerisStore {
         sel: Selection,
     ) -> Result<SatState, crate::Error> {
         let t_tx = t_rx.add_ns(-flight_ns(pseudorange_m));
-        let eph = self.select(sat, t_tx, sel)?;
+        let (eph, mut state) = self.select_state(sat, t_tx, sel)?;
         let delay_s = match (sel.signals, eph) {
             (Some(signals), obs::nav::Ephemeris::Kepler(k)) => crate::group_delay_s(k, signals)?,
             _ => 0.0,
         };
-        let mut state = crate::ephemeris_state(eph, t_tx);
         if let (Some(signals), obs::nav::Ephemeris::Kepler(k)) = (sel.signals, eph) {
             state.group_delay_sigma_s = crate::group_delay_sigma_s(k, signals);
         }

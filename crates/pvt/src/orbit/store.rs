@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 use obs::nav::{Ephemeris, NavMessage};
 use obs::{Constellation, Epoch, Sat};
 
-use crate::orbit::glonass::glonass_state;
+use crate::orbit::glonass::{glonass_state, GlonassNodes};
 use crate::orbit::kepler::kepler_state;
 use crate::orbit::signals::{group_delay_s, group_delay_sigma_s, Signals};
 use crate::orbit::SatState;
@@ -38,9 +38,9 @@ pub struct Selection {
 /// Broadcast ephemerides by satellite, with selection by time and signal.
 #[derive(Debug, Clone, Default)]
 pub struct EphemerisStore {
-    by_sat: BTreeMap<Sat, Vec<Ephemeris>>,
-    /// Per satellite, parallel to `by_sat`: the selection keys in integer GPST nanoseconds, so
-    /// that selection, run for every line of sight at every epoch, does no time conversion.
+    /// Per satellite: its ephemerides and their selection keys in integer GPST nanoseconds, so
+    /// that selection, run for every line of sight at every epoch, does no time conversion
+    /// (one map lookup per line of sight).
     keys: BTreeMap<Sat, SatKeys>,
     /// Which ephemerides may serve before their transmission time.
     rule: EphemerisRule,
@@ -80,8 +80,13 @@ impl std::str::FromStr for EphemerisRule {
 /// (which bounds the window selection has to look at).
 #[derive(Debug, Clone, Default)]
 struct SatKeys {
+    /// The ephemerides, by reference time.
+    ephemerides: Vec<Ephemeris>,
+    /// Their selection keys (same index).
     keys: Vec<SelectionKey>,
     max_age_ns: i64,
+    /// GLONASS: the integration nodes of each ephemeris (same index); empty otherwise.
+    glonass: Vec<GlonassNodes>,
 }
 
 /// What selection needs of one ephemeris, precomputed.
@@ -264,13 +269,18 @@ impl EphemerisStore {
     pub fn extend<'a>(&mut self, ephemerides: impl IntoIterator<Item = &'a Ephemeris>) {
         let mut touched = std::collections::BTreeSet::new();
         for e in ephemerides {
-            self.by_sat.entry(e.sat()).or_default().push(e.clone());
+            self.keys
+                .entry(e.sat())
+                .or_default()
+                .ephemerides
+                .push(e.clone());
             touched.insert(e.sat());
         }
         for sat in touched {
-            let Some(list) = self.by_sat.get_mut(&sat) else {
+            let Some(entry) = self.keys.get_mut(&sat) else {
                 continue;
             };
+            let list = &mut entry.ephemerides;
             // Stable: equal reference times keep file order. Exact repeats share a reference
             // time, so they are looked for among that run only (merging many days stays linear).
             list.sort_by_key(|e| e.reference_time());
@@ -288,9 +298,13 @@ impl EphemerisStore {
                 }
             }
             *list = kept;
-            let keys: Vec<SelectionKey> = list.iter().map(SelectionKey::of).collect();
-            let max_age_ns = keys.iter().map(|k| k.max_age_ns).max().unwrap_or(0);
-            self.keys.insert(sat, SatKeys { keys, max_age_ns });
+            entry.keys = list.iter().map(SelectionKey::of).collect();
+            entry.max_age_ns = entry.keys.iter().map(|k| k.max_age_ns).max().unwrap_or(0);
+            entry.glonass = if sat.system == Constellation::Glonass {
+                vec![GlonassNodes::default(); list.len()]
+            } else {
+                Vec::new()
+            };
         }
     }
 
@@ -369,12 +383,15 @@ impl EphemerisStore {
 
     /// Satellites with at least one ephemeris.
     pub fn satellites(&self) -> impl Iterator<Item = Sat> + '_ {
-        self.by_sat.keys().copied()
+        self.keys.keys().copied()
     }
 
     /// All ephemerides of `sat`, by reference time.
     pub fn ephemerides(&self, sat: Sat) -> &[Ephemeris] {
-        self.by_sat.get(&sat).map(Vec::as_slice).unwrap_or(&[])
+        self.keys
+            .get(&sat)
+            .map(|k| k.ephemerides.as_slice())
+            .unwrap_or(&[])
     }
 
     /// The ephemeris to use for `sat` at `t`: within its validity (|t - toe| ≤ [`max_age_s`]),
@@ -384,10 +401,44 @@ impl EphemerisStore {
     /// delays then refer the clock to the signals, [`crate::group_delay_s`]); nearest in
     /// reference time (ties: latest transmission, which drops stale repeats of merged files).
     pub fn select(&self, sat: Sat, t: Epoch, sel: Selection) -> Result<&Ephemeris, Error> {
-        let list = self.ephemerides(sat);
-        let Some(sat_keys) = self.keys.get(&sat) else {
-            return Err(Error::NoEphemeris { sat, t });
+        let entry = self.keys.get(&sat).ok_or(Error::NoEphemeris { sat, t })?;
+        let i = self.select_in(entry, sat, t, sel)?;
+        entry
+            .ephemerides
+            .get(i)
+            .ok_or(Error::NoEphemeris { sat, t })
+    }
+
+    /// The ephemeris [`EphemerisStore::select`] chooses and its state at `t` (no group
+    /// delay; GLONASS from the ephemeris' kept integration nodes, equal to
+    /// [`ephemeris_state`] bit for bit).
+    pub fn select_state(
+        &self,
+        sat: Sat,
+        t: Epoch,
+        sel: Selection,
+    ) -> Result<(&Ephemeris, SatState), Error> {
+        let entry = self.keys.get(&sat).ok_or(Error::NoEphemeris { sat, t })?;
+        let i = self.select_in(entry, sat, t, sel)?;
+        let eph = entry
+            .ephemerides
+            .get(i)
+            .ok_or(Error::NoEphemeris { sat, t })?;
+        let state = match (eph, entry.glonass.get(i)) {
+            (Ephemeris::Glonass(g), Some(nodes)) => stamp(eph, nodes.state(g, t, max_age_s(eph))),
+            _ => ephemeris_state(eph, t),
         };
+        Ok((eph, state))
+    }
+
+    /// The index in `sat_keys` of the ephemeris [`EphemerisStore::select`] chooses.
+    fn select_in(
+        &self,
+        sat_keys: &SatKeys,
+        sat: Sat,
+        t: Epoch,
+        sel: Selection,
+    ) -> Result<usize, Error> {
         // The message preferred: the one the signals' clock refers to, I/NAV when no signal
         // is named; the other one ranks after it.
         let preferred = match (sat.system, sel.signals) {
@@ -405,7 +456,6 @@ impl EphemerisStore {
         let to =
             all.partition_point(|k| k.reference_ns <= t_ns.saturating_add(sat_keys.max_age_ns));
         let keys = &all[from..to.max(from)];
-        let list = &list[from..to.max(from)];
         let usable = |k: &SelectionKey| {
             if !k.plausible || t_ns.abs_diff(k.reference_ns) > k.max_age_ns.unsigned_abs() {
                 return false;
@@ -464,7 +514,7 @@ impl EphemerisStore {
                     best = Some(candidate);
                 }
             }
-            best.map(|(_, i)| &list[i])
+            best.map(|(_, i)| from + i)
         };
         best(true)
             .or_else(|| {
@@ -480,8 +530,7 @@ impl EphemerisStore {
     /// Position, velocity and clock of `sat` at transmit time `t` (GPST or any system), with the
     /// group delay of `sel.signals` when given.
     pub fn state(&self, sat: Sat, t: Epoch, sel: Selection) -> Result<SatState, Error> {
-        let eph = self.select(sat, t, sel)?;
-        let mut state = ephemeris_state(eph, t);
+        let (eph, mut state) = self.select_state(sat, t, sel)?;
         if let (Some(signals), Ephemeris::Kepler(k)) = (sel.signals, eph) {
             let d = group_delay_s(k, signals)?;
             state.group_delay_s = d;
@@ -494,10 +543,17 @@ impl EphemerisStore {
 
 /// State from one ephemeris at `t` (no selection, no group delay).
 pub fn ephemeris_state(eph: &Ephemeris, t: Epoch) -> SatState {
-    let mut s = match eph {
-        Ephemeris::Kepler(k) => kepler_state(k, t),
-        Ephemeris::Glonass(g) => glonass_state(g, t),
-    };
+    stamp(
+        eph,
+        match eph {
+            Ephemeris::Kepler(k) => kepler_state(k, t),
+            Ephemeris::Glonass(g) => glonass_state(g, t),
+        },
+    )
+}
+
+/// The ephemeris' health and message on a state computed from it.
+fn stamp(eph: &Ephemeris, mut s: SatState) -> SatState {
     s.healthy = is_healthy(eph);
     s.message = Some(eph.message());
     s
