@@ -1287,6 +1287,10 @@ impl Delays for TropoOnly {
     fn delay_m(&self, _: usize, rx: &Geodetic, el: f64, _: f64) -> f64 {
         troposphere_delay_m(*rx, el)
     }
+
+    fn uses_azimuth(&self, _: usize) -> bool {
+        false
+    }
 }
 
 struct RangeDelays {
@@ -1324,5 +1328,9 @@ impl Delays for RangeDelays {
             _ => 0.0,
         };
         tropo + iono
+    }
+
+    fn uses_azimuth(&self, index: usize) -> bool {
+        self.klobuchar.is_some() && self.iono.get(index).copied().flatten().is_some()
     }
 }

@@ -32,6 +32,12 @@ pub struct Line {
 pub trait Delays {
     /// Delay (m) to add to the geometric range of line `index` seen from `rx`.
     fn delay_m(&self, index: usize, rx: &Geodetic, elevation_rad: f64, azimuth_rad: f64) -> f64;
+
+    /// Whether `delay_m` of line `index` depends on its azimuth (when not, the solver passes
+    /// 0 and saves an `atan2` per line and iteration).
+    fn uses_azimuth(&self, _index: usize) -> bool {
+        true
+    }
 }
 
 /// No position-dependent delays.
@@ -40,6 +46,10 @@ pub struct NoDelays;
 impl Delays for NoDelays {
     fn delay_m(&self, _: usize, _: &Geodetic, _: f64, _: f64) -> f64 {
         0.0
+    }
+
+    fn uses_azimuth(&self, _: usize) -> bool {
+        false
     }
 }
 
@@ -359,7 +369,12 @@ fn solve_subset(
             let e = los / rho;
             let (el, az) = if near_surface {
                 let enu = rot * e;
-                (enu[2].clamp(-1.0, 1.0).asin(), enu[0].atan2(enu[1]))
+                let az = if delays.uses_azimuth(i) {
+                    enu[0].atan2(enu[1])
+                } else {
+                    0.0
+                };
+                (enu[2].clamp(-1.0, 1.0).asin(), az)
             } else {
                 (std::f64::consts::FRAC_PI_2, 0.0)
             };
