@@ -591,7 +591,7 @@ pub(crate) const MAX_NAV_VALUE: f64 = 1e15;
 /// A RINEX floating-point field: blank → `None`; `D`/`d` exponents accepted; non-finite values
 /// and values of magnitude ≥ [`MAX_NAV_VALUE`] refused.
 pub(crate) fn number(text: &str) -> Result<Option<f64>, String> {
-    let t = text.trim();
+    let t = text.trim_ascii();
     if t.is_empty() {
         return Ok(None);
     }
@@ -620,7 +620,7 @@ pub(crate) fn number(text: &str) -> Result<Option<f64>, String> {
 /// otherwise read as a different number.
 pub(crate) fn field19(line: &str, start: usize) -> Result<Option<f64>, String> {
     let text = cols(line, start, 19);
-    if line.len() < start + 19 && !text.trim().is_empty() {
+    if line.len() < start + 19 && !text.trim_ascii().is_empty() {
         return Err(format!(
             "value {:?} cut by the end of the line (column {})",
             text.trim(),
