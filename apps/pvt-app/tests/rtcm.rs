@@ -8,7 +8,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use common::{data, pvt_app};
+use common::{data, pvt_app, rinex};
 
 fn rtcm(name: &str) -> String {
     data().join("rtcm").join(name).display().to_string()
@@ -56,6 +56,8 @@ fn convbin(file: &str, start: &str, out: &Path) -> PathBuf {
         ])
         .arg("-o")
         .arg(&obs)
+        .arg("-n")
+        .arg(out.join("rtklib.nav"))
         .arg(file)
         .output()
         .expect(
@@ -560,4 +562,268 @@ fn issue_24_loopback_caster_drop_and_reconnect_lose_nothing() {
         1,
         "refused at once: {stderr}"
     );
+}
+
+/// `convert --to rtcm` of `obs` with `nav`: the path of the stream and the stderr.
+fn encode(obs: &str, nav: &str, dir: &Path, extra: &[&str]) -> (PathBuf, String) {
+    let mut args = vec![
+        "convert",
+        obs,
+        "--nav",
+        nav,
+        "--to",
+        "rtcm",
+        "--out",
+        dir.to_str().expect("utf-8 path"),
+    ];
+    args.extend_from_slice(extra);
+    let out = pvt_app(&args);
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(out.status.success(), "convert --to rtcm {obs}: {stderr}");
+    let name = Path::new(obs)
+        .file_name()
+        .and_then(|s| s.to_str())
+        .expect("file name");
+    let stem = name
+        .trim_end_matches(".gz")
+        .trim_end_matches(".crx")
+        .trim_end_matches(".rnx");
+    (dir.join(format!("{stem}.rtcm3")), stderr)
+}
+
+/// Resolution of the MSM7 fields (RTCM 10403.3 DF405, DF406, DF404, DF408): pseudorange
+/// 2⁻²⁹ light-ms, phase range 2⁻³¹ light-ms, phase-range rate 0.0001 m/s, C/N0 2⁻⁴ dB-Hz.
+const MSM7_PR_M: f64 = 299_792.458 / 536_870_912.0;
+const MSM7_CP_M: f64 = 299_792.458 / 2_147_483_648.0;
+const MSM7_RATE_M_S: f64 = 1e-4;
+const MSM7_CNR_DBHZ: f64 = 1.0 / 16.0;
+/// The shortest carrier wavelength of the signals compared (GPS/Galileo L1, m).
+const MIN_WAVELENGTH_M: f64 = 0.190_293_672;
+/// Half a unit of the 3rd decimal: the RINEX field of the decoded value.
+const PRINT: f64 = 0.5e-3;
+
+/// Compares a decoded stream's values with the RINEX it was encoded from: every value of a
+/// signal RTCM carries is there, at the field's resolution; phases differ by a whole number of
+/// cycles constant over each arc (the encoder's shift); the loss-of-lock bit of the original is
+/// kept. `extra_snr`/`extra_doppler`: the decoder's own quantisation (RTKLIB: quarter dB-Hz, f32).
+fn check_decoded(
+    name: &str,
+    original: &Values,
+    decoded: &Values,
+    extra_snr: f64,
+    extra_doppler_hz: f64,
+) -> usize {
+    // Signals the decoder knows: RTKLIB 2.4.3 predates the BeiDou B1C/B2a/B2b ids of RTCM 3.3
+    // amendment 1 (counted, not compared).
+    let known: std::collections::BTreeSet<(char, String)> = decoded
+        .keys()
+        .map(|k| (k.1.chars().next().unwrap_or(' '), k.2.clone()))
+        .collect();
+    let mut unknown: BTreeMap<(char, String), usize> = BTreeMap::new();
+    let mut carried = |sat: &str, code: &str| {
+        let sys = sat.chars().next().unwrap_or(' ');
+        if !matches!(sys, 'G' | 'R' | 'E' | 'C' | 'J') {
+            return false;
+        }
+        let k = (sys, code.to_string());
+        if known.contains(&k) {
+            true
+        } else {
+            *unknown.entry(k).or_default() += 1;
+            false
+        }
+    };
+    let mut problems = Vec::new();
+    let mut shifts: BTreeMap<(String, String), f64> = BTreeMap::new();
+    let mut compared = 0;
+    for (key, &(v, lli)) in original {
+        if !carried(&key.1, &key.2) {
+            continue;
+        }
+        let Some(&(w, dlli)) = decoded.get(key) else {
+            problems.push(format!("{key:?}: {v} not decoded"));
+            continue;
+        };
+        compared += 1;
+        let d = w - v;
+        let ok = match key.2.as_bytes()[0] {
+            b'C' => d.abs() <= 0.5 * MSM7_PR_M + PRINT + 1e-9,
+            b'L' => {
+                let n = d.round();
+                let arc = (key.1.clone(), key.2.clone());
+                let same_arc = dlli & 1 == 0;
+                let prev = shifts.insert(arc, n);
+                if same_arc && prev.is_some_and(|p| p != n) {
+                    problems.push(format!("{key:?}: phase shift changed inside an arc"));
+                }
+                if lli & 1 == 1 && dlli & 1 == 0 {
+                    problems.push(format!("{key:?}: loss of lock not kept"));
+                }
+                (d - n).abs() <= 0.5 * MSM7_CP_M / MIN_WAVELENGTH_M + PRINT + 1e-9
+            }
+            b'D' => d.abs() <= 0.5 * MSM7_RATE_M_S / MIN_WAVELENGTH_M + PRINT + extra_doppler_hz,
+            _ => d.abs() <= 0.5 * MSM7_CNR_DBHZ + PRINT + extra_snr,
+        };
+        if !ok {
+            problems.push(format!("{key:?}: original {v}, decoded {w}"));
+        }
+    }
+    for key in decoded.keys() {
+        if !original.contains_key(key) {
+            problems.push(format!("{key:?}: decoded, not in the original"));
+        }
+    }
+    assert!(
+        problems.is_empty(),
+        "{name}: {} problems over {compared} values, e.g.\n{}",
+        problems.len(),
+        problems
+            .iter()
+            .take(20)
+            .cloned()
+            .collect::<Vec<_>>()
+            .join("\n")
+    );
+    assert!(compared > 1000, "{name}: {compared} values compared");
+    eprintln!("{name}: signals the decoder does not know (not compared): {unknown:?}");
+    compared
+}
+
+/// Ephemerides of a RINEX navigation file keyed by satellite, toe (GLONASS: tb) and message
+/// (Galileo I/NAV and F/NAV records of one toe differ in their clocks).
+fn nav_records(path: &Path) -> BTreeMap<(String, i64, String), obs::nav::Ephemeris> {
+    let text = obs::open_decompressed(path).expect("navigation file");
+    let file = obs::nav::read(text).expect("navigation reads");
+    file.ephemerides
+        .into_iter()
+        .map(|e| {
+            let key = match &e {
+                obs::nav::Ephemeris::Kepler(k) => (
+                    k.sat.to_string(),
+                    k.toe.gpst_ns(),
+                    format!("{:?}", k.message),
+                ),
+                obs::nav::Ephemeris::Glonass(g) => {
+                    (g.sat.to_string(), g.toc.gpst_ns(), "FDMA".into())
+                }
+            };
+            (key, e)
+        })
+        .collect()
+}
+
+/// Every record of `decoded` equals the record of `original` of the same satellite and toe to
+/// the resolution of the RTCM fields (the coarsest of the five messages for each field).
+fn check_ephemerides(name: &str, original: &Path, decoded: &Path) -> usize {
+    use obs::nav::Ephemeris::{Glonass, Kepler};
+    let orig = nav_records(original);
+    let dec = nav_records(decoded);
+    assert!(dec.len() > 20, "{name}: {} ephemerides decoded", dec.len());
+    let sc = 3.141_592_653_589_8;
+    let p2 = |n: i32| 2f64.powi(n);
+    for (key, d) in &dec {
+        let o = orig
+            .get(key)
+            .unwrap_or_else(|| panic!("{name}: decoded {key:?} is not in the original"));
+        let fields: Vec<(&str, f64, f64, f64)> = match (o, d) {
+            (Kepler(a), Kepler(b)) => vec![
+                ("sqrt_a", a.sqrt_a_sqrt_m, b.sqrt_a_sqrt_m, p2(-19)),
+                ("e", a.e, b.e, p2(-33)),
+                ("m0", a.m0_rad, b.m0_rad, p2(-31) * sc),
+                ("omega0", a.omega0_rad, b.omega0_rad, p2(-31) * sc),
+                ("i0", a.i0_rad, b.i0_rad, p2(-31) * sc),
+                ("omega", a.omega_rad, b.omega_rad, p2(-31) * sc),
+                (
+                    "omega_dot",
+                    a.omega_dot_rad_per_s,
+                    b.omega_dot_rad_per_s,
+                    p2(-43) * sc,
+                ),
+                (
+                    "delta_n",
+                    a.delta_n_rad_per_s,
+                    b.delta_n_rad_per_s,
+                    p2(-43) * sc,
+                ),
+                ("idot", a.idot_rad_per_s, b.idot_rad_per_s, p2(-43) * sc),
+                ("cuc", a.cuc_rad, b.cuc_rad, p2(-29)),
+                ("crs", a.crs_m, b.crs_m, p2(-5)),
+                ("af0", a.af0_s, b.af0_s, p2(-31)),
+                ("af1", a.af1_s_per_s, b.af1_s_per_s, p2(-43)),
+                ("toc", a.toc.gpst_ns() as f64, b.toc.gpst_ns() as f64, 0.0),
+                ("iode", f64::from(a.iode), f64::from(b.iode), 0.0),
+                ("health", f64::from(a.health), f64::from(b.health), 0.0),
+            ],
+            (Glonass(a), Glonass(b)) => (0..3)
+                .flat_map(|i| {
+                    [
+                        ("pos", a.pos_m[i], b.pos_m[i], p2(-11) * 1e3),
+                        ("vel", a.vel_m_per_s[i], b.vel_m_per_s[i], p2(-20) * 1e3),
+                        ("acc", a.acc_m_per_s2[i], b.acc_m_per_s2[i], p2(-30) * 1e3),
+                    ]
+                })
+                .chain([
+                    ("tau_n", a.minus_tau_n_s, b.minus_tau_n_s, p2(-30)),
+                    ("gamma_n", a.gamma_n, b.gamma_n, p2(-40)),
+                    (
+                        "channel",
+                        f64::from(a.frequency_channel),
+                        f64::from(b.frequency_channel),
+                        0.0,
+                    ),
+                ])
+                .collect(),
+            _ => panic!("{name}: {key:?} changed kind"),
+        };
+        for (f, a, b, scale) in fields {
+            // Half a unit of the field, and the 12 significant digits of a RINEX value.
+            let tol = 0.5 * scale + 1e-11 * a.abs().max(b.abs()) + 1e-15;
+            assert!(
+                (a - b).abs() <= tol,
+                "{name}: {key:?} {f}: original {a}, decoded {b}"
+            );
+        }
+    }
+    dec.len()
+}
+
+#[test]
+fn issue_24_encoder_round_trip_through_convbin_and_our_decoder() {
+    let obs_file = rinex("TLSE00FRA_R_20240011200_15M_01S_MO.crx.gz");
+    let nav = rinex("BRDC00IGS_R_20240010000_01D_MN.rnx.gz");
+    let dir = scratch("encode");
+    let (stream, stderr) = encode(&obs_file, &nav, &dir, &[]);
+    assert!(stderr.contains("900 epochs"), "{stderr}");
+    let sent: usize = stderr
+        .split(" ephemerides")
+        .next()
+        .and_then(|s| s.rsplit(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("ephemerides sent in {stderr}"));
+    let original = read_values(Path::new(&obs_file));
+    // The independent decoder.
+    let theirs = read_values(&convbin(
+        stream.to_str().expect("utf-8"),
+        "2024/01/01 12:00:00",
+        &dir,
+    ));
+    // RTKLIB 2.4.3 holds C/N0 in quarter dB-Hz and Doppler in an f32.
+    let n_theirs = check_decoded("convbin", &original, &theirs, 0.125, 1.5e-3);
+    let ours_dir = dir.join("ours");
+    let (ours_obs, ours_nav, _) = convert(stream.to_str().expect("utf-8"), &ours_dir, &[]);
+    let ours = read_values(&ours_obs);
+    let n_ours = check_decoded("ours", &original, &ours, 0.0, 0.0);
+    let n_eph = check_ephemerides("ours", Path::new(&nav), &ours_nav);
+    let n_eph_rtklib = check_ephemerides("convbin", Path::new(&nav), &dir.join("rtklib.nav"));
+    // Every ephemeris sent comes back from both decoders (I/NAV and F/NAV apart).
+    assert_eq!(
+        (n_eph, n_eph_rtklib),
+        (sent, sent),
+        "ephemerides sent {sent}"
+    );
+    eprintln!(
+        "encoded TLSE 15 min: {n_theirs} values equal after convbin, {n_ours} after ours; \
+         {n_eph} ephemerides (ours), {n_eph_rtklib} (convbin) equal to the originals"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -97,12 +97,14 @@ impl<'a> Bits<'a> {
     }
 }
 
-/// Writes big-endian bit fields: the tests and the fuzzer build messages with it.
-#[doc(hidden)]
+/// Writes big-endian bit fields: the encoder ([`crate::encode`]), the tests and the fuzzer
+/// build messages with it.
 #[derive(Debug, Default, Clone)]
 pub struct BitWriter {
     bytes: Vec<u8>,
     bits: usize,
+    /// Position of the multiple-message bit, when marked.
+    sync_bit: Option<usize>,
 }
 
 impl BitWriter {
@@ -124,6 +126,40 @@ impl BitWriter {
             self.bits += 1;
         }
         self
+    }
+
+    /// Marks the next bit as the multiple-message (synchronous) bit, for [`BitWriter::set_sync`].
+    pub fn mark_sync_bit(&mut self) -> &mut BitWriter {
+        self.sync_bit = Some(self.bits);
+        self
+    }
+
+    /// Sets the bit marked by [`BitWriter::mark_sync_bit`] (nothing when none is marked).
+    pub fn set_sync(&mut self, more_follow: bool) {
+        if let Some(pos) = self.sync_bit.filter(|p| *p < self.bits) {
+            let mask = 1u8 << (7 - (pos % 8));
+            if let Some(b) = self.bytes.get_mut(pos / 8) {
+                if more_follow {
+                    *b |= mask;
+                } else {
+                    *b &= !mask;
+                }
+            }
+        }
+    }
+
+    /// Appends the bits of `other`.
+    pub fn append(&mut self, other: &BitWriter) -> &mut BitWriter {
+        for i in 0..other.bits {
+            let bit = (other.bytes[i / 8] >> (7 - (i % 8))) & 1;
+            self.put(1, i64::from(bit));
+        }
+        self
+    }
+
+    /// Bits written.
+    pub fn len_bits(&self) -> usize {
+        self.bits
     }
 
     /// Appends a sign-magnitude field of `n` bits.

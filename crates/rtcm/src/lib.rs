@@ -45,6 +45,7 @@
 mod bits;
 mod crc;
 mod decoder;
+pub mod encode;
 mod eph;
 mod error;
 mod frame;

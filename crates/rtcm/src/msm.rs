@@ -97,7 +97,7 @@ fn lock_time_4bit_ms(i: u32) -> u32 {
 
 /// Lock time (ms) of the extended 10-bit indicator (MSM6, MSM7; DF407): piecewise linear
 /// with the step doubling every 32 values.
-fn lock_time_10bit_ms(i: u32) -> u32 {
+pub(crate) fn lock_time_10bit_ms(i: u32) -> u32 {
     if i < 64 {
         return i;
     }

@@ -1,12 +1,15 @@
 //! `pvt-app convert FILE.rtcm3 --out DIR`: RINEX 3.05 observation and navigation files from an
 //! RTCM 3 capture (as RTKLIB's convbin does), so that a stream is reprocessed like any archive.
+//! `pvt-app convert OBS.rnx --nav NAV.rnx --to rtcm --out DIR`: the other way, an archive as the
+//! RTCM 3 stream a reference receiver would send (MSM7, MSM4 or legacy 1004/1012; see
+//! [`to_rtcm`]), to test a stream consumer (`live`, a receiver) on any archive.
 //!
 //! Two passes over the file: the first learns the signals (the header's codes), the station,
 //! the GLONASS channels, the interval and the date; the second writes, epoch by epoch (memory
 //! flat in file length). Ephemerides repeated by the stream are written once, with the time
 //! their first copy arrived (the last epoch before it) as transmission time.
 
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 use std::io::{BufReader, Write};
 use std::path::PathBuf;
 
@@ -23,12 +26,28 @@ use crate::rtcm_input::{parse_date, report_lines, Scan};
 /// Options of `convert`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// RTCM 3 capture (MSM4/5/6/7, ephemerides, station messages).
+    /// RTCM 3 capture (MSM4/5/6/7, legacy 1004/1012, ephemerides, station messages); with
+    /// `--to rtcm`, a RINEX observation file (CRINEX and gzip accepted).
     pub file: PathBuf,
     /// Output directory (created if absent): FILE's name with `_MO.rnx` (observations) and
-    /// `_MN.rnx` (navigation).
+    /// `_MN.rnx` (navigation); with `--to rtcm`, FILE's name with `.rtcm3`.
     #[arg(long)]
     pub out: PathBuf,
+    /// What to write: `rinex` (from an RTCM 3 capture) or `rtcm` (from a RINEX observation file
+    /// and its navigation files).
+    #[arg(long, default_value = "rinex", value_parser = ["rinex", "rtcm"])]
+    pub to: String,
+    /// With `--to rtcm`: broadcast navigation files (RINEX 2/3/4) whose ephemerides the stream
+    /// carries (1019, 1020, 1042, 1044, 1045, 1046), each sent once, at its transmission time.
+    #[arg(long, num_args = 1.., action = clap::ArgAction::Append)]
+    pub nav: Vec<PathBuf>,
+    /// With `--to rtcm`: observation messages `msm7`, `msm4`, or `legacy` (1004 GPS and 1012
+    /// GLONASS L1/L2; the other constellations as MSM7).
+    #[arg(long, default_value = "msm7", value_parser = ["msm7", "msm4", "legacy"])]
+    pub messages: String,
+    /// With `--to rtcm`: the reference station id of the messages, within [0, 4095].
+    #[arg(long, default_value_t = 0)]
+    pub station_id: u16,
     /// A date near the capture (YYYY-MM-DD, GPST) when it has no 1013 message nor a Galileo or
     /// BeiDou ephemeris to date it.
     #[arg(long)]
@@ -39,11 +58,12 @@ pub struct Args {
     pub marker: Option<String>,
 }
 
-/// The key under which a repeated ephemeris is the same record.
-fn ephemeris_key(e: &Ephemeris) -> (obs::Sat, i64, u32) {
+/// The key under which a repeated ephemeris is the same record: satellite, toe, issue of data
+/// and message (a Galileo I/NAV and F/NAV record of one toe and IODnav differ in their clocks).
+pub fn ephemeris_key(e: &Ephemeris) -> (obs::Sat, i64, u32, Option<obs::nav::NavMessage>) {
     match e {
-        Ephemeris::Kepler(k) => (k.sat, k.toe.gpst_ns(), k.iode),
-        Ephemeris::Glonass(g) => (g.sat, g.toc.gpst_ns(), 0),
+        Ephemeris::Kepler(k) => (k.sat, k.toe.gpst_ns(), k.iode, Some(k.message)),
+        Ephemeris::Glonass(g) => (g.sat, g.toc.gpst_ns(), 0, None),
     }
 }
 
@@ -71,6 +91,12 @@ fn scan_file<R: std::io::Read>(source: R, options: &DecoderOptions) -> anyhow::R
 
 /// Runs `convert`.
 pub fn run(args: Args) -> anyhow::Result<()> {
+    if args.to == "rtcm" {
+        return to_rtcm(&args);
+    }
+    if !args.nav.is_empty() {
+        bail!("--nav: only with --to rtcm (an RTCM 3 capture carries its own ephemerides)");
+    }
     let date = args.date.as_deref().map(parse_date).transpose()?;
     let path = &args.file;
     crate::output::protect([path.as_path()]);
@@ -154,7 +180,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     // Pass 2: the records.
     let mut reader = RtcmReader::new(open()?, options);
     let mut epoch = ObsEpoch::default();
-    let mut seen: BTreeSet<(obs::Sat, i64, u32)> = BTreeSet::new();
+    let mut seen: BTreeSet<(obs::Sat, i64, u32, Option<obs::nav::NavMessage>)> = BTreeSet::new();
     let (mut epochs, mut ephemerides, mut dropped, mut refused) = (0u64, 0u64, 0usize, 0u64);
     let mut last: Option<obs::Epoch> = None;
     while let Some((event, _)) = reader
@@ -223,4 +249,203 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         )?;
     }
     Ok(())
+}
+
+/// `--to rtcm`: the observation file epoch by epoch (memory flat), each epoch as the
+/// observation messages of [`rtcm::encode::ObsEncoder`]; before the first, a 1013 (the date)
+/// and a 1006 (the header's position and antenna height, when it has one); the ephemerides of
+/// the navigation files in order of transmission time (the record's own, else its toc), each
+/// just before the first epoch at or after it, and at the start the latest one of each
+/// satellite transmitted by then.
+pub fn to_rtcm(args: &Args) -> anyhow::Result<()> {
+    use rtcm::encode::{encode_date, encode_ephemeris, encode_station, EncoderOptions};
+    use rtcm::encode::{ObsEncoder, ObsMessages};
+    if args.date.is_some() || args.marker.is_some() {
+        bail!("--date and --marker: only for an RTCM 3 capture (without --to rtcm)");
+    }
+    if args.station_id > 4095 {
+        bail!(
+            "--station-id {}: out of range (valid: 0 to 4095)",
+            args.station_id
+        );
+    }
+    let path = &args.file;
+    if path.is_dir() {
+        bail!(
+            "reading {}: is a directory (a RINEX observation file)",
+            path.display()
+        );
+    }
+    crate::output::protect([path.as_path()]);
+    crate::output::protect(args.nav.iter().map(|p| p.as_path()));
+    let mut reader = obs::open(path).with_context(|| format!("reading {}", path.display()))?;
+    let header = reader.header().clone();
+    let mut ephemerides: Vec<(obs::Epoch, Ephemeris)> = Vec::new();
+    for nav in &args.nav {
+        let text =
+            obs::open_decompressed(nav).with_context(|| format!("reading {}", nav.display()))?;
+        let file = obs::nav::read(text).with_context(|| format!("reading {}", nav.display()))?;
+        for e in file.ephemerides {
+            let sent = match &e {
+                Ephemeris::Kepler(k) => k.transmission.unwrap_or(k.toc),
+                Ephemeris::Glonass(g) => g.transmission.unwrap_or(g.toc),
+            };
+            ephemerides.push((sent.to_system(obs::TimeSystem::Gpst), e));
+        }
+    }
+    ephemerides.sort_by_key(|(t, _)| t.gpst_ns());
+    let messages = match args.messages.as_str() {
+        "msm4" => ObsMessages::Msm4,
+        "legacy" => ObsMessages::Legacy,
+        _ => ObsMessages::Msm7,
+    };
+    let mut options = EncoderOptions::default();
+    options.messages = messages;
+    options.station_id = args.station_id;
+    let mut encoder = ObsEncoder::new(options);
+    for &(slot, k) in &header.glonass_slots {
+        encoder.set_glonass_channel(slot, k);
+    }
+    for (_, e) in &ephemerides {
+        if let Ephemeris::Glonass(g) = e {
+            encoder.set_glonass_channel(g.sat.prn, g.frequency_channel);
+        }
+    }
+
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating --out {}", args.out.display()))?;
+    let name = path
+        .file_name()
+        .map_or("obs".to_string(), |n| n.to_string_lossy().into_owned());
+    let mut stem = name.as_str();
+    for ext in [".gz", ".Z", ".crx", ".rnx", ".CRX", ".RNX"] {
+        stem = stem.strip_suffix(ext).unwrap_or(stem);
+    }
+    let out_path = args.out.join(format!("{stem}.rtcm3"));
+    let mut out = AtomicFile::create(&out_path)?;
+    let mut epoch = ObsEpoch::default();
+    let mut next_eph = 0usize;
+    let (mut epochs, mut sent_eph, mut bytes, mut refused) = (0u64, 0u64, 0u64, 0u64);
+    let mut first: Option<obs::Epoch> = None;
+    let mut last: Option<obs::Epoch> = None;
+    let write = |out: &mut AtomicFile, frame: &[u8], bytes: &mut u64| -> anyhow::Result<()> {
+        *bytes += frame.len() as u64;
+        out.write_all(frame)
+            .with_context(|| format!("writing {}", out_path.display()))
+    };
+    while reader
+        .next_epoch(&mut epoch)
+        .with_context(|| format!("reading {}", path.display()))?
+    {
+        let t = epoch.epoch().to_system(obs::TimeSystem::Gpst);
+        if first.is_none() {
+            first = Some(t);
+            write(&mut out, &encode_date(args.station_id, t), &mut bytes)?;
+            if let Some(p) = header.approx_position_m {
+                let h = header.antenna_delta_hen_m.map_or(0.0, |d| d[0]);
+                write(&mut out, &encode_station(args.station_id, p, h), &mut bytes)?;
+            }
+            // What a receiver holds at the start: the latest record of each satellite and
+            // message transmitted by then.
+            let mut latest: BTreeMap<(obs::Sat, String), usize> = BTreeMap::new();
+            while next_eph < ephemerides.len() && ephemerides[next_eph].0 <= t {
+                let e = &ephemerides[next_eph].1;
+                latest.insert((e.sat(), format!("{:?}", message_of(e))), next_eph);
+                next_eph += 1;
+            }
+            let mut start: Vec<usize> = latest.into_values().collect();
+            start.sort_unstable();
+            for i in start {
+                match encode_ephemeris(&ephemerides[i].1) {
+                    Some(f) => {
+                        write(&mut out, &f, &mut bytes)?;
+                        sent_eph += 1;
+                    }
+                    None => refused += 1,
+                }
+            }
+        }
+        while next_eph < ephemerides.len() && ephemerides[next_eph].0 <= t {
+            match encode_ephemeris(&ephemerides[next_eph].1) {
+                Some(f) => {
+                    write(&mut out, &f, &mut bytes)?;
+                    sent_eph += 1;
+                }
+                None => refused += 1,
+            }
+            next_eph += 1;
+        }
+        let frames = encoder.encode_epoch(&epoch, &header);
+        if frames.is_empty() {
+            continue;
+        }
+        for f in &frames {
+            write(&mut out, f, &mut bytes)?;
+        }
+        epochs += 1;
+        last = Some(t);
+    }
+    out.flush()?;
+    out.commit()?;
+    let mut err = std::io::stderr().lock();
+    let Some(first) = first else {
+        bail!("reading {}: no observation epoch", path.display());
+    };
+    writeln!(
+        err,
+        "{}: {epochs} epochs {} to {}, {sent_eph} ephemerides, {bytes} bytes",
+        path.display(),
+        first.iso8601(),
+        last.unwrap_or(first).iso8601()
+    )?;
+    writeln!(err, "wrote {}", out_path.display())?;
+    let r = encoder.report();
+    if !r.unsupported.is_empty() {
+        let list: Vec<String> = r
+            .unsupported
+            .iter()
+            .map(|(k, n)| format!("{k} {n}"))
+            .collect();
+        writeln!(
+            err,
+            "values without an RTCM signal, not sent: {}",
+            list.join(", ")
+        )?;
+    }
+    for (n, what) in [
+        (
+            r.out_of_range,
+            "value(s) outside their field's range sent as invalid",
+        ),
+        (
+            r.no_channel,
+            "GLONASS phase/Doppler value(s) without a frequency channel not sent",
+        ),
+        (
+            r.arcs_restarted,
+            "phase arc(s) restarted (phase drifted out of the field's range)",
+        ),
+        (
+            r.rounded_epochs,
+            "epoch(s) off the millisecond rounded to it",
+        ),
+        (r.event_epochs, "event epoch(s) not sent"),
+        (
+            refused,
+            "ephemeris record(s) without an RTCM message (NavIC) not sent",
+        ),
+    ] {
+        if n > 0 {
+            writeln!(err, "{n} {what}")?;
+        }
+    }
+    Ok(())
+}
+
+/// The navigation message of a record (GLONASS: its own).
+fn message_of(e: &Ephemeris) -> Option<obs::nav::NavMessage> {
+    match e {
+        Ephemeris::Kepler(k) => Some(k.message),
+        Ephemeris::Glonass(_) => None,
+    }
 }

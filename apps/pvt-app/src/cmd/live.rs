@@ -25,7 +25,6 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context};
-use obs::nav::Ephemeris;
 use obs::{Epoch, ObsEpoch, ObsHeader, Sat};
 use pvt::engine::OrbitSource;
 use pvt::EphemerisStore;
@@ -265,13 +264,6 @@ const REPLAY_GAP_S: f64 = 60.0;
 /// Ctrl-C seen.
 static STOP: AtomicBool = AtomicBool::new(false);
 
-fn ephemeris_key(e: &Ephemeris) -> (Sat, i64, u32) {
-    match e {
-        Ephemeris::Kepler(k) => (k.sat, k.toe.gpst_ns(), k.iode),
-        Ephemeris::Glonass(g) => (g.sat, g.toc.gpst_ns(), 0),
-    }
-}
-
 /// The reader thread: connection, reconnection, pacing, decoding.
 fn read_stream(
     source: Source,
@@ -482,7 +474,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .store
         .borrow_mut()
         .set_rule(pvt::EphemerisRule::Transmitted);
-    let mut seen_eph: BTreeSet<(Sat, i64, u32)> = BTreeSet::new();
+    let mut seen_eph: BTreeSet<(Sat, i64, u32, Option<obs::nav::NavMessage>)> = BTreeSet::new();
     let mut scan = Scan::default();
     let mut learner = obs::interval::IntervalLearner::new();
     let mut held: Vec<(ObsRecord, Instant)> = Vec::new();
@@ -547,7 +539,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         stall_reported = false;
         let record = match event {
             Event::Ephemeris(e) => {
-                if systems.contains(&e.sat().system) && seen_eph.insert(ephemeris_key(&e)) {
+                if systems.contains(&e.sat().system)
+                    && seen_eph.insert(crate::cmd::convert::ephemeris_key(&e))
+                {
                     orbits.store.borrow_mut().extend([&e]);
                 }
                 continue;
