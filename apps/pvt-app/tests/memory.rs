@@ -7,7 +7,6 @@
 mod common;
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
 
 /// Largest allowed growth of the peak from 30 min to 2 h at 1 Hz (5 400 more epochs, about
 /// 100 000 more residuals): what the per-epoch compact records and the plots' points take,
@@ -19,53 +18,6 @@ fn temp_dir(name: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).expect("temp dir");
     d
-}
-
-fn vm_hwm_kb(pid: u32) -> Option<u64> {
-    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
-    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
-    line.split_whitespace().nth(1)?.parse().ok()
-}
-
-/// Runs `pvt-app args` to its end; the largest `VmHWM` seen while it ran (None off Linux).
-fn peak_kb(args: &[&str]) -> Option<u64> {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_pvt-app"))
-        .args(args)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("pvt-app runs");
-    let mut peak = None;
-    loop {
-        if let Some(status) = child.try_wait().expect("wait") {
-            assert!(status.success(), "pvt-app {args:?}: {status}");
-            return peak;
-        }
-        if let Some(kb) = vm_hwm_kb(child.id()) {
-            peak = Some(peak.map_or(kb, |p: u64| p.max(kb)));
-        }
-        std::thread::sleep(std::time::Duration::from_millis(2));
-    }
-}
-
-/// The first `epochs` epochs of an observation file (header kept).
-fn cut_obs(text: &str, epochs: usize) -> String {
-    let mut out = String::new();
-    let mut seen = 0;
-    let mut in_header = true;
-    for line in text.lines() {
-        if in_header {
-            in_header = !line.contains("END OF HEADER");
-        } else if line.starts_with('>') {
-            seen += 1;
-            if seen > epochs {
-                break;
-            }
-        }
-        out.push_str(line);
-        out.push('\n');
-    }
-    out
 }
 
 /// The true-error rows of the first `seconds` of the scenario starting at `start`.
@@ -117,7 +69,7 @@ fn issue_17_monitor_and_compare_memory_is_flat_in_file_length() {
     let long_obs = sim.join("sim.obs.rnx");
     let short_obs = dir.join("short.obs.rnx");
     let text = std::fs::read_to_string(&long_obs).expect("simulated file");
-    std::fs::write(&short_obs, cut_obs(&text, SHORT_S as usize)).expect("write");
+    std::fs::write(&short_obs, common::cut_obs(&text, SHORT_S as usize)).expect("write");
     let long_truth = sim.join("truth_errors.csv");
     let short_truth = dir.join("short_truth_errors.csv");
     let errors = std::fs::read_to_string(&long_truth).expect("truth errors");
@@ -146,7 +98,7 @@ fn issue_17_monitor_and_compare_memory_is_flat_in_file_length() {
             if extra.contains(&"--truth-errors") {
                 args.push(arg(truth));
             }
-            peaks.push(peak_kb(&args));
+            peaks.push(common::peak_kb(&args));
         }
         let (Some(short), Some(long)) = (peaks[0], peaks[1]) else {
             eprintln!("no /proc/PID/status here: {name} memory not measured");

@@ -827,3 +827,64 @@ fn issue_24_encoder_round_trip_through_convbin_and_our_decoder() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Largest growth of `live`'s peak memory from a 20 min to a 60 min stream at 1 Hz (2 400 more
+/// epochs): the summary's per-epoch compact records (88 bytes each, 211 kB, twice that while
+/// their vector doubles) and allocator slack. Keeping each epoch's decoded signals (about 60
+/// signals × 48 bytes) or its rows would add more than 7 MB.
+const LIVE_GROWTH_LIMIT_KB: u64 = 1024;
+
+#[test]
+fn issue_24_live_memory_is_flat_in_stream_length() {
+    const LONG_S: usize = 3600;
+    const SHORT_S: usize = 1200;
+    let dir = scratch("memory");
+    let sim = dir.join("sim");
+    run_ok(&[
+        "simulate",
+        "--out",
+        sim.to_str().expect("utf-8"),
+        "--duration-s",
+        &LONG_S.to_string(),
+        "--interval-s",
+        "1",
+    ]);
+    let long_obs = sim.join("sim.obs.rnx");
+    let short_obs = dir.join("short.obs.rnx");
+    let text = std::fs::read_to_string(&long_obs).expect("simulated file");
+    std::fs::write(&short_obs, common::cut_obs(&text, SHORT_S)).expect("write");
+    let nav = sim.join("sim.nav.rnx");
+    let nav = nav.to_str().expect("utf-8");
+    let (long, _) = encode(
+        long_obs.to_str().expect("utf-8"),
+        nav,
+        &dir.join("long"),
+        &[],
+    );
+    let (short, _) = encode(
+        short_obs.to_str().expect("utf-8"),
+        nav,
+        &dir.join("short"),
+        &[],
+    );
+    let station = "4627851.6,119640.4,4372993.8";
+    let peak = |stream: &Path| {
+        common::peak_kb(&[
+            "live",
+            "--source",
+            stream.to_str().expect("utf-8"),
+            "--truth",
+            station,
+        ])
+    };
+    let (Some(short_kb), Some(long_kb)) = (peak(&short), peak(&long)) else {
+        eprintln!("no /proc/PID/status here: live memory not measured");
+        return;
+    };
+    eprintln!("live peak memory: {short_kb} kB on 20 min, {long_kb} kB on 60 min at 1 Hz");
+    assert!(
+        long_kb < short_kb + LIVE_GROWTH_LIMIT_KB,
+        "live peak {short_kb} kB on 20 min, {long_kb} kB on 60 min"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

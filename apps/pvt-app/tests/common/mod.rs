@@ -3,7 +3,7 @@
 #![allow(dead_code)] // Each test file uses some of them.
 
 use std::path::PathBuf;
-use std::process::{Command, Output};
+use std::process::{Command, Output, Stdio};
 
 /// The shared GNSS data folder: `$PVT_DATA_DIR`, else `../shared/data` beside the project.
 pub fn data() -> PathBuf {
@@ -47,4 +47,53 @@ pub fn summary_number(stderr: &str, key: &str) -> f64 {
         .next()
         .and_then(|v| v.parse().ok())
         .unwrap_or_else(|| panic!("number after {key:?} in {summary}"))
+}
+
+fn vm_hwm_kb(pid: u32) -> Option<u64> {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    line.split_whitespace().nth(1)?.parse().ok()
+}
+
+/// Runs `pvt-app args` to its end; the largest `VmHWM` (peak resident memory, kB, of
+/// /proc/PID/status) seen while it ran, sampled every 2 ms: a lower bound of the true peak
+/// (None off Linux).
+pub fn peak_kb(args: &[&str]) -> Option<u64> {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_pvt-app"))
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("pvt-app runs");
+    let mut peak = None;
+    loop {
+        if let Some(status) = child.try_wait().expect("wait") {
+            assert!(status.success(), "pvt-app {args:?}: {status}");
+            return peak;
+        }
+        if let Some(kb) = vm_hwm_kb(child.id()) {
+            peak = Some(peak.map_or(kb, |p: u64| p.max(kb)));
+        }
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+}
+
+/// The first `epochs` epochs of an observation file (header kept).
+pub fn cut_obs(text: &str, epochs: usize) -> String {
+    let mut out = String::new();
+    let mut seen = 0;
+    let mut in_header = true;
+    for line in text.lines() {
+        if in_header {
+            in_header = !line.contains("END OF HEADER");
+        } else if line.starts_with('>') {
+            seen += 1;
+            if seen > epochs {
+                break;
+            }
+        }
+        out.push_str(line);
+        out.push('\n');
+    }
+    out
 }
