@@ -8,7 +8,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use common::{data, pvt_app, rinex};
+use common::{data, pvt_app, rinex, truth_csv};
 
 fn rtcm(name: &str) -> String {
     data().join("rtcm").join(name).display().to_string()
@@ -885,6 +885,51 @@ fn issue_24_live_memory_is_flat_in_stream_length() {
     assert!(
         long_kb < short_kb + LIVE_GROWTH_LIMIT_KB,
         "live peak {short_kb} kB on 20 min, {long_kb} kB on 60 min"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Largest growth of `live`'s peak memory from the first 6 h to the whole day of NIST at 30 s
+/// (2 135 more epochs; 6 200 more ephemerides received, Galileo I/NAV and F/NAV every 10 min):
+/// the summary's compact records (188 kB, twice that while their vector doubles) and allocator
+/// slack. Keeping every ephemeris received (as before) grew it by 3.9 MB (9.8 to 13.8 MB).
+const LIVE_DAY_GROWTH_LIMIT_KB: u64 = 1024;
+
+#[test]
+fn issue_24_live_memory_is_flat_over_a_day_of_ephemerides() {
+    let dir = scratch("memory-day");
+    let (day, _) = encode(
+        &rinex("NIST00USA_R_20230010000_01D_30S_MO.crx.gz"),
+        &rinex("BRDC00IGS_R_20230010000_01D_MN.rnx.gz"),
+        &dir,
+        &[],
+    );
+    // The first quarter of the stream (the frame cut at the end is dropped by its CRC).
+    let bytes = std::fs::read(&day).expect("stream");
+    let quarter = dir.join("quarter.rtcm3");
+    std::fs::write(&quarter, &bytes[..bytes.len() / 4]).expect("write");
+    let truth = truth_csv();
+    let peak = |stream: &Path| {
+        common::peak_kb(&[
+            "live",
+            "--source",
+            stream.to_str().expect("utf-8"),
+            "--systems",
+            "G,E",
+            "--truth-csv",
+            &truth,
+            "--marker",
+            "NIST",
+        ])
+    };
+    let (Some(short_kb), Some(long_kb)) = (peak(&quarter), peak(&day)) else {
+        eprintln!("no /proc/PID/status here: live memory not measured");
+        return;
+    };
+    eprintln!("live peak memory on NIST 2023-001: {short_kb} kB on 6 h, {long_kb} kB on 24 h");
+    assert!(
+        long_kb < short_kb + LIVE_DAY_GROWTH_LIMIT_KB,
+        "live peak {short_kb} kB on 6 h, {long_kb} kB on 24 h"
     );
     let _ = std::fs::remove_dir_all(&dir);
 }

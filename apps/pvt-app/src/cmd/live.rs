@@ -197,6 +197,33 @@ impl OrbitSource for LiveOrbits {
     }
 }
 
+/// Data time between two prunings of the ephemerides ([`LiveOrbits::forget_before`]).
+const PRUNE_EVERY_NS: i64 = 3600 * obs::time::NS_PER_S;
+
+/// The longest validity of any ephemeris kept in the duplicate filter (ns): keys of records
+/// whose reference time is further behind the stream are dropped with them.
+const SEEN_WINDOW_NS: i64 = 24 * 3600 * obs::time::NS_PER_S;
+
+impl LiveOrbits {
+    /// Drops the ephemerides that can no longer serve at `t` or later (reference time more
+    /// than their largest age, [`pvt::max_age_s`], behind `t`): a stream of days keeps memory
+    /// flat (Galileo alone sends a new issue of data every 10 minutes). The stream only goes
+    /// forward, so no later selection changes.
+    fn forget_before(&self, t: Epoch) {
+        let mut store = self.store.borrow_mut();
+        let keep: Vec<obs::nav::Ephemeris> = store
+            .satellites()
+            .flat_map(|sat| store.ephemerides(sat).iter())
+            .filter(|e| (t.ns_since(e.reference_time()) as f64) <= pvt::max_age_s(e) * 1e9)
+            .cloned()
+            .collect();
+        let mut fresh = EphemerisStore::new();
+        fresh.set_rule(store.rule());
+        fresh.extend(&keep);
+        *store = fresh;
+    }
+}
+
 /// What the reader thread sends.
 enum Msg {
     Event(Event, Instant),
@@ -489,6 +516,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut learning_epochs = 0u64;
     let mut t0: Option<Epoch> = None;
     let mut last_time: Option<Epoch> = None;
+    let mut pruned: Option<Epoch> = None;
     let (mut dropped_values, mut out_of_order, mut stalls) = (0usize, 0u64, 0u64);
     let mut last_data = Instant::now();
     let mut stall_reported = false;
@@ -560,6 +588,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             continue;
         }
         last_time = record.time;
+        if let Some(t) = record.time {
+            if pruned.is_none_or(|p| t.ns_since(p) >= PRUNE_EVERY_NS) {
+                pruned = Some(t);
+                orbits.forget_before(t);
+                let t_ns = t.gpst_ns();
+                seen_eph.retain(|k| t_ns - k.1 <= SEEN_WINDOW_NS);
+            }
+        }
         if engine.is_none() {
             scan.take(&Event::Epoch(record.clone()), &mut learner);
             held.push((record, at));
