@@ -287,7 +287,13 @@ fn issue_24_live_equals_solve_on_the_converted_rinex() {
     ]);
     let (h1, a) = rows(&solved);
     let (h2, b) = rows(&live);
-    assert_eq!(h1, h2, "same columns as solve");
+    // solve's columns, then the integrity columns of live.
+    assert_eq!(h1[..], h2[..h1.len().min(h2.len())], "solve's columns first");
+    assert_eq!(
+        h2[h1.len()..].join(","),
+        "fault_detected,test_statistic,test_threshold,hpl_exceeds_hal,vpl_exceeds_val,\
+         los_monitored,los_alarms,max_abs_normalised"
+    );
     assert_eq!(a.len(), b.len(), "same epochs");
     assert!(a.len() > 1000);
     let mut largest: f64 = 0.0;
@@ -931,5 +937,137 @@ fn issue_24_live_memory_is_flat_over_a_day_of_ephemerides() {
         long_kb < short_kb + LIVE_DAY_GROWTH_LIMIT_KB,
         "live peak {short_kb} kB on 6 h, {long_kb} kB on 24 h"
     );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn issue_24_live_rows_carry_the_monitors_alarms_on_the_faulty_satellite() {
+    // A simulated 20 min at 1 Hz with a 20 m step on G21's code and carrier from 600 s,
+    // encoded as a stream: the range-domain test (monitor's) alarms on G21 from the step on,
+    // the position test detects and excludes it on the same epochs, and nothing else alarms.
+    const STEP_AT_S: usize = 600;
+    let dir = scratch("alarms");
+    let sim = dir.join("sim");
+    let station = "4627851.6,119640.4,4372993.8";
+    run_ok(&[
+        "simulate",
+        "--out",
+        sim.to_str().expect("utf-8"),
+        "--duration-s",
+        "1200",
+        "--interval-s",
+        "1",
+        "--fault-step",
+        &format!("G21:{STEP_AT_S}:20"),
+    ]);
+    let obs_file = sim.join("sim.obs.rnx");
+    let nav = sim.join("sim.nav.rnx");
+    let (stream, _) = encode(
+        obs_file.to_str().expect("utf-8"),
+        nav.to_str().expect("utf-8"),
+        &dir,
+        &[],
+    );
+    let (csv, _) = run_ok(&[
+        "live",
+        "--source",
+        stream.to_str().expect("utf-8"),
+        "--truth",
+        station,
+    ]);
+    let (header, rows) = rows(&csv);
+    for c in [
+        "fault_detected",
+        "test_statistic",
+        "test_threshold",
+        "hpl_exceeds_hal",
+        "vpl_exceeds_val",
+        "los_monitored",
+        "los_alarms",
+        "max_abs_normalised",
+    ] {
+        assert!(header.iter().any(|h| h == c), "column {c} in {header:?}");
+    }
+    assert_eq!(rows.len(), 1200);
+    let t0 = rows[0]["time_gpst"].clone();
+    let mut alarm_epochs = 0;
+    for (i, r) in rows.iter().enumerate() {
+        let faulty = i >= STEP_AT_S;
+        let want = if faulty { "G21" } else { "" };
+        assert_eq!(
+            r["los_alarms"], want,
+            "epoch {i} ({}) from {t0}",
+            r["time_gpst"]
+        );
+        if r["status"] == "ok" {
+            assert!(
+                r["los_monitored"].parse::<usize>().expect("count") >= 10,
+                "{r:?}"
+            );
+            assert_eq!(
+                r["fault_detected"],
+                if faulty { "1" } else { "0" },
+                "epoch {i}"
+            );
+            assert_eq!(r["excluded"], want, "epoch {i}");
+            // 40/50 m alert limits against PLs of a few metres.
+            assert_eq!(
+                (r["hpl_exceeds_hal"].as_str(), r["vpl_exceeds_val"].as_str()),
+                ("0", "0")
+            );
+            let norm: f64 = r["max_abs_normalised"].parse().expect("number");
+            // The step is 20 m against a σ of about 1 m.
+            assert_eq!(norm > 5.33, faulty, "epoch {i}: max |r/σ| {norm}");
+        }
+        alarm_epochs += usize::from(faulty);
+    }
+    // The same statistic as `monitor` on the RINEX file: the same (epoch, satellite) alarms.
+    let mon = dir.join("monitor");
+    run_ok(&[
+        "monitor",
+        "--obs",
+        obs_file.to_str().expect("utf-8"),
+        "--nav",
+        nav.to_str().expect("utf-8"),
+        "--truth",
+        station,
+        "--out",
+        mon.to_str().expect("utf-8"),
+    ]);
+    let residuals = std::fs::read_to_string(mon.join("residuals.csv")).expect("residuals.csv");
+    let (_, monitored) = self::rows(&residuals);
+    let mut monitor_alarms: Vec<(String, String)> = monitored
+        .iter()
+        .filter(|r| r["alarm"] == "1")
+        .map(|r| (r["time_gpst"].clone(), r["sat"].clone()))
+        .collect();
+    monitor_alarms.sort();
+    let mut live_alarms: Vec<(String, String)> = rows
+        .iter()
+        .filter(|r| !r["los_alarms"].is_empty())
+        .flat_map(|r| {
+            r["los_alarms"]
+                .split(';')
+                .map(|s| (r["time_gpst"].clone(), s.to_string()))
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    live_alarms.sort();
+    assert_eq!(live_alarms.len(), alarm_epochs);
+    assert_eq!(live_alarms, monitor_alarms);
+    // JSON rows carry the same members.
+    let (json, _) = run_ok(&[
+        "live",
+        "--source",
+        stream.to_str().expect("utf-8"),
+        "--truth",
+        station,
+        "--format",
+        "json",
+    ]);
+    let last: serde_json::Value =
+        serde_json::from_str(json.lines().last().expect("a row")).expect("JSON");
+    assert_eq!(last["los_alarms"], serde_json::json!(["G21"]));
+    assert_eq!(last["fault_detected"], serde_json::json!(true));
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -32,6 +32,7 @@ use pvt::{MissingReason, SatState, Selection};
 use rtcm::rinex::{fill_epoch, header as rinex_header, SignalSet};
 use rtcm::{DecodeReport, DecoderOptions, Event, FrameStats, ObsRecord, RtcmReader};
 
+use crate::cmd::monitor::LosMonitor;
 use crate::cmd::solve::{csv_header, csv_line, json_line, parse_weighting, summary, Compact};
 use crate::rtcm_input::{parse_date, report_lines, Scan};
 use crate::run::{
@@ -74,6 +75,15 @@ pub struct Args {
     /// Give up after this many failed connection attempts in a row (default: never).
     #[arg(long)]
     pub max_reconnects: Option<u32>,
+    /// Range-domain alarm threshold K, within (0, 20] (as `monitor`): with the station position
+    /// (--truth/--truth-csv), a line of sight alarms when its residual |r| > K·σ
+    /// (docs/monitor.md); its satellites are listed in the `los_alarms` column.
+    #[arg(long, default_value_t = crate::cmd::monitor::DEFAULT_K_ALARM)]
+    pub k_alarm: f64,
+    /// Horizontal and vertical alert limits HAL,VAL (m): the `hpl_exceeds_hal` and
+    /// `vpl_exceeds_val` columns (as `solve`'s Stanford diagrams).
+    #[arg(long, default_value = "40,50")]
+    pub alert_limits: String,
     /// Weighting: propagated, elevation or equal (as `solve`).
     #[arg(long, default_value = "propagated", value_parser = ["propagated", "elevation", "equal"])]
     pub weighting: String,
@@ -446,6 +456,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
     }
     let date = args.date.as_deref().map(parse_date).transpose()?;
+    check_range(
+        "--k-alarm",
+        args.k_alarm,
+        Range::above(0.0, crate::run::MAX_PL_FACTOR),
+    )?;
+    let limits = crate::cmd::compare::parse_alert_limits(&args.alert_limits)?;
     let run_args = args.engine.run_args();
     if let Source::File(p) = &source {
         crate::output::protect([p.as_path()]);
@@ -517,6 +533,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut t0: Option<Epoch> = None;
     let mut last_time: Option<Epoch> = None;
     let mut pruned: Option<Epoch> = None;
+    let mut los: Option<LosMonitor> = None;
     let (mut dropped_values, mut out_of_order, mut stalls) = (0usize, 0u64, 0u64);
     let mut last_data = Instant::now();
     let mut stall_reported = false;
@@ -619,6 +636,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 &source_name,
             )?;
             write_header(&mut out, &args.format, m.truth_ecef_m.is_some())?;
+            los = los_monitor(&run_args, args.k_alarm, &m)?;
             engine = Some(e);
             meta = Some(m);
             header = Some(h);
@@ -641,7 +659,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 result,
                 error_enu_m,
             };
-            write_row(&mut out, &args.format, &row, m.truth_ecef_m.is_some())?;
+            let alarms = Alarms::of(&row, limits, los.as_mut());
+            write_row(
+                &mut out,
+                &args.format,
+                &row,
+                m.truth_ecef_m.is_some(),
+                &alarms,
+            )?;
             if learning {
                 learning_epochs += 1;
             } else {
@@ -675,6 +700,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             &source_name,
         )?;
         write_header(&mut out, &args.format, m.truth_ecef_m.is_some())?;
+        los = los_monitor(&run_args, args.k_alarm, &m)?;
         for (rec, at) in held.drain(..) {
             dropped_values += fill_epoch(&rec, &h, &mut epoch);
             let Some(result) = e.process(&epoch) else {
@@ -688,7 +714,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 result,
                 error_enu_m,
             };
-            write_row(&mut out, &args.format, &row, m.truth_ecef_m.is_some())?;
+            let alarms = Alarms::of(&row, limits, los.as_mut());
+            write_row(
+                &mut out,
+                &args.format,
+                &row,
+                m.truth_ecef_m.is_some(),
+                &alarms,
+            )?;
             let _ = at;
             learning_epochs += 1;
             let t0 = *t0.get_or_insert(row.result.time);
@@ -766,13 +799,124 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// The integrity columns `live` adds after `solve`'s (docs/realtime.md).
+const ALARM_COLUMNS: &str = "fault_detected,test_statistic,test_threshold,hpl_exceeds_hal,\
+                             vpl_exceeds_val,los_monitored,los_alarms,max_abs_normalised";
+
 fn write_header(out: &mut Box<dyn Write>, format: &str, with_truth: bool) -> anyhow::Result<()> {
     if format == "csv" {
-        out.write_all(csv_header(with_truth).as_bytes())
-            .context("writing the rows")?;
+        let h = csv_header(with_truth);
+        let line = format!("{},{ALARM_COLUMNS}\n", h.trim_end());
+        out.write_all(line.as_bytes()).context("writing the rows")?;
         out.flush().context("writing the rows")?;
     }
     Ok(())
+}
+
+/// The alarms of one epoch: the residual test of the position solution (fault detected: a
+/// satellite excluded, or a fault not excluded), the protection levels against the alert
+/// limits, and, at a known position, `monitor`'s range-domain test of every line of sight.
+#[derive(Debug, Default, PartialEq)]
+struct Alarms {
+    fault_detected: Option<bool>,
+    test_statistic: Option<f64>,
+    test_threshold: Option<f64>,
+    hpl_exceeds_hal: Option<bool>,
+    vpl_exceeds_val: Option<bool>,
+    los_monitored: Option<usize>,
+    los_alarms: Vec<Sat>,
+    max_abs_normalised: Option<f64>,
+}
+
+impl Alarms {
+    fn of(row: &Row, (hal_m, val_m): (f64, f64), los: Option<&mut LosMonitor>) -> Alarms {
+        let r = &row.result;
+        let not_excluded = matches!(
+            r.status,
+            pvt::engine::EpochStatus::Failed(pvt::SolveError::FaultNotExcluded { .. })
+        );
+        let mut a = Alarms::default();
+        match &r.solution {
+            Some(sol) => {
+                a.fault_detected = Some(sol.excluded.is_some() || not_excluded);
+                a.test_statistic = Some(sol.test.statistic).filter(|v| v.is_finite());
+                a.test_threshold = sol.test.threshold.filter(|v| v.is_finite());
+                a.hpl_exceeds_hal = Some(sol.hpl_m > hal_m);
+                a.vpl_exceeds_val = Some(sol.vpl_m > val_m);
+            }
+            None => a.fault_detected = not_excluded.then_some(true),
+        }
+        if let Some(m) = los {
+            let residuals = m.epoch(row);
+            a.los_monitored = Some(residuals.len());
+            a.los_alarms = residuals
+                .iter()
+                .filter(|x| x.alarm)
+                .map(|x| x.sat)
+                .collect();
+            a.max_abs_normalised = residuals
+                .iter()
+                .map(|x| x.normalised().abs())
+                .filter(|v| v.is_finite())
+                .reduce(f64::max);
+        }
+        a
+    }
+
+    /// The CSV fields (no leading comma); satellites separated by `;`.
+    fn csv(&self) -> String {
+        let b = |v: Option<bool>| v.map_or(String::new(), |v| u8::from(v).to_string());
+        let f = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.3}"));
+        format!(
+            "{},{},{},{},{},{},{},{}",
+            b(self.fault_detected),
+            f(self.test_statistic),
+            f(self.test_threshold),
+            b(self.hpl_exceeds_hal),
+            b(self.vpl_exceeds_val),
+            self.los_monitored.map_or(String::new(), |n| n.to_string()),
+            self.sats(),
+            f(self.max_abs_normalised)
+        )
+    }
+
+    fn sats(&self) -> String {
+        self.los_alarms
+            .iter()
+            .map(|s| s.to_string())
+            .collect::<Vec<_>>()
+            .join(";")
+    }
+
+    /// The JSON members (the satellites as an array; the flags as booleans).
+    fn json(&self, obj: &mut serde_json::Map<String, serde_json::Value>) {
+        use serde_json::Value;
+        let num = |v: Option<f64>| {
+            v.and_then(serde_json::Number::from_f64)
+                .map_or(Value::Null, Value::Number)
+        };
+        let flag = |v: Option<bool>| v.map_or(Value::Null, Value::Bool);
+        obj.insert("fault_detected".into(), flag(self.fault_detected));
+        obj.insert("test_statistic".into(), num(self.test_statistic));
+        obj.insert("test_threshold".into(), num(self.test_threshold));
+        obj.insert("hpl_exceeds_hal".into(), flag(self.hpl_exceeds_hal));
+        obj.insert("vpl_exceeds_val".into(), flag(self.vpl_exceeds_val));
+        obj.insert(
+            "los_monitored".into(),
+            self.los_monitored
+                .map_or(Value::Null, |n| Value::from(n as u64)),
+        );
+        obj.insert(
+            "los_alarms".into(),
+            Value::Array(
+                self.los_alarms
+                    .iter()
+                    .map(|s| Value::String(s.to_string()))
+                    .collect(),
+            ),
+        );
+        obj.insert("max_abs_normalised".into(), num(self.max_abs_normalised));
+    }
 }
 
 fn write_row(
@@ -780,15 +924,44 @@ fn write_row(
     format: &str,
     row: &Row,
     with_truth: bool,
+    alarms: &Alarms,
 ) -> anyhow::Result<()> {
     let line = if format == "json" {
-        json_line(row, with_truth)?
+        let mut obj: serde_json::Map<String, serde_json::Value> =
+            serde_json::from_str(&json_line(row, with_truth)?).context("a row")?;
+        alarms.json(&mut obj);
+        let mut s = serde_json::to_string(&obj).context("serialising a row")?;
+        s.push('\n');
+        s
     } else {
-        csv_line(row, with_truth)
+        let l = csv_line(row, with_truth);
+        format!("{},{}\n", l.trim_end(), alarms.csv())
     };
     out.write_all(line.as_bytes()).context("writing the rows")?;
     // As soon as complete: one flush per epoch.
     out.flush().context("writing the rows")
+}
+
+/// `monitor`'s range-domain test at the known position, when there is one. A stream carries
+/// no Klobuchar coefficients: with a combination that keeps the ionosphere the lines of sight
+/// are not monitored (said once).
+fn los_monitor(
+    run_args: &RunArgs,
+    k_alarm: f64,
+    meta: &RunMeta,
+) -> anyhow::Result<Option<LosMonitor>> {
+    if meta.truth_ecef_m.is_none() {
+        return Ok(None);
+    }
+    if run_args.combination != "iono-free" {
+        eprintln!(
+            "pvt-app: --combination {}: the lines of sight are not monitored (los_* columns \
+             empty): a stream carries no Klobuchar coefficients for the range-domain test",
+            run_args.combination
+        );
+        return Ok(None);
+    }
+    LosMonitor::new(run_args, k_alarm, meta, None)
 }
 
 /// The header from what the first epochs and messages gave, and the engine on it.

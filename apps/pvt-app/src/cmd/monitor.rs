@@ -34,7 +34,7 @@ pub struct Args {
     #[command(flatten)]
     run: RunArgs,
     /// Alarm threshold K, within (0, 20]: a line of sight alarms when |residual| > K·σ.
-    #[arg(long, default_value_t = 5.33)]
+    #[arg(long, default_value_t = DEFAULT_K_ALARM)]
     k_alarm: f64,
     /// Output folder for residuals.csv and summary.json (nothing is written without it).
     #[arg(long)]
@@ -50,6 +50,10 @@ pub struct Args {
     #[command(flatten)]
     pictures: crate::report::Args,
 }
+
+/// The default alarm threshold K of the range-domain test (`--k-alarm`): the K_V of
+/// ALGORITHM.md §5.
+pub const DEFAULT_K_ALARM: f64 = 5.33;
 
 /// Fewest other lines of sight of a constellation from which a clock is estimated: with three
 /// the median survives one outlier.
@@ -1456,15 +1460,70 @@ fn monitor_settings(args: &Args, meta: &RunMeta) -> anyhow::Result<(Settings, [f
         )?
         .klobuchar_at(meta.header.time_of_first_obs),
     };
-    let settings = Settings {
-        k_alarm: args.k_alarm,
-        mask_rad: args.run.elevation_mask_deg.to_radians(),
-        tropo_zenith_sigma_m: args.run.tropo_zenith_sigma_m,
-        iono_residual_share: args.run.iono_residual_share,
+    Ok((settings(&args.run, args.k_alarm, meta, klobuchar)?, truth))
+}
+
+/// The residual settings of run options `run`, alarm threshold `k_alarm` and the signals of
+/// `meta`.
+fn settings(
+    run: &RunArgs,
+    k_alarm: f64,
+    meta: &RunMeta,
+    klobuchar: Option<([f64; 4], [f64; 4])>,
+) -> anyhow::Result<Settings> {
+    Ok(Settings {
+        k_alarm,
+        mask_rad: run.elevation_mask_deg.to_radians(),
+        tropo_zenith_sigma_m: run.tropo_zenith_sigma_m,
+        iono_residual_share: run.iono_residual_share,
         klobuchar,
-        models: error_models(&args.run, &meta.signals)?,
-    };
-    Ok((settings, truth))
+        models: error_models(run, &meta.signals)?,
+    })
+}
+
+/// The range-domain statistic of `monitor` epoch by epoch, for another command (`live`): the
+/// same residuals, σ and alarms ([`row_residuals`]) as `monitor` computes, at the known
+/// position.
+pub struct LosMonitor {
+    settings: Settings,
+    truth_ecef_m: [f64; 3],
+    skips: Skips,
+    residuals: Vec<Residual>,
+}
+
+impl LosMonitor {
+    /// The monitor of a run with options `run`, alarm threshold `k_alarm` (|r| > K·σ), the
+    /// signals and truth of `meta`, and the Klobuchar coefficients when the combination
+    /// carries ionosphere. `None` without a known position.
+    pub fn new(
+        run: &RunArgs,
+        k_alarm: f64,
+        meta: &RunMeta,
+        klobuchar: Option<([f64; 4], [f64; 4])>,
+    ) -> anyhow::Result<Option<LosMonitor>> {
+        let Some(truth_ecef_m) = meta.truth_ecef_m else {
+            return Ok(None);
+        };
+        Ok(Some(LosMonitor {
+            settings: settings(run, k_alarm, meta, klobuchar)?,
+            truth_ecef_m,
+            skips: Skips::default(),
+            residuals: Vec::new(),
+        }))
+    }
+
+    /// The residuals of the lines of sight of one epoch (those monitored).
+    pub fn epoch(&mut self, row: &Row) -> &[Residual] {
+        self.residuals.clear();
+        row_residuals(
+            row,
+            self.truth_ecef_m,
+            &self.settings,
+            &mut self.skips,
+            &mut self.residuals,
+        );
+        &self.residuals
+    }
 }
 
 /// The run's interval, learnt from the epochs ([`obs::interval`]); a file of one epoch has no
