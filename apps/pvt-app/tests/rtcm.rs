@@ -288,7 +288,11 @@ fn issue_24_live_equals_solve_on_the_converted_rinex() {
     let (h1, a) = rows(&solved);
     let (h2, b) = rows(&live);
     // solve's columns, then the integrity columns of live.
-    assert_eq!(h1[..], h2[..h1.len().min(h2.len())], "solve's columns first");
+    assert_eq!(
+        h1[..],
+        h2[..h1.len().min(h2.len())],
+        "solve's columns first"
+    );
     assert_eq!(
         h2[h1.len()..].join(","),
         "fault_detected,test_statistic,test_threshold,hpl_exceeds_hal,vpl_exceeds_val,\
@@ -1069,5 +1073,119 @@ fn issue_24_live_rows_carry_the_monitors_alarms_on_the_faulty_satellite() {
         serde_json::from_str(json.lines().last().expect("a row")).expect("JSON");
     assert_eq!(last["los_alarms"], serde_json::json!(["G21"]));
     assert_eq!(last["fault_detected"], serde_json::json!(true));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Legacy 1004/1012 resolution: pseudorange 0.02 m (L2: the L1 value plus the 0.02 m
+/// difference), phase range 0.0005 m from the L1 pseudorange, C/N0 0.25 dB-Hz.
+const LEGACY_PR_M: f64 = 0.02;
+const LEGACY_CP_M: f64 = 0.0005;
+const LEGACY_CNR_DBHZ: f64 = 0.25;
+
+/// Compares the GPS and GLONASS values of a decoded legacy stream with the RINEX they were
+/// encoded from: every decoded value is the original at the legacy resolution (phases after
+/// the arc's integer shift), every original L1 C/A pseudorange and every GPS L2 P(Y) (`C2W`)
+/// value is decoded, and each loss-of-lock bit of L1 is kept.
+fn check_legacy(name: &str, original: &Values, decoded: &Values) -> usize {
+    let legacy = |sat: &str| matches!(sat.as_bytes().first(), Some(b'G' | b'R'));
+    let mut problems = Vec::new();
+    let mut shifts: BTreeMap<(String, String), f64> = BTreeMap::new();
+    let mut compared = 0;
+    for (key, &(w, dlli)) in decoded.iter().filter(|(k, _)| legacy(&k.1)) {
+        let Some(&(v, lli)) = original.get(key) else {
+            problems.push(format!("{key:?}: decoded {w}, not in the original"));
+            continue;
+        };
+        compared += 1;
+        let d = w - v;
+        let ok = match key.2.as_bytes()[0] {
+            b'C' => {
+                let tol = if key.2.as_bytes()[1] == b'1' {
+                    0.5
+                } else {
+                    1.0
+                };
+                d.abs() <= tol * LEGACY_PR_M + PRINT + 1e-9
+            }
+            b'L' => {
+                let n = d.round();
+                let prev = shifts.insert((key.1.clone(), key.2.clone()), n);
+                if dlli & 1 == 0 && prev.is_some_and(|p| p != n) {
+                    problems.push(format!("{key:?}: phase shift changed inside an arc"));
+                }
+                if lli & 1 == 1 && dlli & 1 == 0 {
+                    problems.push(format!("{key:?}: loss of lock not kept"));
+                }
+                (d - n).abs() <= 0.5 * LEGACY_CP_M / 0.18 + PRINT + 1e-9
+            }
+            b'S' => d.abs() <= 0.5 * LEGACY_CNR_DBHZ + PRINT + 1e-9,
+            _ => {
+                problems.push(format!("{key:?}: legacy messages carry no {}", key.2));
+                false
+            }
+        };
+        if !ok {
+            problems.push(format!("{key:?}: original {v}, decoded {w}"));
+        }
+    }
+    for key in original.keys() {
+        let must = (key.1.starts_with('G') && (key.2 == "C1C" || key.2 == "C2W"))
+            || (key.1.starts_with('R') && key.2 == "C1C");
+        if must && !decoded.contains_key(key) {
+            problems.push(format!("{key:?}: not decoded"));
+        }
+    }
+    assert!(
+        problems.is_empty(),
+        "{name}: {} problems over {compared} values, e.g.\n{}",
+        problems.len(),
+        problems
+            .iter()
+            .take(20)
+            .cloned()
+            .collect::<Vec<_>>()
+            .join("\n")
+    );
+    assert!(compared > 10_000, "{name}: {compared} values compared");
+    compared
+}
+
+#[test]
+fn issue_24_legacy_1004_1012_through_convbin_and_our_decoder() {
+    // GPS and GLONASS as 1004/1012, the other constellations as MSM7 in the same epochs.
+    let obs_file = rinex("TLSE00FRA_R_20240011200_15M_01S_MO.crx.gz");
+    let nav = rinex("BRDC00IGS_R_20240010000_01D_MN.rnx.gz");
+    let dir = scratch("legacy");
+    let (stream, _) = encode(&obs_file, &nav, &dir, &["--messages", "legacy"]);
+    let original = read_values(Path::new(&obs_file));
+    let theirs = read_values(&convbin(
+        stream.to_str().expect("utf-8"),
+        "2024/01/01 12:00:00",
+        &dir,
+    ));
+    let n_theirs = check_legacy("convbin", &original, &theirs);
+    let (ours_obs, _, stderr) = convert(stream.to_str().expect("utf-8"), &dir.join("ours"), &[]);
+    assert!(
+        stderr.contains("1004×900") && stderr.contains("1012×900"),
+        "{stderr}"
+    );
+    let ours = read_values(&ours_obs);
+    let n_ours = check_legacy("ours", &original, &ours);
+    // The epochs are assembled across legacy and MSM messages: every epoch has G, R, E and C.
+    let mut systems: BTreeMap<i64, std::collections::BTreeSet<char>> = BTreeMap::new();
+    for k in ours.keys() {
+        systems
+            .entry(k.0)
+            .or_default()
+            .insert(k.1.chars().next().unwrap_or(' '));
+    }
+    assert_eq!(systems.len(), 900);
+    assert!(
+        systems
+            .values()
+            .all(|s| ['G', 'R', 'E', 'C'].iter().all(|c| s.contains(c))),
+        "an epoch without one of G, R, E, C"
+    );
+    eprintln!("legacy TLSE 15 min: {n_theirs} G/R values equal after convbin, {n_ours} after ours");
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -17,6 +17,30 @@ use crate::station::{
 };
 use crate::MessageError;
 
+/// An observation message (MSM or legacy) in the decoder's terms.
+pub(crate) struct ObsMessage {
+    pub(crate) system: Constellation,
+    /// The time field as sent (GLONASS: day of week in bits 27-29, ms of day below).
+    pub(crate) epoch_field: u32,
+    pub(crate) more_follow: bool,
+    /// Satellite id → extended satellite information (GLONASS: channel + 7).
+    pub(crate) glonass_channels: Vec<(u8, u8)>,
+    pub(crate) cells: Vec<ObsCell>,
+}
+
+/// One signal of one satellite of an [`ObsMessage`].
+pub(crate) struct ObsCell {
+    pub(crate) sat_id: u8,
+    /// RINEX band and attribute; `None`: a reserved signal id.
+    pub(crate) signal: Option<(u8, u8)>,
+    pub(crate) pseudorange_m: Option<f64>,
+    pub(crate) phase_range_m: Option<f64>,
+    pub(crate) phase_range_rate_m_per_s: Option<f64>,
+    pub(crate) lock_time_ms: u32,
+    pub(crate) half_cycle: bool,
+    pub(crate) cnr_dbhz: Option<f64>,
+}
+
 /// Modified Julian day of 1980-01-06, the origin of [`Epoch`] counts.
 const MJD_GPS_ORIGIN: i64 = 44_244;
 
@@ -192,6 +216,7 @@ impl Decoder {
             _ if msm_kind(t).is_some_and(|(_, k)| (4..=7).contains(&k)) => {
                 decode_msm(payload).and_then(|m| self.on_msm(m))
             }
+            1004 | 1012 => crate::legacy::decode_legacy(payload).and_then(|m| self.on_obs(m)),
             1019 | 1020 | 1042 | 1044 | 1045 | 1046 => {
                 let near = self.reference.or_else(|| self.anchor_from(payload));
                 decode_ephemeris(payload, near).map(|e| {
@@ -230,8 +255,8 @@ impl Decoder {
         crate::eph::unambiguous_toe(payload)
     }
 
-    /// The GPST epoch of an MSM time field, nearest to the reference.
-    fn msm_time(&self, m: &MsmMessage) -> Result<Epoch, MessageError> {
+    /// The GPST epoch of an observation message's time field, nearest to the reference.
+    fn msm_time(&self, m: &ObsMessage) -> Result<Epoch, MessageError> {
         let near = self.reference.ok_or(MessageError::NoTime)?;
         let field = i64::from(m.epoch_field);
         Ok(match m.system {
@@ -278,6 +303,37 @@ impl Decoder {
     }
 
     fn on_msm(&mut self, m: MsmMessage) -> Result<(), MessageError> {
+        let cells = m
+            .cells
+            .iter()
+            .filter_map(|c| {
+                let sat = m.sats.get(c.sat_index)?;
+                Some(ObsCell {
+                    sat_id: sat.id,
+                    signal: msm_signal(m.system, c.signal_id),
+                    pseudorange_m: c.pseudorange_m,
+                    phase_range_m: c.phase_range_m,
+                    phase_range_rate_m_per_s: c.phase_range_rate_m_per_s,
+                    lock_time_ms: c.lock_time_ms,
+                    half_cycle: c.half_cycle,
+                    cnr_dbhz: c.cnr_dbhz,
+                })
+            })
+            .collect();
+        self.on_obs(ObsMessage {
+            system: m.system,
+            epoch_field: m.epoch_field,
+            more_follow: m.more_follow,
+            glonass_channels: m
+                .sats
+                .iter()
+                .filter_map(|s| s.extended_info.map(|x| (s.id, x)))
+                .collect(),
+            cells,
+        })
+    }
+
+    fn on_obs(&mut self, m: ObsMessage) -> Result<(), MessageError> {
         let t = self.msm_time(&m)?;
         if m.system == Constellation::BeiDou {
             // A pre-standard stream tags BeiDou with GPS time: read as BDT, its epoch is then
@@ -323,23 +379,20 @@ impl Decoder {
         });
         pending.messages += 1;
         let mut unknown = 0;
-        for sat in &m.sats {
-            if let (Constellation::Glonass, Some(x)) = (m.system, sat.extended_info) {
+        if m.system == Constellation::Glonass {
+            for &(id, x) in &m.glonass_channels {
                 if x <= 13 {
-                    self.glonass_channels.insert(sat.id, x as i8 - 7);
+                    self.glonass_channels.insert(id, x as i8 - 7);
                 }
             }
         }
         for c in &m.cells {
-            let Some(msat) = m.sats.get(c.sat_index) else {
-                continue;
-            };
-            let Some((band, attribute)) = msm_signal(m.system, c.signal_id) else {
+            let Some((band, attribute)) = c.signal else {
                 unknown += 1;
                 continue;
             };
-            let sat = Sat::new(m.system, msat.id);
-            let channel = self.glonass_channels.get(&msat.id).copied();
+            let sat = Sat::new(m.system, c.sat_id);
+            let channel = self.glonass_channels.get(&c.sat_id).copied();
             let wavelength_m =
                 carrier_hz(m.system, band, channel).map(|f| pvt::constants::C_M_PER_S / f);
             // Lock lost: the first sight of the signal (no history: the start of an arc, as

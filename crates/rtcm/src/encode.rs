@@ -514,13 +514,32 @@ impl ObsEncoder {
         let mut rows: Vec<BitWriter> = Vec::new();
         for (sat, sigs) in sats {
             let (l1, l2) = legacy_pair(system, sigs);
-            let Some(l1) = l1 else {
-                for s in sigs {
+            // One L1 and one L2 signal a satellite: the others are not sent.
+            for s in sigs {
+                let chosen = [l1, l2]
+                    .iter()
+                    .flatten()
+                    .any(|c| c.band == s.band && c.attribute == s.attribute);
+                if !chosen {
                     *self
                         .report
                         .unsupported
                         .entry(format!(
-                            "{}:L{}{} without L1",
+                            "{}:{}{} (legacy: one L1 and one L2 signal)",
+                            system.letter(),
+                            s.band,
+                            s.attribute as char
+                        ))
+                        .or_default() += 1;
+                }
+            }
+            let Some(l1) = l1 else {
+                if let Some(s) = l2 {
+                    *self
+                        .report
+                        .unsupported
+                        .entry(format!(
+                            "{}:{}{} (legacy: no L1)",
                             system.letter(),
                             s.band,
                             s.attribute as char
@@ -748,7 +767,6 @@ fn lock_indicator_legacy(ms: i64) -> i64 {
 
 /// The time (ms) a legacy lock indicator stands for (its lower bound; the inverse of
 /// [`lock_indicator_legacy`]).
-#[allow(dead_code)] // the legacy decoder (1004/1012) reads it
 pub(crate) fn legacy_lock_ms(i: u32) -> u32 {
     let i = i64::from(i);
     let s = match i {

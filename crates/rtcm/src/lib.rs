@@ -16,8 +16,11 @@
 //! are GPS time (pre-standard) is reported in [`DecodeReport::beidou_gpst_tagged`] and its
 //! BeiDou observations dropped, never silently shifted. Epochs are exact GPST [`obs::Epoch`]s.
 //!
-//! What it does not do: no legacy observation messages (1001-1004, 1009-1012), no SSR, no
-//! network, no files. Nothing panics on input: a bad message is counted
+//! Legacy observations 1004 (GPS) and 1012 (GLONASS) are decoded into the same epochs as MSM
+//! (one L1 and one L2 signal a satellite, no Doppler); [`encode`] writes all of these
+//! messages from RINEX records.
+//!
+//! What it does not do: no legacy 1001-1003/1009-1011, no SSR, no network, no files. Nothing panics on input: a bad message is counted
 //! ([`DecodeReport::failed`]) and skipped.
 //!
 //! ```
@@ -49,6 +52,7 @@ pub mod encode;
 mod eph;
 mod error;
 mod frame;
+mod legacy;
 mod msm;
 pub mod rinex;
 mod signals;
