@@ -1189,3 +1189,145 @@ fn issue_24_legacy_1004_1012_through_convbin_and_our_decoder() {
     eprintln!("legacy TLSE 15 min: {n_theirs} G/R values equal after convbin, {n_ours} after ours");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The help block of each `--option` of a command's `--help`: its line and the description
+/// lines under it.
+fn help_blocks(command: &str) -> BTreeMap<String, String> {
+    let (help, _) = run_ok(&[command, "--help"]);
+    let mut blocks: BTreeMap<String, String> = BTreeMap::new();
+    let mut current: Option<String> = None;
+    for line in help.lines() {
+        let t = line.trim_start();
+        if t.starts_with("--") || t.starts_with("-h, ") {
+            let name = t
+                .trim_start_matches("-h, ")
+                .split(|c: char| c == ' ' || c == '<')
+                .next()
+                .unwrap_or("")
+                .trim_start_matches("--")
+                .to_string();
+            blocks.insert(name.clone(), t.to_string());
+            current = Some(name);
+        } else if t.is_empty() || !line.starts_with(' ') {
+            current = None;
+        } else if let Some(c) = &current {
+            if let Some(b) = blocks.get_mut(c) {
+                b.push('\n');
+                b.push_str(t);
+            }
+        }
+    }
+    blocks
+}
+
+#[test]
+fn issue_24_live_takes_solves_engine_options() {
+    // Every option of solve is either an engine option, which live accepts with the same
+    // name, help, default and values, or one that has no meaning on a stream.
+    const ENGINE: &[&str] = &[
+        "calibration",
+        "combination",
+        "systems",
+        "beidou-geo",
+        "smoothing-s",
+        "elevation-mask-deg",
+        "signals",
+        "lli",
+        "sis-sigma",
+        "iono-residual-share",
+        "tropo-zenith-sigma-m",
+        "k-h",
+        "k-v",
+        "pfa",
+        "fault-mode-pl",
+        "p-sat",
+        "propagator",
+        "sigma-phase-m",
+        "truth",
+        "truth-csv",
+        "weighting",
+        "config",
+        "help",
+    ];
+    // The same option with a meaning of its own in live (the rows' alert-limit columns, solve's
+    // Stanford diagrams): the same default.
+    const SAME_DEFAULT: &[&str] = &["alert-limits"];
+    // Files (a stream carries its observations and ephemerides; no precise products in real
+    // time), the ephemeris rule (real time: `transmitted`), the batch and the plot options.
+    const NOT_FOR_A_STREAM: &[&str] = &[
+        "obs",
+        "nav",
+        "sp3",
+        "clk",
+        "antex",
+        "bias",
+        "bias-outside-validity",
+        "continuous",
+        "ephemeris",
+        "format",
+        "out",
+        "out-dir",
+        "jobs",
+        "plots",
+        "report",
+        "time-axis",
+    ];
+    let solve = help_blocks("solve");
+    let live = help_blocks("live");
+    for name in solve.keys() {
+        assert!(
+            ENGINE.contains(&name.as_str())
+                || NOT_FOR_A_STREAM.contains(&name.as_str())
+                || SAME_DEFAULT.contains(&name.as_str()),
+            "solve --{name}: neither an engine option of live nor classed as not for a stream"
+        );
+    }
+    let mut differ = Vec::new();
+    for name in ENGINE {
+        match (solve.get(*name), live.get(*name)) {
+            (Some(a), Some(b)) if a == b => {}
+            (a, b) => differ.push(format!("--{name}:\nsolve: {a:?}\nlive:  {b:?}")),
+        }
+    }
+    for name in SAME_DEFAULT {
+        let default = |b: Option<&String>| {
+            b.and_then(|b| b.split("[default: ").nth(1))
+                .map(|d| d.split(']').next().unwrap_or("").to_string())
+        };
+        let (a, b) = (default(solve.get(*name)), default(live.get(*name)));
+        if a.is_none() || a != b {
+            differ.push(format!("--{name}: defaults {a:?} and {b:?}"));
+        }
+    }
+    assert!(differ.is_empty(), "{}", differ.join("\n\n"));
+    // And the options are used: live with the exact propagator and fault-mode PLs always
+    // gives other PLs than with the defaults.
+    let file = rtcm("week-rollover-STR24.rtcm3");
+    let (a, _) = run_ok(&["live", "--source", &file, "--date", "2018-07-14"]);
+    let (b, _) = run_ok(&[
+        "live",
+        "--source",
+        &file,
+        "--date",
+        "2018-07-14",
+        "--propagator",
+        "exact",
+        "--sigma-phase-m",
+        "0.05",
+        "--fault-mode-pl",
+        "always",
+    ]);
+    let (_, ra) = rows(&a);
+    let (_, rb) = rows(&b);
+    assert_eq!(ra.len(), rb.len());
+    let changed = ra
+        .iter()
+        .zip(&rb)
+        .filter(|(x, y)| x["status"] == "ok" && y["status"] == "ok" && x["vpl_m"] != y["vpl_m"])
+        .count();
+    assert!(
+        changed > ra.len() / 2,
+        "{changed} of {} rows changed",
+        ra.len()
+    );
+}
