@@ -840,9 +840,11 @@ fn issue_24_encoder_round_trip_through_convbin_and_our_decoder() {
 
 /// Largest growth of `live`'s peak memory from a 20 min to a 60 min stream at 1 Hz (2 400 more
 /// epochs): the summary's per-epoch compact records (88 bytes each, 211 kB, twice that while
-/// their vector doubles) and allocator slack. Keeping each epoch's decoded signals (about 60
-/// signals × 48 bytes) or its rows would add more than 7 MB.
-const LIVE_GROWTH_LIMIT_KB: u64 = 1024;
+/// their vector doubles), the events in flight between the reader thread and the engine (a
+/// channel of 256, about 0.7 MB of decoded epochs, more or less full with the machine's load)
+/// and allocator slack. Keeping each epoch's decoded signals (about 60 signals × 48 bytes) or
+/// its rows would add more than 7 MB.
+const LIVE_GROWTH_LIMIT_KB: u64 = 1536;
 
 #[test]
 fn issue_24_live_memory_is_flat_in_stream_length() {
@@ -901,9 +903,11 @@ fn issue_24_live_memory_is_flat_in_stream_length() {
 
 /// Largest growth of `live`'s peak memory from the first 6 h to the whole day of NIST at 30 s
 /// (2 135 more epochs; 6 200 more ephemerides received, Galileo I/NAV and F/NAV every 10 min):
-/// the summary's compact records (188 kB, twice that while their vector doubles) and allocator
-/// slack. Keeping every ephemeris received (as before) grew it by 3.9 MB (9.8 to 13.8 MB).
-const LIVE_DAY_GROWTH_LIMIT_KB: u64 = 1024;
+/// the summary's compact records (188 kB, twice that while their vector doubles), the events in
+/// flight between the reader thread and the engine (a channel of 256: up to about 1 MB of
+/// decoded epochs, more or less full with the machine's load) and allocator slack. Keeping
+/// every ephemeris received (as before) grew it by 3.9 MB (9.8 to 13.8 MB).
+const LIVE_DAY_GROWTH_LIMIT_KB: u64 = 2048;
 
 #[test]
 fn issue_24_live_memory_is_flat_over_a_day_of_ephemerides() {

@@ -683,38 +683,20 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             let Some(result) = eng.process(&epoch) else {
                 continue;
             };
-            let error_enu_m = match (m.truth_ecef_m, &result.solution) {
-                (Some(t), Some(s)) => Some(crate::run::enu_error(t, s.pos_ecef_m)),
-                _ => None,
+            let mut sink = RowSink {
+                out: &mut out,
+                format: &args.format,
+                limits,
+                los: los.as_mut(),
+                t0: &mut t0,
+                compact: &mut compact,
             };
-            let row = Row {
-                result,
-                error_enu_m,
-            };
-            let alarms = Alarms::of(&row, limits, los.as_mut());
-            write_row(
-                &mut out,
-                &args.format,
-                &row,
-                m.truth_ecef_m.is_some(),
-                &alarms,
-            )?;
+            sink.emit(result, m)?;
             if learning {
                 learning_epochs += 1;
             } else {
                 latency.add(at.elapsed().as_secs_f64());
             }
-            let t0 = *t0.get_or_insert(row.result.time);
-            compact.push(Compact {
-                t_s: row.result.time.seconds_since(t0),
-                status: row.result.status.word(),
-                solution: row
-                    .result
-                    .solution
-                    .as_ref()
-                    .map(|s| (s.hpl_m, s.vpl_m, s.used.len(), s.excluded.is_some())),
-                error_enu_m: row.error_enu_m,
-            });
         }
     }
     // The end: epochs still held (a stream shorter than the learning) are computed now.
@@ -738,35 +720,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             let Some(result) = e.process(&epoch) else {
                 continue;
             };
-            let error_enu_m = match (m.truth_ecef_m, &result.solution) {
-                (Some(t), Some(s)) => Some(crate::run::enu_error(t, s.pos_ecef_m)),
-                _ => None,
+            let mut sink = RowSink {
+                out: &mut out,
+                format: &args.format,
+                limits,
+                los: los.as_mut(),
+                t0: &mut t0,
+                compact: &mut compact,
             };
-            let row = Row {
-                result,
-                error_enu_m,
-            };
-            let alarms = Alarms::of(&row, limits, los.as_mut());
-            write_row(
-                &mut out,
-                &args.format,
-                &row,
-                m.truth_ecef_m.is_some(),
-                &alarms,
-            )?;
+            sink.emit(result, &m)?;
             let _ = at;
             learning_epochs += 1;
-            let t0 = *t0.get_or_insert(row.result.time);
-            compact.push(Compact {
-                t_s: row.result.time.seconds_since(t0),
-                status: row.result.status.word(),
-                solution: row
-                    .result
-                    .solution
-                    .as_ref()
-                    .map(|s| (s.hpl_m, s.vpl_m, s.used.len(), s.excluded.is_some())),
-                error_enu_m: row.error_enu_m,
-            });
         }
         meta = Some(m);
     }
@@ -948,6 +912,41 @@ impl Alarms {
             ),
         );
         obj.insert("max_abs_normalised".into(), num(self.max_abs_normalised));
+    }
+}
+
+/// Where an engine result goes: its row (with its alarms) out, its compact record kept for
+/// the summary.
+struct RowSink<'a> {
+    out: &'a mut Box<dyn Write>,
+    format: &'a str,
+    limits: (f64, f64),
+    los: Option<&'a mut LosMonitor>,
+    t0: &'a mut Option<Epoch>,
+    compact: &'a mut Vec<Compact>,
+}
+
+impl RowSink<'_> {
+    fn emit(&mut self, result: pvt::engine::EpochResult, m: &RunMeta) -> anyhow::Result<()> {
+        let error_enu_m = match (m.truth_ecef_m, &result.solution) {
+            (Some(t), Some(s)) => Some(crate::run::enu_error(t, s.pos_ecef_m)),
+            _ => None,
+        };
+        let row = Row {
+            result,
+            error_enu_m,
+        };
+        let alarms = Alarms::of(&row, self.limits, self.los.as_deref_mut());
+        write_row(
+            self.out,
+            self.format,
+            &row,
+            m.truth_ecef_m.is_some(),
+            &alarms,
+        )?;
+        let t0 = *self.t0.get_or_insert(row.result.time);
+        self.compact.push(Compact::of(&row, t0));
+        Ok(())
     }
 }
 

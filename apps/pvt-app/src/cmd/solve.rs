@@ -74,6 +74,22 @@ pub struct Compact {
     pub error_enu_m: Option<[f64; 3]>,
 }
 
+impl Compact {
+    /// The record of `row`, its time counted from `t0`.
+    pub fn of(row: &Row, t0: obs::Epoch) -> Compact {
+        Compact {
+            t_s: row.result.time.seconds_since(t0),
+            status: row.result.status.word(),
+            solution: row
+                .result
+                .solution
+                .as_ref()
+                .map(|s| (s.hpl_m, s.vpl_m, s.used.len(), s.excluded.is_some())),
+            error_enu_m: row.error_enu_m,
+        }
+    }
+}
+
 /// Where the rows go: a temporary sibling of the output file (renamed when complete) or stdout.
 enum Sink {
     File {
@@ -296,16 +312,7 @@ fn solve_into(
         }
         missing.add(&row.result);
         let t0 = *t0.get_or_insert(row.result.time);
-        compact.push(Compact {
-            t_s: row.result.time.seconds_since(t0),
-            status: row.result.status.word(),
-            solution: row
-                .result
-                .solution
-                .as_ref()
-                .map(|s| (s.hpl_m, s.vpl_m, s.used.len(), s.excluded.is_some())),
-            error_enu_m: row.error_enu_m,
-        });
+        compact.push(Compact::of(&row, t0));
         Ok(())
     });
     let meta = match result {
