@@ -8,7 +8,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use common::{data, pvt_app};
+use common::{data, pvt_app, rinex, truth_csv};
 
 fn rtcm(name: &str) -> String {
     data().join("rtcm").join(name).display().to_string()
@@ -56,6 +56,8 @@ fn convbin(file: &str, start: &str, out: &Path) -> PathBuf {
         ])
         .arg("-o")
         .arg(&obs)
+        .arg("-n")
+        .arg(out.join("rtklib.nav"))
         .arg(file)
         .output()
         .expect(
@@ -285,7 +287,17 @@ fn issue_24_live_equals_solve_on_the_converted_rinex() {
     ]);
     let (h1, a) = rows(&solved);
     let (h2, b) = rows(&live);
-    assert_eq!(h1, h2, "same columns as solve");
+    // solve's columns, then the integrity columns of live.
+    assert_eq!(
+        h1[..],
+        h2[..h1.len().min(h2.len())],
+        "solve's columns first"
+    );
+    assert_eq!(
+        h2[h1.len()..].join(","),
+        "fault_detected,test_statistic,test_threshold,hpl_exceeds_hal,vpl_exceeds_val,\
+         los_monitored,los_alarms,max_abs_normalised"
+    );
     assert_eq!(a.len(), b.len(), "same epochs");
     assert!(a.len() > 1000);
     let mut largest: f64 = 0.0;
@@ -559,5 +571,767 @@ fn issue_24_loopback_caster_drop_and_reconnect_lose_nothing() {
         stderr.trim_end().lines().count(),
         1,
         "refused at once: {stderr}"
+    );
+}
+
+/// `convert --to rtcm` of `obs` with `nav`: the path of the stream and the stderr.
+fn encode(obs: &str, nav: &str, dir: &Path, extra: &[&str]) -> (PathBuf, String) {
+    let mut args = vec![
+        "convert",
+        obs,
+        "--nav",
+        nav,
+        "--to",
+        "rtcm",
+        "--out",
+        dir.to_str().expect("utf-8 path"),
+    ];
+    args.extend_from_slice(extra);
+    let out = pvt_app(&args);
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(out.status.success(), "convert --to rtcm {obs}: {stderr}");
+    let name = Path::new(obs)
+        .file_name()
+        .and_then(|s| s.to_str())
+        .expect("file name");
+    let stem = name
+        .trim_end_matches(".gz")
+        .trim_end_matches(".crx")
+        .trim_end_matches(".rnx");
+    (dir.join(format!("{stem}.rtcm3")), stderr)
+}
+
+/// Resolution of the MSM7 fields (RTCM 10403.3 DF405, DF406, DF404, DF408): pseudorange
+/// 2⁻²⁹ light-ms, phase range 2⁻³¹ light-ms, phase-range rate 0.0001 m/s, C/N0 2⁻⁴ dB-Hz.
+const MSM7_PR_M: f64 = 299_792.458 / 536_870_912.0;
+const MSM7_CP_M: f64 = 299_792.458 / 2_147_483_648.0;
+const MSM7_RATE_M_S: f64 = 1e-4;
+const MSM7_CNR_DBHZ: f64 = 1.0 / 16.0;
+/// The shortest carrier wavelength of the signals compared (GPS/Galileo L1, m).
+const MIN_WAVELENGTH_M: f64 = 0.190_293_672;
+/// Half a unit of the 3rd decimal: the RINEX field of the decoded value.
+const PRINT: f64 = 0.5e-3;
+
+/// Compares a decoded stream's values with the RINEX it was encoded from: every value of a
+/// signal RTCM carries is there, at the field's resolution; phases differ by a whole number of
+/// cycles constant over each arc (the encoder's shift); the loss-of-lock bit of the original is
+/// kept. `extra_snr`/`extra_doppler`: the decoder's own quantisation (RTKLIB: quarter dB-Hz, f32).
+fn check_decoded(
+    name: &str,
+    original: &Values,
+    decoded: &Values,
+    extra_snr: f64,
+    extra_doppler_hz: f64,
+) -> usize {
+    // Signals the decoder knows: RTKLIB 2.4.3 predates the BeiDou B1C/B2a/B2b ids of RTCM 3.3
+    // amendment 1 (counted, not compared).
+    let known: std::collections::BTreeSet<(char, String)> = decoded
+        .keys()
+        .map(|k| (k.1.chars().next().unwrap_or(' '), k.2.clone()))
+        .collect();
+    let mut unknown: BTreeMap<(char, String), usize> = BTreeMap::new();
+    let mut carried = |sat: &str, code: &str| {
+        let sys = sat.chars().next().unwrap_or(' ');
+        if !matches!(sys, 'G' | 'R' | 'E' | 'C' | 'J') {
+            return false;
+        }
+        let k = (sys, code.to_string());
+        if known.contains(&k) {
+            true
+        } else {
+            *unknown.entry(k).or_default() += 1;
+            false
+        }
+    };
+    let mut problems = Vec::new();
+    let mut shifts: BTreeMap<(String, String), f64> = BTreeMap::new();
+    let mut compared = 0;
+    for (key, &(v, lli)) in original {
+        if !carried(&key.1, &key.2) {
+            continue;
+        }
+        let Some(&(w, dlli)) = decoded.get(key) else {
+            problems.push(format!("{key:?}: {v} not decoded"));
+            continue;
+        };
+        compared += 1;
+        let d = w - v;
+        let ok = match key.2.as_bytes()[0] {
+            b'C' => d.abs() <= 0.5 * MSM7_PR_M + PRINT + 1e-9,
+            b'L' => {
+                let n = d.round();
+                let arc = (key.1.clone(), key.2.clone());
+                let same_arc = dlli & 1 == 0;
+                let prev = shifts.insert(arc, n);
+                if same_arc && prev.is_some_and(|p| p != n) {
+                    problems.push(format!("{key:?}: phase shift changed inside an arc"));
+                }
+                if lli & 1 == 1 && dlli & 1 == 0 {
+                    problems.push(format!("{key:?}: loss of lock not kept"));
+                }
+                (d - n).abs() <= 0.5 * MSM7_CP_M / MIN_WAVELENGTH_M + PRINT + 1e-9
+            }
+            b'D' => d.abs() <= 0.5 * MSM7_RATE_M_S / MIN_WAVELENGTH_M + PRINT + extra_doppler_hz,
+            _ => d.abs() <= 0.5 * MSM7_CNR_DBHZ + PRINT + extra_snr,
+        };
+        if !ok {
+            problems.push(format!("{key:?}: original {v}, decoded {w}"));
+        }
+    }
+    for key in decoded.keys() {
+        if !original.contains_key(key) {
+            problems.push(format!("{key:?}: decoded, not in the original"));
+        }
+    }
+    assert!(
+        problems.is_empty(),
+        "{name}: {} problems over {compared} values, e.g.\n{}",
+        problems.len(),
+        problems
+            .iter()
+            .take(20)
+            .cloned()
+            .collect::<Vec<_>>()
+            .join("\n")
+    );
+    assert!(compared > 1000, "{name}: {compared} values compared");
+    eprintln!("{name}: signals the decoder does not know (not compared): {unknown:?}");
+    compared
+}
+
+/// Ephemerides of a RINEX navigation file keyed by satellite, toe (GLONASS: tb) and message
+/// (Galileo I/NAV and F/NAV records of one toe differ in their clocks).
+fn nav_records(path: &Path) -> BTreeMap<(String, i64, String), obs::nav::Ephemeris> {
+    let text = obs::open_decompressed(path).expect("navigation file");
+    let file = obs::nav::read(text).expect("navigation reads");
+    file.ephemerides
+        .into_iter()
+        .map(|e| {
+            let key = match &e {
+                obs::nav::Ephemeris::Kepler(k) => (
+                    k.sat.to_string(),
+                    k.toe.gpst_ns(),
+                    format!("{:?}", k.message),
+                ),
+                obs::nav::Ephemeris::Glonass(g) => {
+                    (g.sat.to_string(), g.toc.gpst_ns(), "FDMA".into())
+                }
+            };
+            (key, e)
+        })
+        .collect()
+}
+
+/// Every record of `decoded` equals the record of `original` of the same satellite and toe to
+/// the resolution of the RTCM fields (the coarsest of the five messages for each field).
+fn check_ephemerides(name: &str, original: &Path, decoded: &Path) -> usize {
+    use obs::nav::Ephemeris::{Glonass, Kepler};
+    let orig = nav_records(original);
+    let dec = nav_records(decoded);
+    assert!(dec.len() > 20, "{name}: {} ephemerides decoded", dec.len());
+    let sc = 3.141_592_653_589_8;
+    let p2 = |n: i32| 2f64.powi(n);
+    for (key, d) in &dec {
+        let o = orig
+            .get(key)
+            .unwrap_or_else(|| panic!("{name}: decoded {key:?} is not in the original"));
+        let fields: Vec<(&str, f64, f64, f64)> = match (o, d) {
+            (Kepler(a), Kepler(b)) => vec![
+                ("sqrt_a", a.sqrt_a_sqrt_m, b.sqrt_a_sqrt_m, p2(-19)),
+                ("e", a.e, b.e, p2(-33)),
+                ("m0", a.m0_rad, b.m0_rad, p2(-31) * sc),
+                ("omega0", a.omega0_rad, b.omega0_rad, p2(-31) * sc),
+                ("i0", a.i0_rad, b.i0_rad, p2(-31) * sc),
+                ("omega", a.omega_rad, b.omega_rad, p2(-31) * sc),
+                (
+                    "omega_dot",
+                    a.omega_dot_rad_per_s,
+                    b.omega_dot_rad_per_s,
+                    p2(-43) * sc,
+                ),
+                (
+                    "delta_n",
+                    a.delta_n_rad_per_s,
+                    b.delta_n_rad_per_s,
+                    p2(-43) * sc,
+                ),
+                ("idot", a.idot_rad_per_s, b.idot_rad_per_s, p2(-43) * sc),
+                ("cuc", a.cuc_rad, b.cuc_rad, p2(-29)),
+                ("crs", a.crs_m, b.crs_m, p2(-5)),
+                ("af0", a.af0_s, b.af0_s, p2(-31)),
+                ("af1", a.af1_s_per_s, b.af1_s_per_s, p2(-43)),
+                ("toc", a.toc.gpst_ns() as f64, b.toc.gpst_ns() as f64, 0.0),
+                ("iode", f64::from(a.iode), f64::from(b.iode), 0.0),
+                ("health", f64::from(a.health), f64::from(b.health), 0.0),
+            ],
+            (Glonass(a), Glonass(b)) => (0..3)
+                .flat_map(|i| {
+                    [
+                        ("pos", a.pos_m[i], b.pos_m[i], p2(-11) * 1e3),
+                        ("vel", a.vel_m_per_s[i], b.vel_m_per_s[i], p2(-20) * 1e3),
+                        ("acc", a.acc_m_per_s2[i], b.acc_m_per_s2[i], p2(-30) * 1e3),
+                    ]
+                })
+                .chain([
+                    ("tau_n", a.minus_tau_n_s, b.minus_tau_n_s, p2(-30)),
+                    ("gamma_n", a.gamma_n, b.gamma_n, p2(-40)),
+                    (
+                        "channel",
+                        f64::from(a.frequency_channel),
+                        f64::from(b.frequency_channel),
+                        0.0,
+                    ),
+                ])
+                .collect(),
+            _ => panic!("{name}: {key:?} changed kind"),
+        };
+        for (f, a, b, scale) in fields {
+            // Half a unit of the field, and the 12 significant digits of a RINEX value.
+            let tol = 0.5 * scale + 1e-11 * a.abs().max(b.abs()) + 1e-15;
+            assert!(
+                (a - b).abs() <= tol,
+                "{name}: {key:?} {f}: original {a}, decoded {b}"
+            );
+        }
+    }
+    dec.len()
+}
+
+#[test]
+fn issue_24_encoder_round_trip_through_convbin_and_our_decoder() {
+    let obs_file = rinex("TLSE00FRA_R_20240011200_15M_01S_MO.crx.gz");
+    let nav = rinex("BRDC00IGS_R_20240010000_01D_MN.rnx.gz");
+    let dir = scratch("encode");
+    let (stream, stderr) = encode(&obs_file, &nav, &dir, &[]);
+    assert!(stderr.contains("900 epochs"), "{stderr}");
+    let sent: usize = stderr
+        .split(" ephemerides")
+        .next()
+        .and_then(|s| s.rsplit(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("ephemerides sent in {stderr}"));
+    let original = read_values(Path::new(&obs_file));
+    // The independent decoder.
+    let theirs = read_values(&convbin(
+        stream.to_str().expect("utf-8"),
+        "2024/01/01 12:00:00",
+        &dir,
+    ));
+    // RTKLIB 2.4.3 holds C/N0 in quarter dB-Hz and Doppler in an f32.
+    let n_theirs = check_decoded("convbin", &original, &theirs, 0.125, 1.5e-3);
+    let ours_dir = dir.join("ours");
+    let (ours_obs, ours_nav, _) = convert(stream.to_str().expect("utf-8"), &ours_dir, &[]);
+    let ours = read_values(&ours_obs);
+    let n_ours = check_decoded("ours", &original, &ours, 0.0, 0.0);
+    let n_eph = check_ephemerides("ours", Path::new(&nav), &ours_nav);
+    let n_eph_rtklib = check_ephemerides("convbin", Path::new(&nav), &dir.join("rtklib.nav"));
+    // Every ephemeris sent comes back from both decoders (I/NAV and F/NAV apart).
+    assert_eq!(
+        (n_eph, n_eph_rtklib),
+        (sent, sent),
+        "ephemerides sent {sent}"
+    );
+    eprintln!(
+        "encoded TLSE 15 min: {n_theirs} values equal after convbin, {n_ours} after ours; \
+         {n_eph} ephemerides (ours), {n_eph_rtklib} (convbin) equal to the originals"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Largest growth of `live`'s peak memory from a 20 min to a 60 min stream at 1 Hz (2 400 more
+/// epochs): the summary's per-epoch compact records (88 bytes each, 211 kB, twice that while
+/// their vector doubles), the events in flight between the reader thread and the engine (a
+/// channel of 256, about 0.7 MB of decoded epochs, more or less full with the machine's load)
+/// and allocator slack. Keeping each epoch's decoded signals (about 60 signals × 48 bytes) or
+/// its rows would add more than 7 MB.
+const LIVE_GROWTH_LIMIT_KB: u64 = 1536;
+
+#[test]
+fn issue_24_live_memory_is_flat_in_stream_length() {
+    const LONG_S: usize = 3600;
+    const SHORT_S: usize = 1200;
+    let dir = scratch("memory");
+    let sim = dir.join("sim");
+    run_ok(&[
+        "simulate",
+        "--out",
+        sim.to_str().expect("utf-8"),
+        "--duration-s",
+        &LONG_S.to_string(),
+        "--interval-s",
+        "1",
+    ]);
+    let long_obs = sim.join("sim.obs.rnx");
+    let short_obs = dir.join("short.obs.rnx");
+    let text = std::fs::read_to_string(&long_obs).expect("simulated file");
+    std::fs::write(&short_obs, common::cut_obs(&text, SHORT_S)).expect("write");
+    let nav = sim.join("sim.nav.rnx");
+    let nav = nav.to_str().expect("utf-8");
+    let (long, _) = encode(
+        long_obs.to_str().expect("utf-8"),
+        nav,
+        &dir.join("long"),
+        &[],
+    );
+    let (short, _) = encode(
+        short_obs.to_str().expect("utf-8"),
+        nav,
+        &dir.join("short"),
+        &[],
+    );
+    let station = "4627851.6,119640.4,4372993.8";
+    let peak = |stream: &Path| {
+        common::peak_kb(&[
+            "live",
+            "--source",
+            stream.to_str().expect("utf-8"),
+            "--truth",
+            station,
+        ])
+    };
+    let (Some(short_kb), Some(long_kb)) = (peak(&short), peak(&long)) else {
+        eprintln!("no /proc/PID/status here: live memory not measured");
+        return;
+    };
+    eprintln!("live peak memory: {short_kb} kB on 20 min, {long_kb} kB on 60 min at 1 Hz");
+    assert!(
+        long_kb < short_kb + LIVE_GROWTH_LIMIT_KB,
+        "live peak {short_kb} kB on 20 min, {long_kb} kB on 60 min"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Largest growth of `live`'s peak memory from the first 6 h to the whole day of NIST at 30 s
+/// (2 135 more epochs; 6 200 more ephemerides received, Galileo I/NAV and F/NAV every 10 min):
+/// the summary's compact records (188 kB, twice that while their vector doubles), the events in
+/// flight between the reader thread and the engine (a channel of 256: up to about 1 MB of
+/// decoded epochs, more or less full with the machine's load) and allocator slack. Keeping
+/// every ephemeris received (as before) grew it by 3.9 MB (9.8 to 13.8 MB).
+const LIVE_DAY_GROWTH_LIMIT_KB: u64 = 2048;
+
+#[test]
+fn issue_24_live_memory_is_flat_over_a_day_of_ephemerides() {
+    let dir = scratch("memory-day");
+    let (day, _) = encode(
+        &rinex("NIST00USA_R_20230010000_01D_30S_MO.crx.gz"),
+        &rinex("BRDC00IGS_R_20230010000_01D_MN.rnx.gz"),
+        &dir,
+        &[],
+    );
+    // The first quarter of the stream (the frame cut at the end is dropped by its CRC).
+    let bytes = std::fs::read(&day).expect("stream");
+    let quarter = dir.join("quarter.rtcm3");
+    std::fs::write(&quarter, &bytes[..bytes.len() / 4]).expect("write");
+    let truth = truth_csv();
+    let peak = |stream: &Path| {
+        common::peak_kb(&[
+            "live",
+            "--source",
+            stream.to_str().expect("utf-8"),
+            "--systems",
+            "G,E",
+            "--truth-csv",
+            &truth,
+            "--marker",
+            "NIST",
+        ])
+    };
+    let (Some(short_kb), Some(long_kb)) = (peak(&quarter), peak(&day)) else {
+        eprintln!("no /proc/PID/status here: live memory not measured");
+        return;
+    };
+    eprintln!("live peak memory on NIST 2023-001: {short_kb} kB on 6 h, {long_kb} kB on 24 h");
+    assert!(
+        long_kb < short_kb + LIVE_DAY_GROWTH_LIMIT_KB,
+        "live peak {short_kb} kB on 6 h, {long_kb} kB on 24 h"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn issue_24_live_rows_carry_the_monitors_alarms_on_the_faulty_satellite() {
+    // A simulated 20 min at 1 Hz with a 20 m step on G21's code and carrier from 600 s,
+    // encoded as a stream: the range-domain test (monitor's) alarms on G21 from the step on,
+    // the position test detects and excludes it on the same epochs, and nothing else alarms.
+    const STEP_AT_S: usize = 600;
+    let dir = scratch("alarms");
+    let sim = dir.join("sim");
+    let station = "4627851.6,119640.4,4372993.8";
+    run_ok(&[
+        "simulate",
+        "--out",
+        sim.to_str().expect("utf-8"),
+        "--duration-s",
+        "1200",
+        "--interval-s",
+        "1",
+        "--fault-step",
+        &format!("G21:{STEP_AT_S}:20"),
+    ]);
+    let obs_file = sim.join("sim.obs.rnx");
+    let nav = sim.join("sim.nav.rnx");
+    let (stream, _) = encode(
+        obs_file.to_str().expect("utf-8"),
+        nav.to_str().expect("utf-8"),
+        &dir,
+        &[],
+    );
+    let (csv, _) = run_ok(&[
+        "live",
+        "--source",
+        stream.to_str().expect("utf-8"),
+        "--truth",
+        station,
+    ]);
+    let (header, rows) = rows(&csv);
+    for c in [
+        "fault_detected",
+        "test_statistic",
+        "test_threshold",
+        "hpl_exceeds_hal",
+        "vpl_exceeds_val",
+        "los_monitored",
+        "los_alarms",
+        "max_abs_normalised",
+    ] {
+        assert!(header.iter().any(|h| h == c), "column {c} in {header:?}");
+    }
+    assert_eq!(rows.len(), 1200);
+    let t0 = rows[0]["time_gpst"].clone();
+    let mut alarm_epochs = 0;
+    for (i, r) in rows.iter().enumerate() {
+        let faulty = i >= STEP_AT_S;
+        let want = if faulty { "G21" } else { "" };
+        assert_eq!(
+            r["los_alarms"], want,
+            "epoch {i} ({}) from {t0}",
+            r["time_gpst"]
+        );
+        if r["status"] == "ok" {
+            assert!(
+                r["los_monitored"].parse::<usize>().expect("count") >= 10,
+                "{r:?}"
+            );
+            assert_eq!(
+                r["fault_detected"],
+                if faulty { "1" } else { "0" },
+                "epoch {i}"
+            );
+            assert_eq!(r["excluded"], want, "epoch {i}");
+            // 40/50 m alert limits against PLs of a few metres.
+            assert_eq!(
+                (r["hpl_exceeds_hal"].as_str(), r["vpl_exceeds_val"].as_str()),
+                ("0", "0")
+            );
+            let norm: f64 = r["max_abs_normalised"].parse().expect("number");
+            // The step is 20 m against a σ of about 1 m.
+            assert_eq!(norm > 5.33, faulty, "epoch {i}: max |r/σ| {norm}");
+        }
+        alarm_epochs += usize::from(faulty);
+    }
+    // The same statistic as `monitor` on the RINEX file: the same (epoch, satellite) alarms.
+    let mon = dir.join("monitor");
+    run_ok(&[
+        "monitor",
+        "--obs",
+        obs_file.to_str().expect("utf-8"),
+        "--nav",
+        nav.to_str().expect("utf-8"),
+        "--truth",
+        station,
+        "--out",
+        mon.to_str().expect("utf-8"),
+    ]);
+    let residuals = std::fs::read_to_string(mon.join("residuals.csv")).expect("residuals.csv");
+    let (_, monitored) = self::rows(&residuals);
+    let mut monitor_alarms: Vec<(String, String)> = monitored
+        .iter()
+        .filter(|r| r["alarm"] == "1")
+        .map(|r| (r["time_gpst"].clone(), r["sat"].clone()))
+        .collect();
+    monitor_alarms.sort();
+    let mut live_alarms: Vec<(String, String)> = rows
+        .iter()
+        .filter(|r| !r["los_alarms"].is_empty())
+        .flat_map(|r| {
+            r["los_alarms"]
+                .split(';')
+                .map(|s| (r["time_gpst"].clone(), s.to_string()))
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    live_alarms.sort();
+    assert_eq!(live_alarms.len(), alarm_epochs);
+    assert_eq!(live_alarms, monitor_alarms);
+    // JSON rows carry the same members.
+    let (json, _) = run_ok(&[
+        "live",
+        "--source",
+        stream.to_str().expect("utf-8"),
+        "--truth",
+        station,
+        "--format",
+        "json",
+    ]);
+    let last: serde_json::Value =
+        serde_json::from_str(json.lines().last().expect("a row")).expect("JSON");
+    assert_eq!(last["los_alarms"], serde_json::json!(["G21"]));
+    assert_eq!(last["fault_detected"], serde_json::json!(true));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Legacy 1004/1012 resolution: pseudorange 0.02 m (L2: the L1 value plus the 0.02 m
+/// difference), phase range 0.0005 m from the L1 pseudorange, C/N0 0.25 dB-Hz.
+const LEGACY_PR_M: f64 = 0.02;
+const LEGACY_CP_M: f64 = 0.0005;
+const LEGACY_CNR_DBHZ: f64 = 0.25;
+
+/// Compares the GPS and GLONASS values of a decoded legacy stream with the RINEX they were
+/// encoded from: every decoded value is the original at the legacy resolution (phases after
+/// the arc's integer shift), every original L1 C/A pseudorange and every GPS L2 P(Y) (`C2W`)
+/// value is decoded, and each loss-of-lock bit of L1 is kept.
+fn check_legacy(name: &str, original: &Values, decoded: &Values) -> usize {
+    let legacy = |sat: &str| matches!(sat.as_bytes().first(), Some(b'G' | b'R'));
+    let mut problems = Vec::new();
+    let mut shifts: BTreeMap<(String, String), f64> = BTreeMap::new();
+    let mut compared = 0;
+    for (key, &(w, dlli)) in decoded.iter().filter(|(k, _)| legacy(&k.1)) {
+        let Some(&(v, lli)) = original.get(key) else {
+            problems.push(format!("{key:?}: decoded {w}, not in the original"));
+            continue;
+        };
+        compared += 1;
+        let d = w - v;
+        let ok = match key.2.as_bytes()[0] {
+            b'C' => {
+                let tol = if key.2.as_bytes()[1] == b'1' {
+                    0.5
+                } else {
+                    1.0
+                };
+                d.abs() <= tol * LEGACY_PR_M + PRINT + 1e-9
+            }
+            b'L' => {
+                let n = d.round();
+                let prev = shifts.insert((key.1.clone(), key.2.clone()), n);
+                if dlli & 1 == 0 && prev.is_some_and(|p| p != n) {
+                    problems.push(format!("{key:?}: phase shift changed inside an arc"));
+                }
+                if lli & 1 == 1 && dlli & 1 == 0 {
+                    problems.push(format!("{key:?}: loss of lock not kept"));
+                }
+                (d - n).abs() <= 0.5 * LEGACY_CP_M / 0.18 + PRINT + 1e-9
+            }
+            b'S' => d.abs() <= 0.5 * LEGACY_CNR_DBHZ + PRINT + 1e-9,
+            _ => {
+                problems.push(format!("{key:?}: legacy messages carry no {}", key.2));
+                false
+            }
+        };
+        if !ok {
+            problems.push(format!("{key:?}: original {v}, decoded {w}"));
+        }
+    }
+    for key in original.keys() {
+        let must = (key.1.starts_with('G') && (key.2 == "C1C" || key.2 == "C2W"))
+            || (key.1.starts_with('R') && key.2 == "C1C");
+        if must && !decoded.contains_key(key) {
+            problems.push(format!("{key:?}: not decoded"));
+        }
+    }
+    assert!(
+        problems.is_empty(),
+        "{name}: {} problems over {compared} values, e.g.\n{}",
+        problems.len(),
+        problems
+            .iter()
+            .take(20)
+            .cloned()
+            .collect::<Vec<_>>()
+            .join("\n")
+    );
+    assert!(compared > 10_000, "{name}: {compared} values compared");
+    compared
+}
+
+#[test]
+fn issue_24_legacy_1004_1012_through_convbin_and_our_decoder() {
+    // GPS and GLONASS as 1004/1012, the other constellations as MSM7 in the same epochs.
+    let obs_file = rinex("TLSE00FRA_R_20240011200_15M_01S_MO.crx.gz");
+    let nav = rinex("BRDC00IGS_R_20240010000_01D_MN.rnx.gz");
+    let dir = scratch("legacy");
+    let (stream, _) = encode(&obs_file, &nav, &dir, &["--messages", "legacy"]);
+    let original = read_values(Path::new(&obs_file));
+    let theirs = read_values(&convbin(
+        stream.to_str().expect("utf-8"),
+        "2024/01/01 12:00:00",
+        &dir,
+    ));
+    let n_theirs = check_legacy("convbin", &original, &theirs);
+    let (ours_obs, _, stderr) = convert(stream.to_str().expect("utf-8"), &dir.join("ours"), &[]);
+    assert!(
+        stderr.contains("1004×900") && stderr.contains("1012×900"),
+        "{stderr}"
+    );
+    let ours = read_values(&ours_obs);
+    let n_ours = check_legacy("ours", &original, &ours);
+    // The epochs are assembled across legacy and MSM messages: every epoch has G, R, E and C.
+    let mut systems: BTreeMap<i64, std::collections::BTreeSet<char>> = BTreeMap::new();
+    for k in ours.keys() {
+        systems
+            .entry(k.0)
+            .or_default()
+            .insert(k.1.chars().next().unwrap_or(' '));
+    }
+    assert_eq!(systems.len(), 900);
+    assert!(
+        systems
+            .values()
+            .all(|s| ['G', 'R', 'E', 'C'].iter().all(|c| s.contains(c))),
+        "an epoch without one of G, R, E, C"
+    );
+    eprintln!("legacy TLSE 15 min: {n_theirs} G/R values equal after convbin, {n_ours} after ours");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The help block of each `--option` of a command's `--help`: its line and the description
+/// lines under it.
+fn help_blocks(command: &str) -> BTreeMap<String, String> {
+    let (help, _) = run_ok(&[command, "--help"]);
+    let mut blocks: BTreeMap<String, String> = BTreeMap::new();
+    let mut current: Option<String> = None;
+    for line in help.lines() {
+        let t = line.trim_start();
+        if t.starts_with("--") || t.starts_with("-h, ") {
+            let name = t
+                .trim_start_matches("-h, ")
+                .split(|c: char| c == ' ' || c == '<')
+                .next()
+                .unwrap_or("")
+                .trim_start_matches("--")
+                .to_string();
+            blocks.insert(name.clone(), t.to_string());
+            current = Some(name);
+        } else if t.is_empty() || !line.starts_with(' ') {
+            current = None;
+        } else if let Some(c) = &current {
+            if let Some(b) = blocks.get_mut(c) {
+                b.push('\n');
+                b.push_str(t);
+            }
+        }
+    }
+    blocks
+}
+
+#[test]
+fn issue_24_live_takes_solves_engine_options() {
+    // Every option of solve is either an engine option, which live accepts with the same
+    // name, help, default and values, or one that has no meaning on a stream.
+    const ENGINE: &[&str] = &[
+        "calibration",
+        "combination",
+        "systems",
+        "beidou-geo",
+        "smoothing-s",
+        "elevation-mask-deg",
+        "signals",
+        "lli",
+        "sis-sigma",
+        "iono-residual-share",
+        "tropo-zenith-sigma-m",
+        "k-h",
+        "k-v",
+        "pfa",
+        "fault-mode-pl",
+        "p-sat",
+        "propagator",
+        "sigma-phase-m",
+        "truth",
+        "truth-csv",
+        "weighting",
+        "config",
+        "help",
+    ];
+    // The same option with a meaning of its own in live (the rows' alert-limit columns, solve's
+    // Stanford diagrams): the same default.
+    const SAME_DEFAULT: &[&str] = &["alert-limits"];
+    // Files (a stream carries its observations and ephemerides; no precise products in real
+    // time), the ephemeris rule (real time: `transmitted`), the batch and the plot options.
+    const NOT_FOR_A_STREAM: &[&str] = &[
+        "obs",
+        "nav",
+        "sp3",
+        "clk",
+        "antex",
+        "bias",
+        "bias-outside-validity",
+        "continuous",
+        "ephemeris",
+        "format",
+        "out",
+        "out-dir",
+        "jobs",
+        "plots",
+        "report",
+        "time-axis",
+    ];
+    let solve = help_blocks("solve");
+    let live = help_blocks("live");
+    for name in solve.keys() {
+        assert!(
+            ENGINE.contains(&name.as_str())
+                || NOT_FOR_A_STREAM.contains(&name.as_str())
+                || SAME_DEFAULT.contains(&name.as_str()),
+            "solve --{name}: neither an engine option of live nor classed as not for a stream"
+        );
+    }
+    let mut differ = Vec::new();
+    for name in ENGINE {
+        match (solve.get(*name), live.get(*name)) {
+            (Some(a), Some(b)) if a == b => {}
+            (a, b) => differ.push(format!("--{name}:\nsolve: {a:?}\nlive:  {b:?}")),
+        }
+    }
+    for name in SAME_DEFAULT {
+        let default = |b: Option<&String>| {
+            b.and_then(|b| b.split("[default: ").nth(1))
+                .map(|d| d.split(']').next().unwrap_or("").to_string())
+        };
+        let (a, b) = (default(solve.get(*name)), default(live.get(*name)));
+        if a.is_none() || a != b {
+            differ.push(format!("--{name}: defaults {a:?} and {b:?}"));
+        }
+    }
+    assert!(differ.is_empty(), "{}", differ.join("\n\n"));
+    // And the options are used: live with the exact propagator and fault-mode PLs always
+    // gives other PLs than with the defaults.
+    let file = rtcm("week-rollover-STR24.rtcm3");
+    let (a, _) = run_ok(&["live", "--source", &file, "--date", "2018-07-14"]);
+    let (b, _) = run_ok(&[
+        "live",
+        "--source",
+        &file,
+        "--date",
+        "2018-07-14",
+        "--propagator",
+        "exact",
+        "--sigma-phase-m",
+        "0.05",
+        "--fault-mode-pl",
+        "always",
+    ]);
+    let (_, ra) = rows(&a);
+    let (_, rb) = rows(&b);
+    assert_eq!(ra.len(), rb.len());
+    let changed = ra
+        .iter()
+        .zip(&rb)
+        .filter(|(x, y)| x["status"] == "ok" && y["status"] == "ok" && x["vpl_m"] != y["vpl_m"])
+        .count();
+    assert!(
+        changed > ra.len() / 2,
+        "{changed} of {} rows changed",
+        ra.len()
     );
 }

@@ -25,7 +25,6 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context};
-use obs::nav::Ephemeris;
 use obs::{Epoch, ObsEpoch, ObsHeader, Sat};
 use pvt::engine::OrbitSource;
 use pvt::EphemerisStore;
@@ -33,6 +32,7 @@ use pvt::{MissingReason, SatState, Selection};
 use rtcm::rinex::{fill_epoch, header as rinex_header, SignalSet};
 use rtcm::{DecodeReport, DecoderOptions, Event, FrameStats, ObsRecord, RtcmReader};
 
+use crate::cmd::monitor::LosMonitor;
 use crate::cmd::solve::{csv_header, csv_line, json_line, parse_weighting, summary, Compact};
 use crate::rtcm_input::{parse_date, report_lines, Scan};
 use crate::run::{
@@ -75,7 +75,17 @@ pub struct Args {
     /// Give up after this many failed connection attempts in a row (default: never).
     #[arg(long)]
     pub max_reconnects: Option<u32>,
-    /// Weighting: propagated, elevation or equal (as `solve`).
+    /// Range-domain alarm threshold K, within (0, 20] (as `monitor`): with the station position
+    /// (--truth/--truth-csv), a line of sight alarms when its residual |r| > K·σ
+    /// (docs/monitor.md); its satellites are listed in the `los_alarms` column.
+    #[arg(long, default_value_t = crate::cmd::monitor::DEFAULT_K_ALARM)]
+    pub k_alarm: f64,
+    /// Horizontal and vertical alert limits HAL,VAL (m): the `hpl_exceeds_hal` and
+    /// `vpl_exceeds_val` columns (as `solve`'s Stanford diagrams).
+    #[arg(long, default_value = "40,50")]
+    pub alert_limits: String,
+    /// Weighting: propagated (every line of sight from its first epoch with its propagated σ),
+    /// elevation (direct calibration, converged filters only), equal.
     #[arg(long, default_value = "propagated", value_parser = ["propagated", "elevation", "equal"])]
     pub weighting: String,
     #[command(flatten)]
@@ -83,7 +93,9 @@ pub struct Args {
 }
 
 /// The engine options of `solve` that apply to a stream (no files of observations, navigation or
-/// precise products: those come in the stream).
+/// precise products: those come in the stream), with `solve`'s names, help and defaults
+/// (copied from [`RunArgs`]; `tests/rtcm.rs::issue_24_live_takes_solves_engine_options`
+/// compares the two helps option by option).
 #[derive(clap::Args, Debug, Clone)]
 pub struct EngineArgs {
     /// Calibration table (JSON, docs/calibration-table.md); the built-in generic table if absent.
@@ -104,16 +116,26 @@ pub struct EngineArgs {
     /// Elevation mask (deg), within [-5, 90).
     #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
     pub elevation_mask_deg: f64,
-    /// Signal choice per constellation, e.g. `G=C1C+C2W` (as `solve`).
+    /// Signal choice per constellation, e.g. `G=C1C+C5X`, `E=C1X+C7X` (repeatable, once per
+    /// constellation): an iono-free pair of pseudorange codes on two bands, or one code for
+    /// single/divergence-free, as RINEX 3.05/4.01 define them (docs/solve.md, "Signals").
     #[arg(long = "signals", num_args = 1.., action = clap::ArgAction::Append)]
     pub signals: Vec<String>,
-    /// Signal-in-space σ per constellation (m, within [0, 100]), e.g. `G=0.6,E=0.25`.
+    /// Loss-of-lock flags (LLI): `first-of-run` restarts a filter at the first flagged epoch of a
+    /// run and, on the epochs right after, only when the geometry-free or Melbourne-Wübbena test
+    /// sees a jump (some converters flag every epoch of long arcs); `every-flag` restarts at
+    /// each flag (docs/solve.md, "Loss-of-lock flags").
+    #[arg(long, default_value = "first-of-run", value_parser = ["first-of-run", "every-flag"])]
+    pub lli: String,
+    /// Signal-in-space σ per constellation (m, within [0, 100]), e.g. `G=0.6,E=0.25`; BeiDou per
+    /// orbit type with `C:MEO=`, `C:IGSO=`, `C:GEO=` (`C=` sets all three).
     #[arg(long, value_delimiter = ',')]
     pub sis_sigma: Vec<String>,
     /// Single-frequency ionosphere residual σ as a share of the Klobuchar delay, within [0, 2].
     #[arg(long, default_value_t = pvt::engine::DEFAULT_IONO_RESIDUAL_SHARE)]
     pub iono_residual_share: f64,
-    /// Zenith troposphere residual σ after the model (m, within [0, 2.5]).
+    /// Zenith troposphere residual σ after the model (m, within [0, 2.5]: the whole zenith
+    /// delay), mapped with the elevation.
     #[arg(long, default_value_t = pvt::engine::DEFAULT_TROPO_ZENITH_SIGMA_M)]
     pub tropo_zenith_sigma_m: f64,
     /// Horizontal protection-level factor K_H, within (0, 20].
@@ -122,13 +144,33 @@ pub struct EngineArgs {
     /// Vertical protection-level factor K_V, within (0, 20].
     #[arg(long, default_value_t = 5.33)]
     pub k_v: f64,
-    /// False-alarm probability of the residual fault test, within [0, 0.5) (0 turns it off).
+    /// False-alarm probability of the residual fault test, within [0, 0.5) (0 turns detection
+    /// off).
     #[arg(long, default_value_t = 1e-5)]
     pub pfa: f64,
-    /// Truth: the marker's ECEF position `X,Y,Z` (m); the antenna height of 1006 is added.
+    /// Fault-mode protection levels (solution separation, docs/algorithms/fault-mode-pl.md):
+    /// `after-exclusion` (on the solution left after an exclusion), `always` (every epoch; the
+    /// separation test also detects) or `off`.
+    #[arg(long, default_value = "after-exclusion", value_parser = ["off", "after-exclusion", "always"])]
+    pub fault_mode_pl: String,
+    /// Prior probability of a fault on one satellite per epoch, per constellation, within
+    /// (0, 0.5), e.g. `G=1e-5,E=3e-5` (default 1e-5 each).
+    #[arg(long, value_delimiter = ',')]
+    pub p_sat: Vec<String>,
+    /// Propagator of the smoothed-range σ: `simplified` (carrier noise neglected) or `exact`
+    /// (with --sigma-phase-m).
+    #[arg(long, default_value = "simplified", value_parser = ["simplified", "exact"])]
+    pub propagator: String,
+    /// White carrier noise σ_Φ of the smoothed phase combination (m, within [0, 1]) for
+    /// `--propagator exact`.
+    #[arg(long, default_value_t = 0.0)]
+    pub sigma_phase_m: f64,
+    /// Truth: the marker's ECEF position `X,Y,Z` (m, negative values as they are:
+    /// `--truth -1288398.574,...`), within 1 km below and 10 km above the WGS-84 ellipsoid; the
+    /// header antenna offset is added.
     #[arg(long, conflicts_with = "truth_csv", allow_hyphen_values = true)]
     pub truth: Option<String>,
-    /// Truth from a station CSV, matched by --marker and date.
+    /// Truth from a station CSV (station,obs_date,X_m,Y_m,Z_m,...), matched by marker and date.
     #[arg(long)]
     pub truth_csv: Option<PathBuf>,
 }
@@ -143,14 +185,13 @@ impl EngineArgs {
             clk: Vec::new(),
             bias: Vec::new(),
             bias_outside_validity: false,
-            // Not options of `live` yet: solve's defaults (run.rs).
-            antex: Vec::new(),
             continuous: false,
-            lli: smooth::LliRule::default().name().into(),
-            fault_mode_pl: "after-exclusion".into(),
-            p_sat: Vec::new(),
-            propagator: "simplified".into(),
-            sigma_phase_m: 0.0,
+            antex: Vec::new(),
+            lli: self.lli.clone(),
+            fault_mode_pl: self.fault_mode_pl.clone(),
+            p_sat: self.p_sat.clone(),
+            propagator: self.propagator.clone(),
+            sigma_phase_m: self.sigma_phase_m,
             calibration: self.calibration.clone(),
             combination: self.combination.clone(),
             systems: self.systems.clone(),
@@ -195,6 +236,33 @@ impl OrbitSource for LiveOrbits {
     }
     fn why_missing(&self, sat: Sat, t: Epoch) -> MissingReason {
         OrbitSource::why_missing(&*self.store.borrow(), sat, t)
+    }
+}
+
+/// Data time between two prunings of the ephemerides ([`LiveOrbits::forget_before`]).
+const PRUNE_EVERY_NS: i64 = 3600 * obs::time::NS_PER_S;
+
+/// The longest validity of any ephemeris kept in the duplicate filter (ns): keys of records
+/// whose reference time is further behind the stream are dropped with them.
+const SEEN_WINDOW_NS: i64 = 24 * 3600 * obs::time::NS_PER_S;
+
+impl LiveOrbits {
+    /// Drops the ephemerides that can no longer serve at `t` or later (reference time more
+    /// than their largest age, [`pvt::max_age_s`], behind `t`): a stream of days keeps memory
+    /// flat (Galileo alone sends a new issue of data every 10 minutes). The stream only goes
+    /// forward, so no later selection changes.
+    fn forget_before(&self, t: Epoch) {
+        let mut store = self.store.borrow_mut();
+        let keep: Vec<obs::nav::Ephemeris> = store
+            .satellites()
+            .flat_map(|sat| store.ephemerides(sat).iter())
+            .filter(|e| (t.ns_since(e.reference_time()) as f64) <= pvt::max_age_s(e) * 1e9)
+            .cloned()
+            .collect();
+        let mut fresh = EphemerisStore::new();
+        fresh.set_rule(store.rule());
+        fresh.extend(&keep);
+        *store = fresh;
     }
 }
 
@@ -264,13 +332,6 @@ const REPLAY_GAP_S: f64 = 60.0;
 
 /// Ctrl-C seen.
 static STOP: AtomicBool = AtomicBool::new(false);
-
-fn ephemeris_key(e: &Ephemeris) -> (Sat, i64, u32) {
-    match e {
-        Ephemeris::Kepler(k) => (k.sat, k.toe.gpst_ns(), k.iode),
-        Ephemeris::Glonass(g) => (g.sat, g.toc.gpst_ns(), 0),
-    }
-}
 
 /// The reader thread: connection, reconnection, pacing, decoding.
 fn read_stream(
@@ -427,6 +488,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
     }
     let date = args.date.as_deref().map(parse_date).transpose()?;
+    check_range(
+        "--k-alarm",
+        args.k_alarm,
+        Range::above(0.0, crate::run::MAX_PL_FACTOR),
+    )?;
+    let limits = crate::cmd::compare::parse_alert_limits(&args.alert_limits)?;
     let run_args = args.engine.run_args();
     if let Source::File(p) = &source {
         crate::output::protect([p.as_path()]);
@@ -482,7 +549,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .store
         .borrow_mut()
         .set_rule(pvt::EphemerisRule::Transmitted);
-    let mut seen_eph: BTreeSet<(Sat, i64, u32)> = BTreeSet::new();
+    let mut seen_eph: BTreeSet<(Sat, i64, u32, Option<obs::nav::NavMessage>)> = BTreeSet::new();
     let mut scan = Scan::default();
     let mut learner = obs::interval::IntervalLearner::new();
     let mut held: Vec<(ObsRecord, Instant)> = Vec::new();
@@ -497,6 +564,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut learning_epochs = 0u64;
     let mut t0: Option<Epoch> = None;
     let mut last_time: Option<Epoch> = None;
+    let mut pruned: Option<Epoch> = None;
+    let mut los: Option<LosMonitor> = None;
     let (mut dropped_values, mut out_of_order, mut stalls) = (0usize, 0u64, 0u64);
     let mut last_data = Instant::now();
     let mut stall_reported = false;
@@ -547,7 +616,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         stall_reported = false;
         let record = match event {
             Event::Ephemeris(e) => {
-                if systems.contains(&e.sat().system) && seen_eph.insert(ephemeris_key(&e)) {
+                if systems.contains(&e.sat().system)
+                    && seen_eph.insert(crate::cmd::convert::ephemeris_key(&e))
+                {
                     orbits.store.borrow_mut().extend([&e]);
                 }
                 continue;
@@ -566,6 +637,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             continue;
         }
         last_time = record.time;
+        if let Some(t) = record.time {
+            if pruned.is_none_or(|p| t.ns_since(p) >= PRUNE_EVERY_NS) {
+                pruned = Some(t);
+                orbits.forget_before(t);
+                let t_ns = t.gpst_ns();
+                seen_eph.retain(|k| t_ns - k.1 <= SEEN_WINDOW_NS);
+            }
+        }
         if engine.is_none() {
             scan.take(&Event::Epoch(record.clone()), &mut learner);
             held.push((record, at));
@@ -589,6 +668,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 &source_name,
             )?;
             write_header(&mut out, &args.format, m.truth_ecef_m.is_some())?;
+            los = los_monitor(&run_args, args.k_alarm, &m)?;
             engine = Some(e);
             meta = Some(m);
             header = Some(h);
@@ -603,22 +683,20 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             let Some(result) = eng.process(&epoch) else {
                 continue;
             };
-            let error_enu_m = match (m.truth_ecef_m, &result.solution) {
-                (Some(t), Some(s)) => Some(crate::run::enu_error(t, s.pos_ecef_m)),
-                _ => None,
+            let mut sink = RowSink {
+                out: &mut out,
+                format: &args.format,
+                limits,
+                los: los.as_mut(),
+                t0: &mut t0,
+                compact: &mut compact,
             };
-            let row = Row {
-                result,
-                error_enu_m,
-            };
-            write_row(&mut out, &args.format, &row, m.truth_ecef_m.is_some())?;
+            sink.emit(result, m)?;
             if learning {
                 learning_epochs += 1;
             } else {
                 latency.add(at.elapsed().as_secs_f64());
             }
-            let t0 = *t0.get_or_insert(row.result.time);
-            compact.push(Compact::of(&row, t0));
         }
     }
     // The end: epochs still held (a stream shorter than the learning) are computed now.
@@ -636,24 +714,23 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             &source_name,
         )?;
         write_header(&mut out, &args.format, m.truth_ecef_m.is_some())?;
+        los = los_monitor(&run_args, args.k_alarm, &m)?;
         for (rec, at) in held.drain(..) {
             dropped_values += fill_epoch(&rec, &h, &mut epoch);
             let Some(result) = e.process(&epoch) else {
                 continue;
             };
-            let error_enu_m = match (m.truth_ecef_m, &result.solution) {
-                (Some(t), Some(s)) => Some(crate::run::enu_error(t, s.pos_ecef_m)),
-                _ => None,
+            let mut sink = RowSink {
+                out: &mut out,
+                format: &args.format,
+                limits,
+                los: los.as_mut(),
+                t0: &mut t0,
+                compact: &mut compact,
             };
-            let row = Row {
-                result,
-                error_enu_m,
-            };
-            write_row(&mut out, &args.format, &row, m.truth_ecef_m.is_some())?;
+            sink.emit(result, &m)?;
             let _ = at;
             learning_epochs += 1;
-            let t0 = *t0.get_or_insert(row.result.time);
-            compact.push(Compact::of(&row, t0));
         }
         meta = Some(m);
     }
@@ -718,13 +795,159 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// The integrity columns `live` adds after `solve`'s (docs/realtime.md).
+const ALARM_COLUMNS: &str = "fault_detected,test_statistic,test_threshold,hpl_exceeds_hal,\
+                             vpl_exceeds_val,los_monitored,los_alarms,max_abs_normalised";
+
 fn write_header(out: &mut Box<dyn Write>, format: &str, with_truth: bool) -> anyhow::Result<()> {
     if format == "csv" {
-        out.write_all(csv_header(with_truth).as_bytes())
-            .context("writing the rows")?;
+        let h = csv_header(with_truth);
+        let line = format!("{},{ALARM_COLUMNS}\n", h.trim_end());
+        out.write_all(line.as_bytes()).context("writing the rows")?;
         out.flush().context("writing the rows")?;
     }
     Ok(())
+}
+
+/// The alarms of one epoch: the residual test of the position solution (fault detected: a
+/// satellite excluded, or a fault not excluded), the protection levels against the alert
+/// limits, and, at a known position, `monitor`'s range-domain test of every line of sight.
+#[derive(Debug, Default, PartialEq)]
+struct Alarms {
+    fault_detected: Option<bool>,
+    test_statistic: Option<f64>,
+    test_threshold: Option<f64>,
+    hpl_exceeds_hal: Option<bool>,
+    vpl_exceeds_val: Option<bool>,
+    los_monitored: Option<usize>,
+    los_alarms: Vec<Sat>,
+    max_abs_normalised: Option<f64>,
+}
+
+impl Alarms {
+    fn of(row: &Row, (hal_m, val_m): (f64, f64), los: Option<&mut LosMonitor>) -> Alarms {
+        let r = &row.result;
+        let not_excluded = matches!(
+            r.status,
+            pvt::engine::EpochStatus::Failed(pvt::SolveError::FaultNotExcluded { .. })
+        );
+        let mut a = Alarms::default();
+        match &r.solution {
+            Some(sol) => {
+                a.fault_detected = Some(sol.excluded.is_some() || not_excluded);
+                a.test_statistic = Some(sol.test.statistic).filter(|v| v.is_finite());
+                a.test_threshold = sol.test.threshold.filter(|v| v.is_finite());
+                a.hpl_exceeds_hal = Some(sol.hpl_m > hal_m);
+                a.vpl_exceeds_val = Some(sol.vpl_m > val_m);
+            }
+            None => a.fault_detected = not_excluded.then_some(true),
+        }
+        if let Some(m) = los {
+            let residuals = m.epoch(row);
+            a.los_monitored = Some(residuals.len());
+            a.los_alarms = residuals
+                .iter()
+                .filter(|x| x.alarm)
+                .map(|x| x.sat)
+                .collect();
+            a.max_abs_normalised = residuals
+                .iter()
+                .map(|x| x.normalised().abs())
+                .filter(|v| v.is_finite())
+                .reduce(f64::max);
+        }
+        a
+    }
+
+    /// The CSV fields (no leading comma); satellites separated by `;`.
+    fn csv(&self) -> String {
+        let b = |v: Option<bool>| v.map_or(String::new(), |v| u8::from(v).to_string());
+        let f = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.3}"));
+        format!(
+            "{},{},{},{},{},{},{},{}",
+            b(self.fault_detected),
+            f(self.test_statistic),
+            f(self.test_threshold),
+            b(self.hpl_exceeds_hal),
+            b(self.vpl_exceeds_val),
+            self.los_monitored.map_or(String::new(), |n| n.to_string()),
+            self.sats(),
+            f(self.max_abs_normalised)
+        )
+    }
+
+    fn sats(&self) -> String {
+        self.los_alarms
+            .iter()
+            .map(|s| s.to_string())
+            .collect::<Vec<_>>()
+            .join(";")
+    }
+
+    /// The JSON members (the satellites as an array; the flags as booleans).
+    fn json(&self, obj: &mut serde_json::Map<String, serde_json::Value>) {
+        use serde_json::Value;
+        let num = |v: Option<f64>| {
+            v.and_then(serde_json::Number::from_f64)
+                .map_or(Value::Null, Value::Number)
+        };
+        let flag = |v: Option<bool>| v.map_or(Value::Null, Value::Bool);
+        obj.insert("fault_detected".into(), flag(self.fault_detected));
+        obj.insert("test_statistic".into(), num(self.test_statistic));
+        obj.insert("test_threshold".into(), num(self.test_threshold));
+        obj.insert("hpl_exceeds_hal".into(), flag(self.hpl_exceeds_hal));
+        obj.insert("vpl_exceeds_val".into(), flag(self.vpl_exceeds_val));
+        obj.insert(
+            "los_monitored".into(),
+            self.los_monitored
+                .map_or(Value::Null, |n| Value::from(n as u64)),
+        );
+        obj.insert(
+            "los_alarms".into(),
+            Value::Array(
+                self.los_alarms
+                    .iter()
+                    .map(|s| Value::String(s.to_string()))
+                    .collect(),
+            ),
+        );
+        obj.insert("max_abs_normalised".into(), num(self.max_abs_normalised));
+    }
+}
+
+/// Where an engine result goes: its row (with its alarms) out, its compact record kept for
+/// the summary.
+struct RowSink<'a> {
+    out: &'a mut Box<dyn Write>,
+    format: &'a str,
+    limits: (f64, f64),
+    los: Option<&'a mut LosMonitor>,
+    t0: &'a mut Option<Epoch>,
+    compact: &'a mut Vec<Compact>,
+}
+
+impl RowSink<'_> {
+    fn emit(&mut self, result: pvt::engine::EpochResult, m: &RunMeta) -> anyhow::Result<()> {
+        let error_enu_m = match (m.truth_ecef_m, &result.solution) {
+            (Some(t), Some(s)) => Some(crate::run::enu_error(t, s.pos_ecef_m)),
+            _ => None,
+        };
+        let row = Row {
+            result,
+            error_enu_m,
+        };
+        let alarms = Alarms::of(&row, self.limits, self.los.as_deref_mut());
+        write_row(
+            self.out,
+            self.format,
+            &row,
+            m.truth_ecef_m.is_some(),
+            &alarms,
+        )?;
+        let t0 = *self.t0.get_or_insert(row.result.time);
+        self.compact.push(Compact::of(&row, t0));
+        Ok(())
+    }
 }
 
 fn write_row(
@@ -732,15 +955,44 @@ fn write_row(
     format: &str,
     row: &Row,
     with_truth: bool,
+    alarms: &Alarms,
 ) -> anyhow::Result<()> {
     let line = if format == "json" {
-        json_line(row, with_truth)?
+        let mut obj: serde_json::Map<String, serde_json::Value> =
+            serde_json::from_str(&json_line(row, with_truth)?).context("a row")?;
+        alarms.json(&mut obj);
+        let mut s = serde_json::to_string(&obj).context("serialising a row")?;
+        s.push('\n');
+        s
     } else {
-        csv_line(row, with_truth)
+        let l = csv_line(row, with_truth);
+        format!("{},{}\n", l.trim_end(), alarms.csv())
     };
     out.write_all(line.as_bytes()).context("writing the rows")?;
     // As soon as complete: one flush per epoch.
     out.flush().context("writing the rows")
+}
+
+/// `monitor`'s range-domain test at the known position, when there is one. A stream carries
+/// no Klobuchar coefficients: with a combination that keeps the ionosphere the lines of sight
+/// are not monitored (said once).
+fn los_monitor(
+    run_args: &RunArgs,
+    k_alarm: f64,
+    meta: &RunMeta,
+) -> anyhow::Result<Option<LosMonitor>> {
+    if meta.truth_ecef_m.is_none() {
+        return Ok(None);
+    }
+    if run_args.combination != "iono-free" {
+        eprintln!(
+            "pvt-app: --combination {}: the lines of sight are not monitored (los_* columns \
+             empty): a stream carries no Klobuchar coefficients for the range-domain test",
+            run_args.combination
+        );
+        return Ok(None);
+    }
+    LosMonitor::new(run_args, k_alarm, meta, None)
 }
 
 /// The header from what the first epochs and messages gave, and the engine on it.
