@@ -8,7 +8,9 @@
 //! - GeoJSON (RFC 7946): a `FeatureCollection` of `Point` features, longitude, latitude,
 //!   ellipsoidal height, the CSV's columns as properties.
 //! - GPX 1.1: one track segment; HDOP/VDOP/PDOP and satellites in their elements, HPL/VPL and
-//!   status in `extensions` (namespace `https://pvt-engine.invalid/gpx/1`).
+//!   status in `extensions` (namespace `https://pvt-engine.invalid/gpx/1`, its schema
+//!   `apps/pvt-app/schemas/pvt-gpx-1.xsd`). Both XML formats are validated against the official
+//!   schemas (OGC `ogckml22.xsd`, Topografix `gpx.xsd`) in `tests/issue_22.rs`.
 //! - NMEA 0183: GGA, RMC and GST sentences an epoch, UTC, checksummed. Heights: NMEA's
 //!   altitude is above the geoid; no geoid model is applied here, so the altitude is the
 //!   ellipsoidal height and the geoid separation field is 0.0.
@@ -55,7 +57,9 @@ impl Exporter {
             "gpx" => format!(
                 "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n\
                  <gpx version=\"1.1\" creator=\"pvt-app {}\" xmlns=\"http://www.topografix.com/GPX/1/1\" \
-                 xmlns:pvt=\"https://pvt-engine.invalid/gpx/1\">\n<trk>\n<name>{name}</name>\n<trkseg>\n",
+                 xmlns:pvt=\"https://pvt-engine.invalid/gpx/1\" \
+                 xmlns:xsi=\"http://www.w3.org/2001/XMLSchema-instance\" \
+                 xsi:schemaLocation=\"http://www.topografix.com/GPX/1/1 http://www.topografix.com/GPX/1/1/gpx.xsd\">\n<trk>\n<name>{name}</name>\n<trkseg>\n",
                 env!("CARGO_PKG_VERSION")
             ),
             _ => String::new(),
@@ -101,8 +105,8 @@ impl Exporter {
                      <Data name=\"n_sats\"><value>{n}</value></Data></ExtendedData>\
                      <Point><altitudeMode>absolute</altitudeMode><coordinates>{lon:.9},{lat:.9},{h:.4}</coordinates></Point></Placemark>\n",
                     gpst.iso8601(),
-                    sol.hpl_m,
-                    sol.vpl_m
+                    finite(sol.hpl_m),
+                    finite(sol.vpl_m)
                 );
             }
             "geojson" => {

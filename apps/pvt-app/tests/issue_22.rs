@@ -901,6 +901,184 @@ fn issue_22_exports_kml_geojson_gpx_nmea() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// The folder of the official schemas (`scripts/fetch-xsd.sh DIR`): `$PVT_XSD_DIR`, by default
+/// the workspace's `target/xsd`. `None` (said loudly) outside CI when they or xmllint are
+/// missing, and in CI only when `.ci/run` said in `PVT_XSD_UNAVAILABLE` why it could not get
+/// them; otherwise a missing validator fails the test.
+fn schemas() -> Option<PathBuf> {
+    let dir = std::env::var_os("PVT_XSD_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../target/xsd"));
+    let have_files = dir.join("kml/ogckml22.xsd").is_file() && dir.join("gpx/gpx.xsd").is_file();
+    let have_xmllint = std::process::Command::new("xmllint")
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if have_files && have_xmllint {
+        return Some(dir);
+    }
+    let missing = format!(
+        "{}{}",
+        if have_xmllint {
+            ""
+        } else {
+            "xmllint (Debian libxml2-utils) "
+        },
+        if have_files {
+            String::new()
+        } else {
+            format!(
+                "the schemas in {} (scripts/fetch-xsd.sh DIR)",
+                dir.display()
+            )
+        }
+    );
+    if let Some(why) = std::env::var_os("PVT_XSD_UNAVAILABLE") {
+        eprintln!(
+            "SKIPPED schema validation: {} ({missing} missing)",
+            why.to_string_lossy()
+        );
+        return None;
+    }
+    assert!(
+        std::env::var_os("CI").is_none(),
+        "CI: {missing} missing (.ci/run installs them)"
+    );
+    eprintln!("SKIPPED schema validation: {missing} missing (run scripts/fetch-xsd.sh target/xsd)");
+    None
+}
+
+/// `xmllint --schema XSD FILE`: whether it validates, and xmllint's words.
+fn xsd_validates(xsd: &Path, file: &Path) -> (bool, String) {
+    let o = std::process::Command::new("xmllint")
+        .arg("--noout")
+        .arg("--nonet")
+        .arg("--schema")
+        .arg(xsd)
+        .arg(file)
+        .output()
+        .expect("xmllint runs");
+    let words = String::from_utf8_lossy(&o.stderr).into_owned();
+    let validates = o.status.success() && words.contains(" validates");
+    (
+        validates,
+        words.lines().take(3).collect::<Vec<_>>().join("\n"),
+    )
+}
+
+/// Replaces the first `from` by `to`, which must be there.
+fn replace_first(text: &str, from: &str, to: &str) -> String {
+    assert!(text.contains(from), "{from} is in the output");
+    text.replacen(from, to, 1)
+}
+
+/// The first `<tag>...</tag>` of `text`.
+fn element<'a>(text: &'a str, tag: &str) -> &'a str {
+    let start = text.find(&format!("<{tag}>")).expect(tag);
+    let close = format!("</{tag}>");
+    let end = start + text[start..].find(&close).expect(tag) + close.len();
+    &text[start..end]
+}
+
+#[test]
+fn issue_22_kml_and_gpx_validate_against_the_official_schemas() {
+    let Some(xsd) = schemas() else {
+        return;
+    };
+    let dir = scratch("xsd");
+    let kml_xsd = xsd.join("kml/ogckml22.xsd");
+    // GPX 1.1 with the program's extension schema: gpx.xsd lets any other namespace into
+    // <extensions> (lax), so the extension elements are checked only where their schema is
+    // known; this wrapper imports both.
+    let gpx_xsd = dir.join("gpx-with-pvt.xsd");
+    std::fs::write(
+        &gpx_xsd,
+        format!(
+            "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n\
+             <xsd:schema xmlns:xsd=\"http://www.w3.org/2001/XMLSchema\">\n\
+             <xsd:import namespace=\"http://www.topografix.com/GPX/1/1\" schemaLocation=\"{}\"/>\n\
+             <xsd:import namespace=\"https://pvt-engine.invalid/gpx/1\" schemaLocation=\"{}\"/>\n\
+             </xsd:schema>\n",
+            s(&xsd.join("gpx/gpx.xsd")),
+            s(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("schemas/pvt-gpx-1.xsd"))
+        ),
+    )
+    .expect("written");
+
+    let kml = solve_format(&dir, "kml");
+    let gpx = solve_format(&dir, "gpx");
+    assert!(kml.matches("<Placemark>").count() > 800 && gpx.matches("<trkpt ").count() > 800);
+    for (xsd, file) in [(&kml_xsd, "tlse.kml"), (&gpx_xsd, "tlse.gpx")] {
+        let (valid, words) = xsd_validates(xsd, &dir.join(file));
+        assert!(valid, "{file} against {}: {words}", xsd.display());
+    }
+    // The GPX track point's extensions are really checked: they are there, and a negative
+    // protection level or an unknown status word is refused.
+    assert!(gpx.contains("<extensions><pvt:hpl_m>"));
+
+    // The validators can fail: outputs broken in the ways the schemas forbid are refused.
+    let pm = element(&kml, "Placemark");
+    let ext = element(pm, "ExtendedData");
+    let point = element(pm, "Point");
+    let pt_body = element(&gpx, "ele");
+    let time = element(&gpx, "time");
+    let hpl = element(&gpx, "pvt:hpl_m");
+    let broken = [
+        (
+            "kml: ExtendedData after the geometry",
+            "bad1.kml",
+            &kml_xsd,
+            replace_first(
+                &kml,
+                pm,
+                &pm.replacen(ext, "", 1)
+                    .replacen(point, &format!("{point}{ext}"), 1),
+            ),
+        ),
+        (
+            "kml: an altitudeMode the schema does not know",
+            "bad2.kml",
+            &kml_xsd,
+            replace_first(&kml, "<altitudeMode>absolute", "<altitudeMode>above-sea"),
+        ),
+        (
+            "gpx: time before ele",
+            "bad1.gpx",
+            &gpx_xsd,
+            replace_first(
+                &gpx,
+                &format!("{pt_body}{time}"),
+                &format!("{time}{pt_body}"),
+            ),
+        ),
+        (
+            "gpx: latitude out of range",
+            "bad2.gpx",
+            &gpx_xsd,
+            replace_first(&gpx, "<trkpt lat=\"", "<trkpt lat=\"9"),
+        ),
+        (
+            "gpx: negative HPL in the extension",
+            "bad3.gpx",
+            &gpx_xsd,
+            replace_first(&gpx, hpl, "<pvt:hpl_m>-1.000</pvt:hpl_m>"),
+        ),
+        (
+            "gpx: unknown status word",
+            "bad4.gpx",
+            &gpx_xsd,
+            replace_first(&gpx, "<pvt:status>ok<", "<pvt:status>fine<"),
+        ),
+    ];
+    for (what, name, xsd, text) in broken {
+        let path = dir.join(name);
+        std::fs::write(&path, text).expect("written");
+        let (valid, words) = xsd_validates(xsd, &path);
+        assert!(!valid, "{what}: validated ({words})");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn issue_22_pos_header_as_rnx2rtkp_and_read_by_pos2kml() {
     let dir = scratch("pos");
