@@ -197,6 +197,47 @@ fn solve_tlse(dir: &Path, extra: &[&str]) -> (String, String) {
     (read(&out), stderr)
 }
 
+/// The `<rect class="CLASS" x= y= width= height=>` boxes of an SVG (px).
+fn rects(svg: &str, class: &str) -> Vec<[f64; 4]> {
+    let attr = |el: &str, name: &str| -> f64 {
+        let key = format!(" {name}=\"");
+        let at = el.find(&key).unwrap_or_else(|| panic!("{name} in {el}")) + key.len();
+        el[at..]
+            .split('"')
+            .next()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or_else(|| panic!("{name} in {el}"))
+    };
+    svg.split(&format!("<rect class=\"{class}\""))
+        .skip(1)
+        .map(|el| {
+            let el = &el[..el.find("/>").expect("closed")];
+            [
+                attr(el, "x"),
+                attr(el, "y"),
+                attr(el, "width"),
+                attr(el, "height"),
+            ]
+        })
+        .collect()
+}
+
+/// A Stanford-ESA diagram's region labels (the count in each region, on a white box) hide no
+/// bin of its histogram, and there are bins to hide.
+fn stanford_labels_hide_no_bin(svg: &str, what: &str) {
+    let bins = rects(svg, "bin");
+    let labels = rects(svg, "label-box");
+    assert!(!bins.is_empty(), "{what}: bins drawn");
+    assert_eq!(labels.len(), 4, "{what}: one label a region");
+    let overlap = |a: &[f64; 4], b: &[f64; 4]| {
+        a[0] < b[0] + b[2] && b[0] < a[0] + a[2] && a[1] < b[1] + b[3] && b[1] < a[1] + a[3]
+    };
+    for l in &labels {
+        let hidden = bins.iter().filter(|b| overlap(l, b)).count();
+        assert_eq!(hidden, 0, "{what}: the label box {l:?} hides {hidden} bins");
+    }
+}
+
 #[test]
 fn issue_22_stanford_esa_region_counts_equal_the_csv() {
     let dir = scratch("stanford");
@@ -265,6 +306,7 @@ fn issue_22_stanford_esa_region_counts_equal_the_csv() {
             .iter()
             .any(|t| t.starts_with(&format!("nominal: {}", expected[0]))));
         assert!(svg.contains("epochs per bin (log scale)"));
+        stanford_labels_hide_no_bin(&svg, file);
         check_chart(&dir.join("plots").join(file));
     }
     let _ = std::fs::remove_dir_all(&dir);
@@ -420,6 +462,7 @@ fn issue_22_monitor_sky_plot_polar_histogram_log_and_range_stanford() {
         })
         .sum();
     assert_eq!(total as usize, residuals);
+    stanford_labels_hide_no_bin(&range, "stanford_range.svg");
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -459,6 +502,7 @@ fn issue_22_batch_summary_names_station_days_and_pools_stanford() {
     let single =
         read(&dir.join("plots/TLSE00FRA_R_20240011200_15M_01S_MO/stanford_horizontal.svg"));
     assert_eq!(data_attr(&pooled, "epochs"), data_attr(&single, "epochs"));
+    stanford_labels_hide_no_bin(&pooled, "stanford_horizontal_pooled.svg");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

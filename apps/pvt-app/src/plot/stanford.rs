@@ -211,6 +211,8 @@ impl Stanford {
         // The 2-D histogram, colour by log10(count).
         let cmax = self.counts.iter().copied().max().unwrap_or(1).max(2);
         let lc = f64::from(cmax).log10();
+        // The drawn bins (px: x, y, width, height), which no label may hide.
+        let mut cells: Vec<[f64; 4]> = Vec::new();
         for ey in 0..BINS {
             for px_ in 0..BINS {
                 let c = self.counts[ey * BINS + px_];
@@ -224,7 +226,16 @@ impl Stanford {
                 }
                 let (a, b) = (to((x0, y1)), to((x1, y0)));
                 let colour = style::sequential(f64::from(c).log10() / lc);
-                svg.rect(a.0, a.1, b.0 - a.0, b.1 - a.1, &colour, None);
+                let cell = [a.0, a.1, b.0 - a.0, b.1 - a.1];
+                svg.raw(&format!(
+                    r#"<rect class="bin" x="{}" y="{}" width="{}" height="{}" fill="{colour}"/>
+"#,
+                    svg::px(cell[0]),
+                    svg::px(cell[1]),
+                    svg::px(cell[2]),
+                    svg::px(cell[3])
+                ));
+                cells.push(cell);
             }
         }
         // Diagonal and alert limits.
@@ -259,51 +270,94 @@ impl Stanford {
             anchor,
             "al",
         );
-        // Region names with their counts, inside the regions.
+        // Region names with their counts, each inside its region on a white box that hides no
+        // bin of the histogram nor the alert limit's name: the free place nearest to the
+        // region's usual one (the one hiding fewest bins when none is free). A region narrower
+        // than its label has it written upwards.
         let f = x.fraction((lo, hi), al_c);
-        let at = |u: f64, v: f64| (ml + u * side, mt + (1.0 - v) * side);
-        let label_at = [
-            (Region::Nominal, at(f - 0.02, 0.03), Anchor::End),
-            (Region::Misleading, at(0.05 * f, 0.8 * f), Anchor::Start),
-            (
-                Region::Hazardous,
-                at(0.05 * f, 0.5 * (1.0 + f)),
-                Anchor::Start,
-            ),
-            (
-                Region::Unavailable,
-                at(0.5 * (1.0 + f), 0.03),
-                Anchor::Middle,
-            ),
-        ];
-        for (r, p, anchor) in label_at {
-            let c = counts.of(r);
-            if r == Region::Unavailable && f > 0.8 {
-                // A narrow region: its name above its count.
+        let mut obstacles = cells;
+        obstacles.push([x0 - 2.0, mt + 3.0, w + 4.0, style::TICK_PX + 4.0]);
+        for r in Region::ALL {
+            let label = format!("{}: {}", r.name(), counts.of(r));
+            let (w_px, h_px) = (
+                label.chars().count() as f64 * 0.6 * style::LEGEND_PX + 6.0,
+                style::LEGEND_PX + 5.0,
+            );
+            let upright = r == Region::Unavailable && (1.0 - f) * side < w_px + 8.0;
+            let (bw, bh) = if upright { (h_px, w_px) } else { (w_px, h_px) };
+            let (bu, bv) = (bw / side, bh / side);
+            // The usual place: the box's lower-left corner in fractions of the plotting area.
+            let usual = match r {
+                Region::Nominal => (f - 0.02 - bu, 0.02),
+                Region::Misleading => (0.03, 0.78 * f),
+                Region::Hazardous => (0.03, 0.5 * (1.0 + f) - 0.5 * bv),
+                _ => (0.5 * (1.0 + f) - 0.5 * bu, 0.02),
+            };
+            let m = 0.005;
+            let fits = |u: f64, v: f64| {
+                let (u1, v1) = (u + bu, v + bv);
+                u >= m
+                    && v >= m
+                    && u1 <= 1.0 - m
+                    && v1 <= 1.0 - m
+                    && match r {
+                        Region::Nominal => v1 <= u && u1 <= f - m,
+                        Region::Misleading => v >= u1 && v1 <= f - m,
+                        Region::Hazardous => v >= f + m && u1 <= f - m,
+                        _ => u >= f + m,
+                    }
+            };
+            let boxed = |u: f64, v: f64| [ml + u * side, mt + (1.0 - v - bv) * side, bw, bh];
+            let hidden = |b: &[f64; 4]| {
+                obstacles
+                    .iter()
+                    .filter(|c| {
+                        b[0] < c[0] + c[2]
+                            && c[0] < b[0] + b[2]
+                            && b[1] < c[1] + c[3]
+                            && c[1] < b[1] + b[3]
+                    })
+                    .count()
+            };
+            let mut best: Option<(usize, f64, [f64; 4])> = None;
+            for i in 0..=100 {
+                for j in 0..=100 {
+                    let (u, v) = (i as f64 / 100.0, j as f64 / 100.0);
+                    if !fits(u, v) {
+                        continue;
+                    }
+                    let b = boxed(u, v);
+                    let key = (hidden(&b), (u - usual.0).hypot(v - usual.1));
+                    if best.is_none_or(|(h, d, _)| (key.0, key.1) < (h, d)) {
+                        best = Some((key.0, key.1, b));
+                    }
+                }
+            }
+            let b = best.map_or_else(|| boxed(usual.0, usual.1), |(_, _, b)| b);
+            svg.raw(&format!(
+                r##"<rect class="label-box" x="{}" y="{}" width="{}" height="{}" fill="#ffffff" fill-opacity="0.85"/>"##,
+                svg::px(b[0]),
+                svg::px(b[1]),
+                svg::px(b[2]),
+                svg::px(b[3])
+            ));
+            if upright {
+                svg.text_rotated(
+                    (b[0] + style::LEGEND_PX, b[1] + b[3] - 3.0),
+                    &label,
+                    style::LEGEND_PX,
+                    Anchor::Start,
+                    "region",
+                    -90.0,
+                );
+            } else {
                 svg.text(
-                    (p.0, p.1 - 16.0),
-                    "unavail.",
-                    style::TICK_PX,
-                    anchor,
+                    (b[0] + 3.0, b[1] + style::LEGEND_PX),
+                    &label,
+                    style::LEGEND_PX,
+                    Anchor::Start,
                     "region",
                 );
-                svg.text(p, &c.to_string(), style::LEGEND_PX, anchor, "region");
-            } else {
-                let label = format!("{}: {c}", r.name());
-                let w = label.chars().count() as f64 * 0.6 * style::LEGEND_PX;
-                let x0 = match anchor {
-                    Anchor::Start => p.0,
-                    Anchor::Middle => p.0 - 0.5 * w,
-                    Anchor::End => p.0 - w,
-                };
-                svg.raw(&format!(
-                    r##"<rect x="{}" y="{}" width="{}" height="{}" fill="#ffffff" fill-opacity="0.85"/>"##,
-                    svg::px(x0 - 3.0),
-                    svg::px(p.1 - style::LEGEND_PX),
-                    svg::px(w + 6.0),
-                    svg::px(style::LEGEND_PX + 5.0)
-                ));
-                svg.text(p, &label, style::LEGEND_PX, anchor, "region");
             }
         }
         // Colour bar.
