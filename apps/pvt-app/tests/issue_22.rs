@@ -506,6 +506,65 @@ fn issue_22_batch_summary_names_station_days_and_pools_stanford() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// The `stroke="..."` of a piece of SVG.
+fn stroke(piece: &str) -> Option<String> {
+    let at = piece.find(" stroke=\"")? + 9;
+    piece[at..].split('"').next().map(str::to_string)
+}
+
+#[test]
+fn issue_22_calibration_check_figure_models_solid_direct_dashed() {
+    // The figure's note says "solid: the propagated model; dashed: the direct σ": every age
+    // class's model line was drawn with that class's dash pattern (k = 2-4 dashed "9 4").
+    let dir = scratch("check");
+    ok(&[
+        "calibrate",
+        "--obs",
+        &rinex("NIST00USA_R_20230010000_01D_30S_MO.crx.gz"),
+        "--nav",
+        &rinex("BRDC00IGS_R_20230010000_01D_MN.rnx.gz"),
+        "--check",
+        "--out",
+        &s(&dir.join("cal.csv")),
+        "--plots",
+        &s(&dir.join("plots")),
+    ]);
+    let figures: Vec<PathBuf> = svgs(&dir.join("plots"))
+        .into_iter()
+        .filter(|p| p.display().to_string().ends_with("_check.svg"))
+        .collect();
+    assert!(!figures.is_empty(), "a check figure");
+    for p in figures {
+        check_chart(&p);
+        let svg = read(&p);
+        assert!(svg.contains("solid: the propagated model; dashed: the direct"));
+        let entries = legend(&svg);
+        assert!(entries.len() >= 2, "{}: age classes", p.display());
+        let body = &svg[..svg.find("<g class=\"legend-entry\">").expect("legend")];
+        let paths: Vec<&str> = body.split("<path ").skip(1).collect();
+        for (part, (name, dashed)) in svg
+            .split("<g class=\"legend-entry\">")
+            .skip(1)
+            .zip(&entries)
+        {
+            assert!(!dashed, "{}: legend {name} drawn dashed", p.display());
+            let colour = stroke(part).expect("legend colour");
+            let of = |dashed: bool| {
+                paths.iter().any(|d| {
+                    stroke(d).as_deref() == Some(colour.as_str())
+                        && d.split("/>")
+                            .next()
+                            .unwrap_or("")
+                            .contains("stroke-dasharray")
+                            == dashed
+                })
+            };
+            assert!(of(false), "{}: {name}: a solid model line", p.display());
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// Runs the demo once for the tests that use its scenario.
 fn demo(dir: &Path) {
     ok(&["demo", "--out", &s(dir)]);

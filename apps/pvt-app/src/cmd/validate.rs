@@ -540,7 +540,7 @@ pub fn plots(dir: &Path, check: &RestartedCheck, frame: &Frame) -> anyhow::Resul
         let mut series: Vec<Series> = AgeClass::ALL
             .iter()
             .enumerate()
-            .map(|(j, &a)| Series::line(format!("k = {}", a.label()), ratios(a, false)).index(j))
+            .map(|(j, &a)| Series::solid(format!("k = {}", a.label()), ratios(a, false)).index(j))
             .collect();
         series.extend(
             AgeClass::ALL

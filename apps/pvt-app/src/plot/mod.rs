@@ -36,6 +36,8 @@ pub enum Style {
     Line,
     /// A dashed line (never solid).
     Dashed,
+    /// A solid line whatever its index (a family of solid lines beside a dashed one).
+    Solid,
     /// Markers.
     Points,
 }
@@ -61,6 +63,22 @@ impl Series {
             points,
             style: Style::Line,
             index: None,
+        }
+    }
+
+    /// A series drawn as a solid line whatever its style index.
+    pub fn solid(name: impl Into<String>, points: Vec<(f64, f64)>) -> Series {
+        Series {
+            style: Style::Solid,
+            ..Series::line(name, points)
+        }
+    }
+
+    /// The dash pattern of this series drawn with style index `k` (lines only).
+    fn dash(&self, k: usize) -> &'static str {
+        match self.style {
+            Style::Solid => "",
+            s => style::dashes(k, s == Style::Dashed),
         }
     }
 
@@ -341,8 +359,8 @@ impl Chart {
                         }
                     }
                 }
-                Style::Line | Style::Dashed => {
-                    let dash = style::dashes(k, s.style == Style::Dashed);
+                Style::Line | Style::Dashed | Style::Solid => {
+                    let dash = s.dash(k);
                     for run in split_at_gaps(&pts) {
                         svg.polyline(&thin_line(run), style::colour(k), style::width_px(k), dash);
                     }
@@ -359,13 +377,13 @@ impl Chart {
             let y = top + row as f64 * style::LEGEND_ROW_PX;
             svg.raw(r#"<g class="legend-entry">"#);
             match e.sample {
-                Sample::Line { k, dashed, marker } => {
+                Sample::Line { k, dash, marker } => {
                     svg.line(
                         (x, y),
                         (x + 34.0, y),
                         style::colour(k),
                         style::width_px(k),
-                        style::dashes(k, dashed),
+                        dash,
                     );
                     if marker {
                         svg.marker((x + 17.0, y), style::marker(k), 3.2, style::colour(k));
@@ -416,14 +434,9 @@ impl Chart {
                     name: s.name.clone(),
                     sample: match s.style {
                         Style::Points => Sample::Marker { k },
-                        Style::Line => Sample::Line {
+                        Style::Line | Style::Dashed | Style::Solid => Sample::Line {
                             k,
-                            dashed: false,
-                            marker,
-                        },
-                        Style::Dashed => Sample::Line {
-                            k,
-                            dashed: true,
+                            dash: s.dash(k),
                             marker,
                         },
                     },
@@ -452,7 +465,7 @@ struct LegendEntry {
 enum Sample {
     Line {
         k: usize,
-        dashed: bool,
+        dash: &'static str,
         marker: bool,
     },
     Marker {
