@@ -565,6 +565,38 @@ fn issue_22_calibration_check_figure_models_solid_direct_dashed() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+#[test]
+fn issue_22_sky_plot_names_every_satellite_over_a_day() {
+    // NIST, 24 h: the passes crowd at the horizon; four satellites went unnamed (G04 G15 G24
+    // G26) and names were written over the rare-class markers.
+    let dir = scratch("sky24");
+    ok(&[
+        "monitor",
+        "--obs",
+        &rinex("NIST00USA_R_20230010000_01D_30S_MO.crx.gz"),
+        "--nav",
+        &rinex("BRDC00IGS_R_20230010000_01D_MN.rnx.gz"),
+        "--truth-csv",
+        &truth_csv(),
+        "--out",
+        &s(&dir.join("out")),
+        "--plots",
+        &s(&dir.join("plots")),
+    ]);
+    let sky = read(&dir.join("plots/skyplot.svg"));
+    check_chart(&dir.join("plots/skyplot.svg"));
+    let sats: BTreeSet<String> = read(&dir.join("out/residuals.csv"))
+        .lines()
+        .skip(1)
+        .filter_map(|l| l.split(',').nth(1).map(str::to_string))
+        .collect();
+    assert!(sats.len() > 40, "{} satellites", sats.len());
+    let named: BTreeSet<String> = texts(&sky, "prn").into_iter().collect();
+    assert_eq!(data_attr(&sky, "labels-left-out").as_deref(), Some(""));
+    assert_eq!(named, sats, "every satellite named once");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// Runs the demo once for the tests that use its scenario.
 fn demo(dir: &Path) {
     ok(&["demo", "--out", &s(dir)]);

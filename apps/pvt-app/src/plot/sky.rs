@@ -172,27 +172,38 @@ impl SkyPlot {
             }
         }
         // Satellite names where their passes are lowest; a name that would overlap one already
-        // placed tries a few other offsets, else is left out (named in the data attribute).
+        // placed or a marker of the rare classes tries other offsets around that point,
+        // nearest first, else is left out (named in the data attribute).
         let mut placed: Vec<(f64, f64, f64, f64)> = Vec::new();
+        for (i, (_, cells, _)) in self.classes.iter().enumerate().skip(2) {
+            let r = CLASS_STYLE[i.min(CLASS_STYLE.len() - 1)].1 + 1.2;
+            for &(a, e) in cells {
+                let p = at(
+                    (f64::from(a) + 0.5) * CELL_DEG,
+                    (f64::from(e) + 0.5) * CELL_DEG,
+                );
+                placed.push((p.0 - r, p.1 - r, p.0 + r, p.1 + r));
+            }
+        }
         let mut left_out = Vec::new();
         let size = style::TICK_PX - 1.0;
         for (sat, (el, az)) in &self.labels {
             let p = at(az.to_degrees(), el.to_degrees().max(0.0));
             let w = sat.chars().count() as f64 * 0.62 * size;
-            let spot = [
-                (4.0, -4.0),
-                (4.0, 12.0),
-                (-w - 4.0, -4.0),
-                (-w - 4.0, 12.0),
-                (4.0, 26.0),
-            ]
-            .into_iter()
-            .map(|(dx, dy)| (p.0 + dx, p.1 + dy))
-            .find(|&(x, y)| {
-                !placed
-                    .iter()
-                    .any(|b| x < b.2 && x + w > b.0 && y - size < b.3 && y > b.1)
-            });
+            // Beside the point (right, left), then further above and below it (right, left,
+            // centred).
+            let mut offsets = vec![(4.0, -4.0), (4.0, 12.0), (-w - 4.0, -4.0), (-w - 4.0, 12.0)];
+            for dy in [-18.0, 26.0, -32.0, 40.0, -46.0] {
+                offsets.extend([(4.0, dy), (-w - 4.0, dy), (-0.5 * w, dy)]);
+            }
+            let spot = offsets
+                .into_iter()
+                .map(|(dx, dy)| (p.0 + dx, p.1 + dy))
+                .find(|&(x, y)| {
+                    !placed
+                        .iter()
+                        .any(|b| x < b.2 && x + w > b.0 && y - size < b.3 && y > b.1)
+                });
             match spot {
                 Some((x, y)) => {
                     placed.push((x, y - size, x + w, y));
