@@ -847,7 +847,10 @@ fn plots(dir: &Path, table: &CalibrationTable, frame: &Frame) -> anyhow::Result<
             Axis::linear("R(τ') (m²)"),
         )
         .series(series)
-        .note("markers: the data of each elevation bin; lines: the fitted model, same colour")
+        .note(
+            "markers: the data of each elevation bin (at lag 0 R(0), with the white noise σ_WN²); \
+             lines: the fitted σ_GM² exp(−τ'/τ) + σ_NF², same colour",
+        )
         .write(&dir.join(format!("{stem}_acf.svg")))?;
 
         // Figure 3: the straight-line first guess through R(τ') - σ_NF² at the smallest lags.

@@ -194,7 +194,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let t_end = rows.last().map_or(0.0, |r| r.t_s);
         let limit = converged_sigma_m(&args, config, &model)?;
         series.push(Series::dashed(
-            format!("converged σ∞ = {limit:.6} m"),
+            format!("converged σ∞ = {limit:.3} m"),
             vec![(0.0, limit), (t_end, limit)],
         ));
         if let Some(runs) = args.monte_carlo {
