@@ -1215,6 +1215,89 @@ fn issue_22_kml_and_gpx_validate_against_the_official_schemas() {
 }
 
 #[test]
+fn issue_22_solve_export_beside_the_main_output() {
+    let dir = scratch("export");
+    let base = ["solve", "--obs", &rinex(TLSE), "--nav", &rinex(BRDC_2024)].map(String::from);
+    let run = |extra: &[&str]| {
+        let mut args: Vec<&str> = base.iter().map(String::as_str).collect();
+        args.extend_from_slice(extra);
+        pvt_app(&args)
+    };
+    let main = dir.join("tlse.csv");
+    std::fs::create_dir_all(dir.join("alone")).expect("folder");
+    let o = run(&["--out", &s(&main), "--export", "kml,gpx,geojson,nmea"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // Each export equals the file --format writes (validated by the other tests).
+    for f in ["kml", "gpx", "geojson", "nmea"] {
+        let beside = std::fs::read(dir.join(format!("tlse.{f}"))).expect(f);
+        let alone = solve_format(&dir.join("alone"), f);
+        assert!(!beside.is_empty());
+        assert!(
+            beside == alone.as_bytes(),
+            "{f}: --export equals --format {f}"
+        );
+    }
+    assert_eq!(read(&main), solve_format(&dir.join("alone"), "csv"));
+
+    // Refused, with one line naming the option, nothing written.
+    let refused = |extra: &[&str], says: &str| {
+        let o = run(extra);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{extra:?} refused");
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+        assert!(err.contains(says), "{extra:?}: {err}");
+    };
+    refused(&["--export", "kml"], "--export kml: needs --out");
+    refused(
+        &["--export", "xml", "--out", &s(&dir.join("x.csv"))],
+        "'xml'",
+    );
+    refused(
+        &[
+            "--format",
+            "kml",
+            "--out",
+            &s(&dir.join("t.kml")),
+            "--export",
+            "kml",
+        ],
+        "already written",
+    );
+    // An export whose path is an input.
+    let nav = dir.join("nav.kml");
+    std::fs::copy(rinex(BRDC_2024), &nav).expect("copied");
+    let before = std::fs::read(&nav).expect("nav");
+    let mut args: Vec<String> = vec!["solve".into(), "--obs".into(), rinex(TLSE), "--nav".into()];
+    args.extend([
+        s(&nav),
+        "--out".into(),
+        s(&dir.join("nav.csv")),
+        "--export".into(),
+        "kml".into(),
+    ]);
+    let o = pvt_app(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("it is the input"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read(&nav).expect("nav"),
+        before,
+        "the input is untouched"
+    );
+    let left: Vec<String> = std::fs::read_dir(&dir)
+        .expect("dir")
+        .filter_map(|e| Some(e.ok()?.file_name().to_string_lossy().into_owned()))
+        .filter(|n| {
+            n.trim_start_matches('.').starts_with("nav") || n.contains("t.") || n.contains("x.")
+        })
+        .collect();
+    assert_eq!(left, ["nav.kml"], "no output nor temporary file left");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn issue_22_pos_header_as_rnx2rtkp_and_read_by_pos2kml() {
     let dir = scratch("pos");
     let pos = solve_format(&dir, "pos");

@@ -26,12 +26,16 @@ pub struct Args {
     #[arg(long, default_value = "propagated", value_parser = ["propagated", "elevation", "equal"])]
     weighting: String,
     /// Output layout: csv, pos (RTKLIB, ECEF), json (one object a line), or a map/receiver
-    /// export: kml, geojson, gpx, nmea (GGA/RMC/GST) (docs/exports.md).
+    /// export: kml, geojson, gpx, nmea (GGA/RMC/GST) (docs/reports.md).
     #[arg(long, default_value = "csv", value_parser = ["csv", "pos", "json", "kml", "geojson", "gpx", "nmea"])]
     format: String,
     /// Output file (stdout if absent); written under a temporary name and renamed when complete.
     #[arg(long, conflicts_with = "out_dir")]
     out: Option<PathBuf>,
+    /// Map/receiver exports written beside the main output (same stem, `tlse.csv` gives
+    /// `tlse.kml`...): kml, geojson, gpx, nmea, comma-separated; needs --out or --out-dir.
+    #[arg(long, value_delimiter = ',', value_parser = ["kml", "geojson", "gpx", "nmea"])]
+    export: Vec<String>,
     /// Batch mode: one output per observation file in this folder, named after the input
     /// (`NIST00USA_R_20230010000_01D_30S_MO.csv`), and `summary.csv` (also shown on screen).
     #[arg(long)]
@@ -208,8 +212,18 @@ pub fn run_cmd(args: Args) -> anyhow::Result<()> {
         .join(", ");
     // Every input is known before the output is opened: it may replace none of them.
     crate::run::protect_inputs(&run)?;
+    let exports = match &args.out {
+        Some(out) => export_paths(&args, out)?,
+        None if args.export.is_empty() => Vec::new(),
+        None => bail!(
+            "--export {}: needs --out FILE or --out-dir DIR (the exports are written beside the \
+             output, same stem)",
+            args.export.join(",")
+        ),
+    };
     let sink = Sink::open(args.out.as_deref())?;
-    let outcome = solve_into(&args, &run, &navs, sink, true, &mut |on_row| {
+    let extras = open_exports(exports, &sink)?;
+    let outcome = solve_into(&args, &run, &navs, (sink, extras), true, &mut |on_row| {
         run_streaming(&run, weighting, true, on_row)
     })?;
     for note in &outcome.notes {
@@ -249,7 +263,7 @@ fn solve_into(
     args: &Args,
     run: &crate::run::RunArgs,
     navs: &str,
-    mut sink: Sink,
+    (mut sink, mut extras): (Sink, Vec<(crate::export::Exporter, Sink)>),
     announce: bool,
     drive: &mut dyn FnMut(
         &mut dyn FnMut(&RunMeta, Row) -> anyhow::Result<()>,
@@ -270,6 +284,9 @@ fn solve_into(
         let with_truth = meta.truth_ecef_m.is_some();
         if !started {
             started = true;
+            for (e, s) in &mut extras {
+                s.write(&e.header(meta.header.marker_name.trim()))?;
+            }
             if announce {
                 for (sys, label) in &meta.signals {
                     eprintln!("pvt-app: {sys}: {} {label}", args.run.combination);
@@ -294,6 +311,9 @@ fn solve_into(
             Some(e) => sink.write(&e.row(&row))?,
             None => sink.write(&format_row(&format, &row, with_truth)?)?,
         }
+        for (e, s) in &mut extras {
+            s.write(&e.row(&row))?;
+        }
         missing.add(&row.result);
         let t0 = *t0.get_or_insert(row.result.time);
         compact.push(Compact {
@@ -312,10 +332,14 @@ fn solve_into(
         Ok(m) => m,
         Err(e) => {
             sink.abandon();
+            extras.iter().for_each(|(_, s)| s.abandon());
             return Err(e);
         }
     };
     if !started {
+        for (e, s) in &mut extras {
+            s.write(&e.header(meta.header.marker_name.trim()))?;
+        }
         match &exporter {
             Some(e) => sink.write(&e.header(meta.header.marker_name.trim()))?,
             None if format == "pos" && pos_deferred => {}
@@ -326,8 +350,12 @@ fn solve_into(
     if let Some(e) = &exporter {
         sink.write(&e.footer())?;
     }
+    for (e, s) in &mut extras {
+        s.write(&e.footer())?;
+    }
     if !compact.is_empty() && compact.iter().all(|r| r.status == "no-ephemeris") {
         sink.abandon();
+        extras.iter().for_each(|(_, s)| s.abandon());
         bail!(
             "{}: no usable ephemeris for the observations: {}",
             missing.source_name(navs, args.run.sp3.as_deref(), &args.run.clk),
@@ -339,6 +367,7 @@ fn solve_into(
         && missing.all_unhealthy()
     {
         sink.abandon();
+        extras.iter().for_each(|(_, s)| s.abandon());
         bail!(
             "{navs}: no epoch solved: the satellites in view are flagged unhealthy by their \
              ephemerides: {}",
@@ -367,12 +396,57 @@ fn solve_into(
     } else {
         sink.finish()?;
     }
+    for (_, s) in extras {
+        s.finish()?;
+    }
     Ok(Outcome {
         compact,
         t0,
         meta,
         notes,
     })
+}
+
+/// The `--export` files beside `output` (its stem, the format's extension), each checked
+/// like an output (never an input); refused when one would be the main output itself.
+fn export_paths(
+    args: &Args,
+    output: &Path,
+) -> anyhow::Result<Vec<(crate::export::Exporter, PathBuf)>> {
+    let mut paths = Vec::new();
+    for format in &args.export {
+        let exporter = crate::export::Exporter::new(format)
+            .with_context(|| format!("--export {format}: use kml, geojson, gpx or nmea"))?;
+        let path = output.with_extension(exporter.extension());
+        if path == output || args.export.iter().filter(|f| *f == format).count() > 1 {
+            bail!(
+                "--export {format}: {} is already written (the main output or a repeated export)",
+                path.display()
+            );
+        }
+        crate::output::check_writable(&path)?;
+        paths.push((exporter, path));
+    }
+    Ok(paths)
+}
+
+/// Opens the export files; on a failure none is left behind, nor `main`'s temporary file.
+fn open_exports(
+    paths: Vec<(crate::export::Exporter, PathBuf)>,
+    main: &Sink,
+) -> anyhow::Result<Vec<(crate::export::Exporter, Sink)>> {
+    let mut sinks: Vec<(crate::export::Exporter, Sink)> = Vec::new();
+    for (exporter, path) in paths {
+        match Sink::open(Some(&path)) {
+            Ok(s) => sinks.push((exporter, s)),
+            Err(e) => {
+                main.abandon();
+                sinks.iter().for_each(|(_, s)| s.abandon());
+                return Err(e);
+            }
+        }
+    }
+    Ok(sinks)
 }
 
 /// The file extension of a `--format`.
@@ -455,21 +529,25 @@ fn run_batch(
                 }
             }
             let output = out_dir.join(format!("{}.{}", job.name, extension(&args.format)));
+            let exports = export_paths(args, &output)?;
             let sink = Sink::open(Some(&output))?;
+            let extras = open_exports(exports, &sink)?;
             let mut stream = Some(stream);
             let job_run = run.clone();
-            let mut outcome = solve_into(args, &job_run, &nav_label, sink, false, &mut |on_row| {
-                let stream = stream.take().context("the job's stream is used once")?;
-                run_stream(
-                    &run,
-                    &job.input,
-                    stream,
-                    &shared,
-                    weighting,
-                    Progress::Shared(bar),
-                    on_row,
-                )
-            })?;
+            let sinks = (sink, extras);
+            let mut outcome =
+                solve_into(args, &job_run, &nav_label, sinks, false, &mut |on_row| {
+                    let stream = stream.take().context("the job's stream is used once")?;
+                    run_stream(
+                        &run,
+                        &job.input,
+                        stream,
+                        &shared,
+                        weighting,
+                        Progress::Shared(bar),
+                        on_row,
+                    )
+                })?;
             notes.append(&mut outcome.notes);
             outcome.notes = notes;
             if let Some(dir) = &plot_dir {
