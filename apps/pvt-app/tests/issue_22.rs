@@ -403,15 +403,14 @@ fn issue_22_time_axes_are_clock_time_titles_name_station_and_date_legends_as_dra
     let _ = std::fs::remove_dir_all(&utc);
 }
 
-#[test]
-fn issue_22_monitor_sky_plot_polar_histogram_log_and_range_stanford() {
-    let dir = scratch("monitor");
+/// `monitor` of a `rinex/` file at its truth: `DIR/out` and `DIR/plots`.
+fn monitor_at_truth(dir: &Path, obs: &str, nav: &str) {
     ok(&[
         "monitor",
         "--obs",
-        &rinex(TLSE),
+        &rinex(obs),
         "--nav",
-        &rinex(BRDC_2024),
+        &rinex(nav),
         "--truth-csv",
         &truth_csv(),
         "--out",
@@ -419,6 +418,12 @@ fn issue_22_monitor_sky_plot_polar_histogram_log_and_range_stanford() {
         "--plots",
         &s(&dir.join("plots")),
     ]);
+}
+
+#[test]
+fn issue_22_monitor_sky_plot_polar_histogram_log_and_range_stanford() {
+    let dir = scratch("monitor");
+    monitor_at_truth(&dir, TLSE, BRDC_2024);
     for p in svgs(&dir.join("plots")) {
         check_chart(&p);
     }
@@ -570,19 +575,11 @@ fn issue_22_sky_plot_names_every_satellite_over_a_day() {
     // NIST, 24 h: the passes crowd at the horizon; four satellites went unnamed (G04 G15 G24
     // G26) and names were written over the rare-class markers.
     let dir = scratch("sky24");
-    ok(&[
-        "monitor",
-        "--obs",
-        &rinex("NIST00USA_R_20230010000_01D_30S_MO.crx.gz"),
-        "--nav",
-        &rinex("BRDC00IGS_R_20230010000_01D_MN.rnx.gz"),
-        "--truth-csv",
-        &truth_csv(),
-        "--out",
-        &s(&dir.join("out")),
-        "--plots",
-        &s(&dir.join("plots")),
-    ]);
+    monitor_at_truth(
+        &dir,
+        "NIST00USA_R_20230010000_01D_30S_MO.crx.gz",
+        "BRDC00IGS_R_20230010000_01D_MN.rnx.gz",
+    );
     let sky = read(&dir.join("plots/skyplot.svg"));
     check_chart(&dir.join("plots/skyplot.svg"));
     let sats: BTreeSet<String> = read(&dir.join("out/residuals.csv"))
