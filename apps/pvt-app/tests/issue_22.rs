@@ -197,6 +197,47 @@ fn solve_tlse(dir: &Path, extra: &[&str]) -> (String, String) {
     (read(&out), stderr)
 }
 
+/// The `<rect class="CLASS" x= y= width= height=>` boxes of an SVG (px).
+fn rects(svg: &str, class: &str) -> Vec<[f64; 4]> {
+    let attr = |el: &str, name: &str| -> f64 {
+        let key = format!(" {name}=\"");
+        let at = el.find(&key).unwrap_or_else(|| panic!("{name} in {el}")) + key.len();
+        el[at..]
+            .split('"')
+            .next()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or_else(|| panic!("{name} in {el}"))
+    };
+    svg.split(&format!("<rect class=\"{class}\""))
+        .skip(1)
+        .map(|el| {
+            let el = &el[..el.find("/>").expect("closed")];
+            [
+                attr(el, "x"),
+                attr(el, "y"),
+                attr(el, "width"),
+                attr(el, "height"),
+            ]
+        })
+        .collect()
+}
+
+/// A Stanford-ESA diagram's region labels (the count in each region, on a white box) hide no
+/// bin of its histogram, and there are bins to hide.
+fn stanford_labels_hide_no_bin(svg: &str, what: &str) {
+    let bins = rects(svg, "bin");
+    let labels = rects(svg, "label-box");
+    assert!(!bins.is_empty(), "{what}: bins drawn");
+    assert_eq!(labels.len(), 4, "{what}: one label a region");
+    let overlap = |a: &[f64; 4], b: &[f64; 4]| {
+        a[0] < b[0] + b[2] && b[0] < a[0] + a[2] && a[1] < b[1] + b[3] && b[1] < a[1] + a[3]
+    };
+    for l in &labels {
+        let hidden = bins.iter().filter(|b| overlap(l, b)).count();
+        assert_eq!(hidden, 0, "{what}: the label box {l:?} hides {hidden} bins");
+    }
+}
+
 #[test]
 fn issue_22_stanford_esa_region_counts_equal_the_csv() {
     let dir = scratch("stanford");
@@ -265,6 +306,7 @@ fn issue_22_stanford_esa_region_counts_equal_the_csv() {
             .iter()
             .any(|t| t.starts_with(&format!("nominal: {}", expected[0]))));
         assert!(svg.contains("epochs per bin (log scale)"));
+        stanford_labels_hide_no_bin(&svg, file);
         check_chart(&dir.join("plots").join(file));
     }
     let _ = std::fs::remove_dir_all(&dir);
@@ -361,15 +403,14 @@ fn issue_22_time_axes_are_clock_time_titles_name_station_and_date_legends_as_dra
     let _ = std::fs::remove_dir_all(&utc);
 }
 
-#[test]
-fn issue_22_monitor_sky_plot_polar_histogram_log_and_range_stanford() {
-    let dir = scratch("monitor");
+/// `monitor` of a `rinex/` file at its truth: `DIR/out` and `DIR/plots`.
+fn monitor_at_truth(dir: &Path, obs: &str, nav: &str) {
     ok(&[
         "monitor",
         "--obs",
-        &rinex(TLSE),
+        &rinex(obs),
         "--nav",
-        &rinex(BRDC_2024),
+        &rinex(nav),
         "--truth-csv",
         &truth_csv(),
         "--out",
@@ -377,6 +418,12 @@ fn issue_22_monitor_sky_plot_polar_histogram_log_and_range_stanford() {
         "--plots",
         &s(&dir.join("plots")),
     ]);
+}
+
+#[test]
+fn issue_22_monitor_sky_plot_polar_histogram_log_and_range_stanford() {
+    let dir = scratch("monitor");
+    monitor_at_truth(&dir, TLSE, BRDC_2024);
     for p in svgs(&dir.join("plots")) {
         check_chart(&p);
     }
@@ -420,6 +467,7 @@ fn issue_22_monitor_sky_plot_polar_histogram_log_and_range_stanford() {
         })
         .sum();
     assert_eq!(total as usize, residuals);
+    stanford_labels_hide_no_bin(&range, "stanford_range.svg");
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -459,6 +507,90 @@ fn issue_22_batch_summary_names_station_days_and_pools_stanford() {
     let single =
         read(&dir.join("plots/TLSE00FRA_R_20240011200_15M_01S_MO/stanford_horizontal.svg"));
     assert_eq!(data_attr(&pooled, "epochs"), data_attr(&single, "epochs"));
+    stanford_labels_hide_no_bin(&pooled, "stanford_horizontal_pooled.svg");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The `stroke="..."` of a piece of SVG.
+fn stroke(piece: &str) -> Option<String> {
+    let at = piece.find(" stroke=\"")? + 9;
+    piece[at..].split('"').next().map(str::to_string)
+}
+
+#[test]
+fn issue_22_calibration_check_figure_models_solid_direct_dashed() {
+    // The figure's note says "solid: the propagated model; dashed: the direct σ": every age
+    // class's model line was drawn with that class's dash pattern (k = 2-4 dashed "9 4").
+    let dir = scratch("check");
+    ok(&[
+        "calibrate",
+        "--obs",
+        &rinex("NIST00USA_R_20230010000_01D_30S_MO.crx.gz"),
+        "--nav",
+        &rinex("BRDC00IGS_R_20230010000_01D_MN.rnx.gz"),
+        "--check",
+        "--out",
+        &s(&dir.join("cal.csv")),
+        "--plots",
+        &s(&dir.join("plots")),
+    ]);
+    let figures: Vec<PathBuf> = svgs(&dir.join("plots"))
+        .into_iter()
+        .filter(|p| p.display().to_string().ends_with("_check.svg"))
+        .collect();
+    assert!(!figures.is_empty(), "a check figure");
+    for p in figures {
+        check_chart(&p);
+        let svg = read(&p);
+        assert!(svg.contains("solid: the propagated model; dashed: the direct"));
+        let entries = legend(&svg);
+        assert!(entries.len() >= 2, "{}: age classes", p.display());
+        let body = &svg[..svg.find("<g class=\"legend-entry\">").expect("legend")];
+        let paths: Vec<&str> = body.split("<path ").skip(1).collect();
+        for (part, (name, dashed)) in svg
+            .split("<g class=\"legend-entry\">")
+            .skip(1)
+            .zip(&entries)
+        {
+            assert!(!dashed, "{}: legend {name} drawn dashed", p.display());
+            let colour = stroke(part).expect("legend colour");
+            let of = |dashed: bool| {
+                paths.iter().any(|d| {
+                    stroke(d).as_deref() == Some(colour.as_str())
+                        && d.split("/>")
+                            .next()
+                            .unwrap_or("")
+                            .contains("stroke-dasharray")
+                            == dashed
+                })
+            };
+            assert!(of(false), "{}: {name}: a solid model line", p.display());
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn issue_22_sky_plot_names_every_satellite_over_a_day() {
+    // NIST, 24 h: the passes crowd at the horizon; four satellites went unnamed (G04 G15 G24
+    // G26) and names were written over the rare-class markers.
+    let dir = scratch("sky24");
+    monitor_at_truth(
+        &dir,
+        "NIST00USA_R_20230010000_01D_30S_MO.crx.gz",
+        "BRDC00IGS_R_20230010000_01D_MN.rnx.gz",
+    );
+    let sky = read(&dir.join("plots/skyplot.svg"));
+    check_chart(&dir.join("plots/skyplot.svg"));
+    let sats: BTreeSet<String> = read(&dir.join("out/residuals.csv"))
+        .lines()
+        .skip(1)
+        .filter_map(|l| l.split(',').nth(1).map(str::to_string))
+        .collect();
+    assert!(sats.len() > 40, "{} satellites", sats.len());
+    let named: BTreeSet<String> = texts(&sky, "prn").into_iter().collect();
+    assert_eq!(data_attr(&sky, "labels-left-out").as_deref(), Some(""));
+    assert_eq!(named, sats, "every satellite named once");
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -898,6 +1030,267 @@ fn issue_22_exports_kml_geojson_gpx_nmea() {
     );
     assert_eq!(gga, solved.len());
     assert!(!nmea.contains("NaN") && !nmea.contains("inf"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The folder of the official schemas (`scripts/fetch-xsd.sh DIR`): `$PVT_XSD_DIR`, by default
+/// the workspace's `target/xsd`. `None` (said loudly) outside CI when they or xmllint are
+/// missing, and in CI only when `.ci/run` said in `PVT_XSD_UNAVAILABLE` why it could not get
+/// them; otherwise a missing validator fails the test.
+fn schemas() -> Option<PathBuf> {
+    let dir = std::env::var_os("PVT_XSD_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../target/xsd"));
+    let have_files = dir.join("kml/ogckml22.xsd").is_file() && dir.join("gpx/gpx.xsd").is_file();
+    let have_xmllint = std::process::Command::new("xmllint")
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if have_files && have_xmllint {
+        return Some(dir);
+    }
+    let missing = format!(
+        "{}{}",
+        if have_xmllint {
+            ""
+        } else {
+            "xmllint (Debian libxml2-utils) "
+        },
+        if have_files {
+            String::new()
+        } else {
+            format!(
+                "the schemas in {} (scripts/fetch-xsd.sh DIR)",
+                dir.display()
+            )
+        }
+    );
+    if let Some(why) = std::env::var_os("PVT_XSD_UNAVAILABLE") {
+        eprintln!(
+            "SKIPPED schema validation: {} ({missing} missing)",
+            why.to_string_lossy()
+        );
+        return None;
+    }
+    assert!(
+        std::env::var_os("CI").is_none(),
+        "CI: {missing} missing (.ci/run installs them)"
+    );
+    eprintln!("SKIPPED schema validation: {missing} missing (run scripts/fetch-xsd.sh target/xsd)");
+    None
+}
+
+/// `xmllint --schema XSD FILE`: whether it validates, and xmllint's words.
+fn xsd_validates(xsd: &Path, file: &Path) -> (bool, String) {
+    let o = std::process::Command::new("xmllint")
+        .arg("--noout")
+        .arg("--nonet")
+        .arg("--schema")
+        .arg(xsd)
+        .arg(file)
+        .output()
+        .expect("xmllint runs");
+    let words = String::from_utf8_lossy(&o.stderr).into_owned();
+    let validates = o.status.success() && words.contains(" validates");
+    (
+        validates,
+        words.lines().take(3).collect::<Vec<_>>().join("\n"),
+    )
+}
+
+/// Replaces the first `from` by `to`, which must be there.
+fn replace_first(text: &str, from: &str, to: &str) -> String {
+    assert!(text.contains(from), "{from} is in the output");
+    text.replacen(from, to, 1)
+}
+
+/// The first `<tag>...</tag>` of `text`.
+fn element<'a>(text: &'a str, tag: &str) -> &'a str {
+    let start = text.find(&format!("<{tag}>")).expect(tag);
+    let close = format!("</{tag}>");
+    let end = start + text[start..].find(&close).expect(tag) + close.len();
+    &text[start..end]
+}
+
+#[test]
+fn issue_22_kml_and_gpx_validate_against_the_official_schemas() {
+    let Some(xsd) = schemas() else {
+        return;
+    };
+    let dir = scratch("xsd");
+    let kml_xsd = xsd.join("kml/ogckml22.xsd");
+    // GPX 1.1 with the program's extension schema: gpx.xsd lets any other namespace into
+    // <extensions> (lax), so the extension elements are checked only where their schema is
+    // known; this wrapper imports both.
+    let gpx_xsd = dir.join("gpx-with-pvt.xsd");
+    std::fs::write(
+        &gpx_xsd,
+        format!(
+            "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n\
+             <xsd:schema xmlns:xsd=\"http://www.w3.org/2001/XMLSchema\">\n\
+             <xsd:import namespace=\"http://www.topografix.com/GPX/1/1\" schemaLocation=\"{}\"/>\n\
+             <xsd:import namespace=\"https://pvt-engine.invalid/gpx/1\" schemaLocation=\"{}\"/>\n\
+             </xsd:schema>\n",
+            s(&xsd.join("gpx/gpx.xsd")),
+            s(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("schemas/pvt-gpx-1.xsd"))
+        ),
+    )
+    .expect("written");
+
+    let kml = solve_format(&dir, "kml");
+    let gpx = solve_format(&dir, "gpx");
+    assert!(kml.matches("<Placemark>").count() > 800 && gpx.matches("<trkpt ").count() > 800);
+    for (xsd, file) in [(&kml_xsd, "tlse.kml"), (&gpx_xsd, "tlse.gpx")] {
+        let (valid, words) = xsd_validates(xsd, &dir.join(file));
+        assert!(valid, "{file} against {}: {words}", xsd.display());
+    }
+    // The GPX track point's extensions are really checked: they are there, and a negative
+    // protection level or an unknown status word is refused.
+    assert!(gpx.contains("<extensions><pvt:hpl_m>"));
+
+    // The validators can fail: outputs broken in the ways the schemas forbid are refused.
+    let pm = element(&kml, "Placemark");
+    let ext = element(pm, "ExtendedData");
+    let point = element(pm, "Point");
+    let pt_body = element(&gpx, "ele");
+    let time = element(&gpx, "time");
+    let hpl = element(&gpx, "pvt:hpl_m");
+    let broken = [
+        (
+            "kml: ExtendedData after the geometry",
+            "bad1.kml",
+            &kml_xsd,
+            replace_first(
+                &kml,
+                pm,
+                &pm.replacen(ext, "", 1)
+                    .replacen(point, &format!("{point}{ext}"), 1),
+            ),
+        ),
+        (
+            "kml: an altitudeMode the schema does not know",
+            "bad2.kml",
+            &kml_xsd,
+            replace_first(&kml, "<altitudeMode>absolute", "<altitudeMode>above-sea"),
+        ),
+        (
+            "gpx: time before ele",
+            "bad1.gpx",
+            &gpx_xsd,
+            replace_first(
+                &gpx,
+                &format!("{pt_body}{time}"),
+                &format!("{time}{pt_body}"),
+            ),
+        ),
+        (
+            "gpx: latitude out of range",
+            "bad2.gpx",
+            &gpx_xsd,
+            replace_first(&gpx, "<trkpt lat=\"", "<trkpt lat=\"9"),
+        ),
+        (
+            "gpx: negative HPL in the extension",
+            "bad3.gpx",
+            &gpx_xsd,
+            replace_first(&gpx, hpl, "<pvt:hpl_m>-1.000</pvt:hpl_m>"),
+        ),
+        (
+            "gpx: unknown status word",
+            "bad4.gpx",
+            &gpx_xsd,
+            replace_first(&gpx, "<pvt:status>ok<", "<pvt:status>fine<"),
+        ),
+    ];
+    for (what, name, xsd, text) in broken {
+        let path = dir.join(name);
+        std::fs::write(&path, text).expect("written");
+        let (valid, words) = xsd_validates(xsd, &path);
+        assert!(!valid, "{what}: validated ({words})");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn issue_22_solve_export_beside_the_main_output() {
+    let dir = scratch("export");
+    let base = ["solve", "--obs", &rinex(TLSE), "--nav", &rinex(BRDC_2024)].map(String::from);
+    let run = |extra: &[&str]| {
+        let mut args: Vec<&str> = base.iter().map(String::as_str).collect();
+        args.extend_from_slice(extra);
+        pvt_app(&args)
+    };
+    let main = dir.join("tlse.csv");
+    std::fs::create_dir_all(dir.join("alone")).expect("folder");
+    let o = run(&["--out", &s(&main), "--export", "kml,gpx,geojson,nmea"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // Each export equals the file --format writes (validated by the other tests).
+    for f in ["kml", "gpx", "geojson", "nmea"] {
+        let beside = std::fs::read(dir.join(format!("tlse.{f}"))).expect(f);
+        let alone = solve_format(&dir.join("alone"), f);
+        assert!(!beside.is_empty());
+        assert!(
+            beside == alone.as_bytes(),
+            "{f}: --export equals --format {f}"
+        );
+    }
+    assert_eq!(read(&main), solve_format(&dir.join("alone"), "csv"));
+
+    // Refused, with one line naming the option, nothing written.
+    let refused = |extra: &[&str], says: &str| {
+        let o = run(extra);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{extra:?} refused");
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+        assert!(err.contains(says), "{extra:?}: {err}");
+    };
+    refused(&["--export", "kml"], "--export kml: needs --out");
+    refused(
+        &["--export", "xml", "--out", &s(&dir.join("x.csv"))],
+        "'xml'",
+    );
+    refused(
+        &[
+            "--format",
+            "kml",
+            "--out",
+            &s(&dir.join("t.kml")),
+            "--export",
+            "kml",
+        ],
+        "already written",
+    );
+    // An export whose path is an input.
+    let nav = dir.join("nav.kml");
+    std::fs::copy(rinex(BRDC_2024), &nav).expect("copied");
+    let before = std::fs::read(&nav).expect("nav");
+    let mut args: Vec<String> = vec!["solve".into(), "--obs".into(), rinex(TLSE), "--nav".into()];
+    args.extend([
+        s(&nav),
+        "--out".into(),
+        s(&dir.join("nav.csv")),
+        "--export".into(),
+        "kml".into(),
+    ]);
+    let o = pvt_app(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("it is the input"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read(&nav).expect("nav"),
+        before,
+        "the input is untouched"
+    );
+    let left: Vec<String> = std::fs::read_dir(&dir)
+        .expect("dir")
+        .filter_map(|e| Some(e.ok()?.file_name().to_string_lossy().into_owned()))
+        .filter(|n| {
+            n.trim_start_matches('.').starts_with("nav") || n.contains("t.") || n.contains("x.")
+        })
+        .collect();
+    assert_eq!(left, ["nav.kml"], "no output nor temporary file left");
     let _ = std::fs::remove_dir_all(&dir);
 }
 
