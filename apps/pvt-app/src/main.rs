@@ -19,6 +19,7 @@ mod plot;
 mod report;
 mod rtcm_input;
 mod run;
+mod sis_report;
 mod source;
 mod spill;
 mod stats;

@@ -75,6 +75,7 @@ pub mod geodesy;
 mod lsq;
 mod orbit;
 pub mod sim;
+pub mod sis_vce;
 
 pub use biases::{clock_reference_code, CodeBiases, BROADCAST_ISC_HALF_WINDOW_S};
 pub use engine::OrbitSource;

@@ -59,6 +59,14 @@ pub struct Args {
     /// Repeatable.
     #[arg(long, action = clap::ArgAction::Append, allow_hyphen_values = true)]
     fault_step: Vec<String>,
+    /// Signal-in-space error σ per constellation (m, within [0, 100]), e.g. `G=0.8,E=0.3`: per
+    /// satellite a Gauss-Markov range error (code and carrier) of that σ and correlation time
+    /// --sis-tau-s (`sis_m` in truth_errors.csv). Default none: the orbits and clocks are exact.
+    #[arg(long, value_delimiter = ',')]
+    sis_sigma: Vec<String>,
+    /// Correlation time of the signal-in-space error (s, within (0, 604800]).
+    #[arg(long, default_value_t = pvt::sim::DEFAULT_SIS_TAU_S)]
+    sis_tau_s: f64,
 }
 
 /// Largest fault accepted: a step of 10 km or a ramp of 100 m/s is far beyond any test's need.
@@ -184,6 +192,33 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let fault = parse_fault("--fault-step", f, &config.systems, config.duration_s, false)?;
         config.faults.push(fault);
     }
+    for item in &args.sis_sigma {
+        let usage = || format!("--sis-sigma {item:?}: expected SYSTEM=METRES, e.g. G=0.8");
+        let (k, v) = item.split_once('=').with_context(usage)?;
+        let k = k.trim();
+        let system = k
+            .chars()
+            .next()
+            .filter(|_| k.len() == 1)
+            .and_then(obs::Constellation::from_letter)
+            .filter(|s| config.systems.contains(s))
+            .with_context(|| {
+                format!("--sis-sigma {item:?}: {k:?} is not among the simulated constellations")
+            })?;
+        let sigma_m: f64 = v.trim().parse().ok().with_context(usage)?;
+        check_range(
+            &format!("--sis-sigma {}", system.letter()),
+            sigma_m,
+            Range::closed(0.0, 100.0),
+        )?;
+        config.sis_sigma_m[system.index()] = sigma_m;
+    }
+    check_range(
+        "--sis-tau-s",
+        args.sis_tau_s,
+        Range::above(0.0, 7.0 * 86_400.0),
+    )?;
+    config.sis_tau_s = args.sis_tau_s;
     crate::output::protect(args.model.as_deref());
     let table = load_table(args.model.as_deref())?;
     let source = match &args.model {
@@ -324,7 +359,7 @@ pub fn write_scenario(
             let p = &l.params;
             let _ = writeln!(
                 text,
-                "{time},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.4},{:.15e},{:.4},{:.4},{:.4},{:.4},{},{},{:.6},{:.6},{:.3},{:.6},{:.4}",
+                "{time},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.4},{:.15e},{:.4},{:.4},{:.4},{:.4},{},{},{:.6},{:.6},{:.3},{:.6},{:.4},{:.4}",
                 l.sat,
                 l.elevation_rad.to_degrees(),
                 l.azimuth_rad.to_degrees(),
@@ -346,6 +381,7 @@ pub fn write_scenario(
                 p.tau_s(),
                 p.sigma_nf_m(),
                 l.fault_m,
+                l.sis_m,
             );
         }
         err_file
@@ -393,7 +429,7 @@ pub fn write_scenario(
 pub const ERRORS_HEADER: &str = "time_gpst,sat,elevation_deg,azimuth_deg,code_error_m,\
 code_error_1_m,code_error_2_m,phase_error_1_m,phase_error_2_m,geometric_range_m,sat_clock_s,\
 receiver_clock_m,troposphere_m,iono_1_m,clean_range_m,ambiguity_1_cycles,ambiguity_2_cycles,\
-sigma_wn_m,sigma_gm_m,tau_s,sigma_nf_m,fault_m\n";
+sigma_wn_m,sigma_gm_m,tau_s,sigma_nf_m,fault_m,sis_m\n";
 
 fn truth_json(
     sim: &Simulator,
@@ -485,7 +521,11 @@ fn truth_json(
             "layer_height_m": pvt::sim::IONO_LAYER_HEIGHT_M,
             "vtec_scale": sim.iono_scale(),
         },
-        "orbits": "broadcast ephemerides are exact (signal-in-space error 0); zero group delays",
+        "orbits": "broadcast ephemerides are exact; zero group delays; signal-in-space error: \
+            per satellite a Gauss-Markov range error (code and carrier) of sis_sigma_m and \
+            sis_tau_s (sis_m in truth_errors.csv)",
+        "sis_sigma_m": c.systems.iter().map(|s| (s.letter().to_string(), json!(c.sis_sigma_m[s.index()]))).collect::<serde_json::Map<_, _>>(),
+        "sis_tau_s": c.sis_tau_s,
         "slips": slips,
         "gaps": gaps,
         "faults": c.faults.iter().map(|f| json!({

@@ -48,6 +48,16 @@ pub struct Args {
     alert_limits: String,
     #[command(flatten)]
     pictures: crate::report::Args,
+    /// Estimate the signal-in-space σ per constellation (BeiDou per orbit type) from the run's
+    /// post-fit residuals (variance components, docs/algorithms/sis-vce.md; propagated
+    /// weighting, one observation file): `report` shows it (the run is unchanged), `apply`
+    /// estimates in a first pass and weights the run with each estimated group's upper 95 %
+    /// bound.
+    #[arg(long, value_parser = ["report", "apply"])]
+    estimate_sis: Option<String>,
+    /// Write the σ_SIS estimate as JSON to this file (needs --estimate-sis).
+    #[arg(long, requires = "estimate_sis")]
+    sis_out: Option<PathBuf>,
 }
 
 /// Parses a weighting name.
@@ -182,6 +192,17 @@ pub fn run_cmd(args: Args) -> anyhow::Result<()> {
     let limits = crate::cmd::compare::parse_alert_limits(&args.alert_limits)?;
     let system = args.pictures.time_system()?;
     let inputs = expand_inputs(&args.run.obs, FileKind::Observation)?;
+    if args.estimate_sis.is_some() {
+        if args.out_dir.is_some() {
+            bail!("--estimate-sis: one observation file (or --continuous session), not --out-dir");
+        }
+        if weighting != Weighting::Propagated {
+            bail!(
+                "--estimate-sis: needs --weighting propagated (the estimate splits the weights' \
+                 variance into the propagated part and σ_SIS)"
+            );
+        }
+    }
     if args.out_dir.is_some() {
         if args.run.continuous {
             bail!(
@@ -208,10 +229,65 @@ pub fn run_cmd(args: Args) -> anyhow::Result<()> {
         .join(", ");
     // Every input is known before the output is opened: it may replace none of them.
     crate::run::protect_inputs(&run)?;
+    if let Some(p) = &args.sis_out {
+        crate::output::check_writable(p)?;
+    }
+    // σ_SIS from the residuals: `apply` estimates in a first pass and reweights.
+    let mut sis_text = String::new();
+    let mut sis_json = serde_json::Map::new();
+    if args.estimate_sis.as_deref() == Some("apply") {
+        let table = crate::run::engine_config(&run, weighting, None)?.sis;
+        let mut first = pvt::sis_vce::SisEstimator::new(table);
+        run_streaming(&run, weighting, true, &mut |_, row| {
+            first.add_epoch(&row.result);
+            Ok(())
+        })?;
+        let estimate = first.estimate();
+        let applied = estimate.applied(&table);
+        sis_text +=
+            &crate::sis_report::text("σ_SIS estimate, first pass (table weights)", &estimate);
+        sis_json.insert("mode".into(), "apply".into());
+        sis_json.insert(
+            "first_pass".into(),
+            crate::sis_report::json_value(&estimate, Some(&applied)),
+        );
+        run.sis_sigma
+            .extend(crate::sis_report::sis_sigma_items(&estimate, &applied));
+    }
+    let table = crate::run::engine_config(&run, weighting, None)?.sis;
+    let mut estimator = pvt::sis_vce::SisEstimator::new(table);
+    let estimating = args.estimate_sis.is_some();
     let sink = Sink::open(args.out.as_deref())?;
     let outcome = solve_into(&args, &run, &navs, sink, true, &mut |on_row| {
-        run_streaming(&run, weighting, true, on_row)
+        run_streaming(&run, weighting, true, &mut |meta, row| {
+            if estimating {
+                estimator.add_epoch(&row.result);
+            }
+            on_row(meta, row)
+        })
     })?;
+    if estimating {
+        let estimate = estimator.estimate();
+        let (title, key) = if args.estimate_sis.as_deref() == Some("apply") {
+            (
+                "σ_SIS estimate, second pass (applied weights)",
+                "second_pass",
+            )
+        } else {
+            sis_json.insert("mode".into(), "report".into());
+            (
+                "σ_SIS estimate (table weights; the run is unchanged)",
+                "estimate",
+            )
+        };
+        sis_text += &crate::sis_report::text(title, &estimate);
+        sis_json.insert(key.into(), crate::sis_report::json_value(&estimate, None));
+        if let Some(p) = &args.sis_out {
+            let text = serde_json::to_string_pretty(&serde_json::Value::Object(sis_json))
+                .context("σ_SIS estimate JSON")?;
+            crate::output::write_atomically(p, format!("{text}\n").as_bytes())?;
+        }
+    }
     for note in &outcome.notes {
         eprintln!("pvt-app: {note}");
     }
@@ -225,7 +301,7 @@ pub fn run_cmd(args: Args) -> anyhow::Result<()> {
             limits,
         )?;
     }
-    let text = summary(&outcome.compact, &outcome.meta);
+    let text = summary(&outcome.compact, &outcome.meta) + &sis_text;
     eprint!("{text}");
     if let Some(dir) = &args.pictures.report {
         let (errors, pls) = errors_and_pls(&outcome.compact);

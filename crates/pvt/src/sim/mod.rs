@@ -14,7 +14,10 @@
 //!   the transmit-time position rotated by Ω̇e τ into the reception frame (as `lsq::solve`).
 //! - dt_s: broadcast clock with the relativistic term, of the record the engine would select
 //!   (iono-free signals; Galileo F/NAV); group delays are zero. The orbits and clocks are
-//!   exact: the signal-in-space error is zero.
+//!   exact; a signal-in-space error is added only with [`SimConfig::sis_sigma_m`]: per
+//!   satellite a first-order Gauss-Markov range error of that σ and correlation time
+//!   [`SimConfig::sis_tau_s`] (stationary from the first epoch, stepped every epoch whether the
+//!   satellite is in view or not), on code and carrier alike ([`LosTruth::sis_m`]).
 //! - dt_r: receiver clock (bias + drift + random walk) and a constant Galileo inter-system
 //!   bias; the epoch time tags are the receiver's clock readings.
 //! - T: the troposphere of [`crate::corrections::troposphere_delay_m`] (the solver removes it
@@ -123,7 +126,18 @@ pub struct SimConfig {
     /// Signal-in-space faults injected (a step or ramp on one satellite's range, code and
     /// carrier alike): what fault detection and the fault-mode protection levels must handle.
     pub faults: Vec<SimFault>,
+    /// Signal-in-space error σ per constellation (m, index [`Constellation::index`]; 0: none,
+    /// the default): a known σ_SIS for `solve --estimate-sis` to recover.
+    pub sis_sigma_m: [f64; 7],
+    /// Correlation time of the signal-in-space error (s); default [`DEFAULT_SIS_TAU_S`].
+    pub sis_tau_s: f64,
 }
+
+/// Default correlation time of the simulated signal-in-space error (s): broadcast orbit and
+/// clock errors change over hours (new ephemerides every 2 h for GPS).
+pub const DEFAULT_SIS_TAU_S: f64 = 3600.0;
+/// Stream numbers of the signal-in-space error generators: this plus the satellite's stream.
+const STREAM_SIS_BASE: u64 = 20_000;
 
 /// A range fault on one satellite from `start_ns` (since the scenario's first epoch) on: the
 /// same error on code and carrier of both frequencies (a satellite clock or orbit fault, which
@@ -166,6 +180,8 @@ impl SimConfig {
             slips_per_hour: DEFAULT_SLIPS_PER_HOUR,
             gaps_per_hour: DEFAULT_GAPS_PER_HOUR,
             faults: Vec::new(),
+            sis_sigma_m: [0.0; 7],
+            sis_tau_s: DEFAULT_SIS_TAU_S,
         }
     }
 }
@@ -267,6 +283,8 @@ pub struct LosTruth {
     pub params: ModelParams,
     /// Injected fault on this range at this epoch ([`SimFault`], m; 0 without one).
     pub fault_m: f64,
+    /// Signal-in-space error on this range at this epoch ([`SimConfig::sis_sigma_m`], m).
+    pub sis_m: f64,
 }
 
 /// The truth of one epoch.
@@ -371,6 +389,9 @@ struct SatSim {
     rng: ChaCha8Rng,
     pass: Option<Pass>,
     tau_s: f64,
+    /// Signal-in-space error generator and its current value (m).
+    sis_rng: ChaCha8Rng,
+    sis_m: f64,
 }
 
 /// Geometry of one line of sight at one epoch.
@@ -459,6 +480,17 @@ impl Simulator {
         let non_negative = |x: f64| x.is_finite() && x >= 0.0;
         let mask_ok =
             c.elevation_mask_deg.is_finite() && (-5.0..90.0).contains(&c.elevation_mask_deg);
+        if !(c
+            .sis_sigma_m
+            .iter()
+            .all(|v| v.is_finite() && (0.0..=100.0).contains(v))
+            && c.sis_tau_s.is_finite()
+            && c.sis_tau_s > 0.0)
+        {
+            return Err(SimError::Invalid(
+                "signal-in-space σ must be within [0, 100] m and its correlation time > 0".into(),
+            ));
+        }
         if !(non_negative(c.carrier_sigma_m)
             && non_negative(c.slips_per_hour)
             && non_negative(c.gaps_per_hour)
@@ -501,12 +533,16 @@ impl Simulator {
         let mut sats = Vec::new();
         for (i, p) in plans.iter().enumerate() {
             for def in orbits(p.system) {
+                let mut sis_rng = rng(c.seed, STREAM_SIS_BASE + stream_of(def.sat));
+                let sis_m = c.sis_sigma_m[def.sat.system.index()] * normal(&mut sis_rng);
                 sats.push(SatSim {
                     sat: def.sat,
                     plan: i,
                     rng: rng(c.seed, stream_of(def.sat)),
                     pass: None,
                     tau_s: 0.075,
+                    sis_rng,
+                    sis_m,
                 });
             }
         }
@@ -807,6 +843,16 @@ impl Simulator {
         let sigma_phi = self.config.carrier_sigma_m;
         let mut obs = ObsEpoch::new(t, EpochFlag::Ok);
         let mut lines = Vec::new();
+        if k > 0 {
+            let a = (-dt_s / self.config.sis_tau_s).exp();
+            let q = (1.0 - a * a).max(0.0).sqrt();
+            for s in &mut self.sats {
+                let sigma = self.config.sis_sigma_m[s.sat.system.index()];
+                if sigma > 0.0 {
+                    s.sis_m = a * s.sis_m + sigma * q * normal(&mut s.sis_rng);
+                }
+            }
+        }
         for i in 0..self.sats.len() {
             let geo = self.geometry(i, t, rx_clock_s, mask);
             let Some((g, tau)) = geo.filter(|(g, _)| g.el_rad >= mask) else {
@@ -884,15 +930,17 @@ impl Simulator {
                 .filter(|f| f.sat == sat)
                 .map(|f| f.error_m(since_ns))
                 .sum();
+            let sis_m = self.sats[i].sis_m;
+            let range_error_m = fault_m + sis_m;
             let clean = g.range_m + clock_m - C_M_PER_S * g.clock_s + tropo;
             let lli = slip.filter(|e| e.lli).map(|_| 1u8);
             let mut values = [Obs::default(); 4];
             for (f, freq) in [f1, f2].into_iter().enumerate() {
                 let scale = (f1 / freq).powi(2);
                 let lambda = C_M_PER_S / freq;
-                let code = clean + fault_m + iono1 * scale + eps[f];
+                let code = clean + range_error_m + iono1 * scale + eps[f];
                 let phase =
-                    (clean + fault_m - iono1 * scale + eta[f]) / lambda + pass.amb[f] as f64;
+                    (clean + range_error_m - iono1 * scale + eta[f]) / lambda + pass.amb[f] as f64;
                 values[2 * f] = Obs::value(rinex3(code));
                 values[2 * f + 1] = Obs {
                     value: Some(rinex3(phase)),
@@ -917,6 +965,7 @@ impl Simulator {
                 ambiguities_cycles: pass.amb,
                 params: p_if,
                 fault_m,
+                sis_m,
             });
         }
         SimEpoch {
