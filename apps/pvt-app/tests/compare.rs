@@ -58,6 +58,10 @@ fn compare(obs: &str, nav: &str, name: &str) -> serde_json::Value {
     .expect("JSON");
     let md = std::fs::read_to_string(out.join("report.md")).expect("report.md");
     check_comparatives(&md);
+    assert!(
+        md.contains("## Restarted-filter check per filter age, both models"),
+        "{md}"
+    );
     let _ = std::fs::remove_dir_all(&out);
     json
 }
@@ -164,6 +168,8 @@ fn issue_7_compare_on_tlse_2024() {
         "tlse",
     );
     check_keys_and_claims(&json);
+    // 15 min: no arc reaches the check's 900 s.
+    assert_eq!(json["restarted_by_age"], serde_json::json!([]), "{json}");
 }
 
 #[test]
@@ -174,6 +180,55 @@ fn issue_7_compare_on_nist_2023() {
         "nist",
     );
     check_keys_and_claims(&json);
+    check_restarted_by_age(&json);
+}
+
+/// Issue 20, scope item 5: the restarted-filter ratio per filter age for both models on real
+/// data. Each row's judged flag and verdict follow its numbers (≥ 20 arcs, standard error ≤
+/// 0.075; ok within [0.80, 1.15]); on GPS at NIST the elevation-only σ under-bounds the
+/// youngest filters where the propagated one does not (ALGORITHM.md §4: the direct table
+/// under-predicts k = 1 by 1.4-3.5×).
+fn check_restarted_by_age(json: &serde_json::Value) {
+    let rows = json["restarted_by_age"].as_array().expect("restarted_by_age");
+    for model in ["G C1W+C2W", "E C1C+C5Q"] {
+        let n = rows
+            .iter()
+            .filter(|r| r["model"].as_str().is_some_and(|m| m.starts_with(model)))
+            .count();
+        assert_eq!(n, 4, "{model}: four age classes in {rows:?}");
+    }
+    for r in rows {
+        for side in ["propagated", "elevation"] {
+            let a = &r[side];
+            let (Some(ratio), Some(se)) = (a["ratio"].as_f64(), a["ratio_se"].as_f64()) else {
+                continue;
+            };
+            let judged = a["arcs"].as_u64().expect("arcs") >= 20 && se <= 0.075;
+            assert_eq!(a["judged"].as_bool(), Some(judged), "{r}");
+            let verdict = if ratio > 1.15 {
+                "under-bound"
+            } else if ratio < 0.80 {
+                "over-bound"
+            } else {
+                "ok"
+            };
+            assert_eq!(a["verdict"].as_str(), Some(verdict), "{r}");
+        }
+    }
+    let g1 = rows
+        .iter()
+        .find(|r| {
+            r["model"].as_str().is_some_and(|m| m.starts_with("G C1W+C2W")) && r["age_class"] == "1"
+        })
+        .expect("G k = 1");
+    assert_eq!(g1["elevation"]["verdict"], "under-bound", "{g1}");
+    assert_eq!(g1["elevation"]["judged"], true, "{g1}");
+    assert_ne!(g1["propagated"]["verdict"], "under-bound", "{g1}");
+    let (p, e) = (
+        g1["propagated"]["ratio"].as_f64().expect("ratio"),
+        g1["elevation"]["ratio"].as_f64().expect("ratio"),
+    );
+    assert!(e > 1.4 * p, "k = 1: elevation-only {e} against propagated {p}");
 }
 
 /// The simulated scenario of docs/benchmark.md (12 h at 1 Hz, seed 1, built-in table as the

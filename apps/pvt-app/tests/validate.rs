@@ -166,10 +166,43 @@ fn issue_20_cells_carry_their_fields_and_verdicts_follow_from_ratios() {
     }
     assert_eq!(v["under_bound_cells"], under);
     assert_eq!(v["over_bound_cells"], over);
-    // Every over-bound judged cell is warned about on screen with its cost.
+    // The age classes, elevation bins pooled: judged by the same rule, for both models; at
+    // least as many arcs as any of their cells.
+    let classes = v["age_classes"].as_array().expect("age_classes");
+    assert!(!classes.is_empty());
+    let mut pooled_over = 0;
+    for c in classes {
+        for side in ["propagated", "direct"] {
+            let p = &c[side];
+            let Some(r) = p["ratio"].as_f64() else { continue };
+            let arcs = p["arcs"].as_u64().expect("arcs");
+            let judged = arcs >= min_arcs && p["ratio_se"].as_f64().is_some_and(|s| s <= max_se);
+            assert_eq!(p["judged"], judged, "{c}");
+            let want = if r > UNDER_BOUND {
+                "under-bound"
+            } else if r < OVER_BOUND {
+                "over-bound"
+            } else {
+                "ok"
+            };
+            assert_eq!(p["verdict"], want, "{c}");
+            if side == "propagated" && judged && want == "over-bound" {
+                pooled_over += 1;
+            }
+            let most = cells
+                .iter()
+                .filter(|x| x["system"] == c["system"] && x["age_class"] == c["age_class"])
+                .filter_map(|x| x["arcs"].as_u64())
+                .max()
+                .unwrap_or(0);
+            assert!(arcs >= most, "{c}");
+        }
+    }
+    assert_eq!(v["over_bound_age_classes"], pooled_over);
+    // Every over-bound judged cell and age class is warned about on screen with its cost.
     assert_eq!(
         a.stderr.matches("over-bound, ratio").count(),
-        over,
+        over + pooled_over,
         "{}",
         a.stderr
     );

@@ -66,6 +66,10 @@ pub struct CheckConfig {
     pub min_arcs: u64,
     /// Largest standard error of the ratio (arcs as units) of a judged cell.
     pub max_ratio_se: f64,
+    /// The direct (elevation-only) σ is the model's converged σ at `interval_s` and
+    /// `smoothing_s`, not the table's `sigma_smoothed_m`: what the engine's elevation
+    /// weighting uses when the table's direct calibration was made at another interval or T.
+    pub direct_converged: bool,
 }
 
 impl CheckConfig {
@@ -83,6 +87,7 @@ impl CheckConfig {
             sigma_phase_m: 0.0,
             min_arcs: MIN_JUDGED_ARCS,
             max_ratio_se: MAX_JUDGED_RATIO_SE,
+            direct_converged: false,
         }
     }
 
@@ -202,6 +207,40 @@ pub struct CheckCell {
     pub verdict: Option<Verdict>,
 }
 
+/// The ratio of one age class pooled over the elevation bins, for one model of σ.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub struct PooledRatio {
+    /// (start, epoch) samples.
+    pub samples: u64,
+    /// Arcs with samples in the class.
+    pub arcs: u64,
+    /// sqrt(Σ_bins n·σ_emp² / Σ_bins n·σ_pred²): the cells' centred empirical variances (each
+    /// about its bin's mean, as the cells) over the predicted ones (`None` without prediction).
+    pub ratio: Option<f64>,
+    /// Standard error of `ratio` with the arcs as independent units.
+    pub ratio_se: Option<f64>,
+    /// The judged rule of the cells: at least [`CheckConfig::min_arcs`] arcs and a standard
+    /// error of at most [`CheckConfig::max_ratio_se`].
+    pub judged: bool,
+    /// What the ratio says.
+    pub verdict: Option<Verdict>,
+}
+
+/// One filter-age class of a [`ModelCheck`], the elevation bins pooled (a coarser cell: it
+/// averages the elevations the data have, weighted by their samples): empirical / predicted σ
+/// for the propagated σ and for the direct (elevation-only) calibration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub struct AgeClassCheck {
+    /// Filter-age class.
+    pub class: AgeClass,
+    /// Against the propagated σ.
+    pub propagated: PooledRatio,
+    /// Against the direct calibration's σ (`None` when the table has none).
+    pub direct: Option<PooledRatio>,
+}
+
 /// The check of one model (system, signals, combination of the data).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ModelCheck {
@@ -214,6 +253,10 @@ pub struct ModelCheck {
     sums: Vec<[ArcSums; 4]>,
     /// Scratch of the current arc: per cell (n, Σe², Σσ²).
     arc: Vec<[(u64, f64, f64); 4]>,
+    /// Per age class, bins pooled: arc sums against the propagated and the direct σ, and the
+    /// current arc's scratch.
+    pooled: [[ArcSums; 4]; 2],
+    arc_pooled: [[(u64, f64, f64); 4]; 2],
     arcs: u64,
     min_arcs: u64,
     max_ratio_se: f64,
@@ -294,8 +337,49 @@ impl ModelCheck {
         n
     }
 
+    /// Per age class, the elevation bins pooled, against both models of σ.
+    pub fn age_classes(&self) -> Vec<AgeClassCheck> {
+        let pooled = |table: &RatioTable, sums: &ArcSums, class: AgeClass| {
+            let (mut n, mut emp2, mut pred2) = (0u64, 0.0, 0.0);
+            for i in 0..table.bin_count() {
+                if let Some(c) = table.cell(i, class) {
+                    n += c.n;
+                    emp2 += c.n as f64 * c.empirical_sigma_m.powi(2);
+                    pred2 += c.n as f64 * c.rms_predicted_sigma_m.powi(2);
+                }
+            }
+            (n > 0).then(|| {
+                let ratio = (pred2 > 0.0).then(|| (emp2 / pred2).sqrt());
+                let ratio_se = ratio.and_then(|r| ratio_standard_error(sums, r));
+                PooledRatio {
+                    samples: n,
+                    arcs: sums.arcs,
+                    ratio,
+                    ratio_se,
+                    judged: ratio.is_some()
+                        && sums.arcs >= self.min_arcs
+                        && ratio_se.is_some_and(|se| se <= self.max_ratio_se),
+                    verdict: ratio.map(Verdict::of),
+                }
+            })
+        };
+        AgeClass::ALL
+            .into_iter()
+            .filter_map(|class| {
+                let i = class as usize;
+                Some(AgeClassCheck {
+                    class,
+                    propagated: pooled(&self.propagated, &self.pooled[0][i], class)?,
+                    direct: pooled(&self.direct, &self.pooled[1][i], class),
+                })
+            })
+            .collect()
+    }
+
     fn fold_arc(&mut self) {
-        for (sums, arc) in self.sums.iter_mut().zip(self.arc.iter_mut()) {
+        let cells = self.sums.iter_mut().zip(self.arc.iter_mut());
+        let pooled = self.pooled.iter_mut().zip(self.arc_pooled.iter_mut());
+        for (sums, arc) in cells.chain(pooled) {
             for (s, a) in sums.iter_mut().zip(arc.iter_mut()) {
                 let (n, e2, p2) = *a;
                 if n > 0 {
@@ -373,6 +457,21 @@ impl RestartedCheck {
         })
     }
 
+    /// Judged age classes (elevation bins pooled, [`ModelCheck::age_classes`]) of all models,
+    /// against the propagated σ: (ok, over-bound, under-bound).
+    pub fn age_class_verdict_counts(&self) -> (usize, usize, usize) {
+        let mut n = (0, 0, 0);
+        for c in self.models().flat_map(|m| m.age_classes()) {
+            match (c.propagated.judged, c.propagated.verdict) {
+                (true, Some(Verdict::Ok)) => n.0 += 1,
+                (true, Some(Verdict::OverBound)) => n.1 += 1,
+                (true, Some(Verdict::UnderBound)) => n.2 += 1,
+                _ => {}
+            }
+        }
+        n
+    }
+
     /// Check one arc (time-ordered samples of one line of sight without a reset) of the model
     /// `key` against `table`: its model of the same signals, else the system's model of the same
     /// combination.
@@ -413,6 +512,8 @@ impl RestartedCheck {
                     propagated,
                     sums: vec![[ArcSums::default(); 4]; bins],
                     arc: vec![[(0, 0.0, 0.0); 4]; bins],
+                    pooled: [[ArcSums::default(); 4]; 2],
+                    arc_pooled: [[(0, 0.0, 0.0); 4]; 2],
                     arcs: 0,
                     min_arcs: c.min_arcs,
                     max_ratio_se: c.max_ratio_se,
@@ -452,14 +553,31 @@ fn check_arc(
             if let (Some(i), Some(class)) =
                 (out.propagated.bin_of(s.elevation_rad), AgeClass::of(s.k))
             {
-                let a = &mut out.arc[i][class as usize];
-                a.0 += 1;
-                a.1 += s.smoothed_cmc_m * s.smoothed_cmc_m;
-                a.2 += var;
+                let e2 = s.smoothed_cmc_m * s.smoothed_cmc_m;
+                for a in [
+                    &mut out.arc[i][class as usize],
+                    &mut out.arc_pooled[0][class as usize],
+                ] {
+                    a.0 += 1;
+                    a.1 += e2;
+                    a.2 += var;
+                }
             }
         }
-        if let Some(d) = model.sigma_smoothed_m_at(s.elevation_rad) {
-            out.direct.add(s.elevation_rad, s.k, s.smoothed_cmc_m, d);
+        let direct = if c.direct_converged {
+            params.converged_smoothed_sigma_m(c.interval_s, c.smoothing_s)
+        } else {
+            model.sigma_smoothed_m_at(s.elevation_rad)
+        };
+        if let Some(d) = direct {
+            if out.direct.add(s.elevation_rad, s.k, s.smoothed_cmc_m, d) {
+                if let Some(class) = AgeClass::of(s.k) {
+                    let a = &mut out.arc_pooled[1][class as usize];
+                    a.0 += 1;
+                    a.1 += s.smoothed_cmc_m * s.smoothed_cmc_m;
+                    a.2 += d * d;
+                }
+            }
         }
     });
     Ok(())
@@ -598,6 +716,49 @@ mod tests {
         assert_eq!(under.verdict_counts(), (0, 0, 4));
         let over = run(0.5, 0.8, 30);
         assert_eq!(over.verdict_counts(), (0, 4, 0));
+    }
+
+    /// Twelve arcs in each of two elevation bins: no cell has the 20 arcs to be judged, the
+    /// age classes pooled over the bins have 24 and are judged, with the cells' verdicts.
+    #[test]
+    fn age_classes_pool_the_elevation_bins_and_are_judged_by_their_arcs() {
+        let mut config = CheckConfig::new(DT_S, T_S);
+        config.min_arc_s = 100.0;
+        let key = ModelKey::new('G', "C1C+C2W", Combination::IonoFree);
+        for (model_sigma_m, verdict) in [(0.5, Verdict::Ok), (0.35, Verdict::UnderBound)] {
+            let t = table(model_sigma_m);
+            let mut check = RestartedCheck::new(config).expect("valid");
+            for (i, elevation_deg) in [17.0, 47.0].into_iter().enumerate() {
+                for (a, mut arc) in white_arcs(0.5, 12, 300, elevation_deg)
+                    .into_iter()
+                    .enumerate()
+                {
+                    // Arcs of the second bin later in time than the first's.
+                    for s in &mut arc {
+                        s.t_ns += (i * 1000 + a) as i64 * 1_000_000_000_000;
+                    }
+                    check.add_arc(&t, &key, &arc).expect("checks");
+                }
+            }
+            let m = check.models().next().expect("model");
+            assert!(m.cells().iter().all(|c| !c.judged && c.arcs == 12));
+            let classes = m.age_classes();
+            assert_eq!(classes.len(), 4);
+            for c in &classes {
+                let p = c.propagated;
+                assert_eq!(p.arcs, 24, "{c:?}");
+                assert!(p.judged, "{c:?}");
+                assert_eq!(p.verdict, Some(verdict), "{c:?}");
+                let expected = 0.5 / model_sigma_m;
+                let r = p.ratio.expect("ratio");
+                assert!(
+                    (r - expected).abs() < 4.0 * p.ratio_se.expect("se"),
+                    "{c:?}"
+                );
+                // The table has no direct calibration.
+                assert!(c.direct.is_none());
+            }
+        }
     }
 
     #[test]

@@ -46,8 +46,9 @@ mod los;
 mod propagator;
 
 pub use check::{
-    ArcCheck, CheckCell, CheckConfig, ModelCheck, RestartedCheck, Verdict, DEFAULT_CHECK_EPOCHS,
-    MAX_JUDGED_RATIO_SE, MIN_JUDGED_ARCS, OVER_BOUND_RATIO, UNDER_BOUND_RATIO,
+    AgeClassCheck, ArcCheck, CheckCell, CheckConfig, ModelCheck, PooledRatio, RestartedCheck,
+    Verdict, DEFAULT_CHECK_EPOCHS, MAX_JUDGED_RATIO_SE, MIN_JUDGED_ARCS, OVER_BOUND_RATIO,
+    UNDER_BOUND_RATIO,
 };
 pub use combination::{FrequencyPair, F_L1_HZ, F_L2_HZ, F_L5_HZ, SPEED_OF_LIGHT_M_S};
 pub use detect::{LliRule, ResetReason, SlipConfig};

@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context};
 use pvt::OrbitSource;
 use smooth::{
-    ArcCheck, CheckCell, CheckConfig, Form, ModelCheck, RestartedCheck, Verdict,
+    ArcCheck, CheckCell, CheckConfig, Form, ModelCheck, PooledRatio, RestartedCheck, Verdict,
     DEFAULT_CHECK_EPOCHS, MIN_JUDGED_ARCS, OVER_BOUND_RATIO, UNDER_BOUND_RATIO,
 };
 use stochastic::{AgeClass, CalibrationTable, Combination};
@@ -282,13 +282,86 @@ pub fn check_arcs<'a>(
     Ok(check)
 }
 
-/// Ok, or [`UnderBound`] when a judged cell under-bounds.
+/// Ok, or [`UnderBound`] when a judged cell or a judged age class (bins pooled) under-bounds.
 pub fn verdict_result(check: &RestartedCheck) -> anyhow::Result<()> {
     let (_, _, under) = check.verdict_counts();
-    if under > 0 {
-        return Err(UnderBound { cells: under }.into());
+    let (_, _, under_pooled) = check.age_class_verdict_counts();
+    if under + under_pooled > 0 {
+        return Err(UnderBound {
+            cells: under + under_pooled,
+        }
+        .into());
     }
     Ok(())
+}
+
+/// `ratio±se[arcs]` with the judged marks of the cells.
+fn pooled_text(p: &PooledRatio) -> String {
+    let Some(r) = p.ratio else {
+        return "-".into();
+    };
+    let se = p.ratio_se.map_or(String::new(), |s| format!("±{s:.2}"));
+    let mark = match (p.judged, p.verdict) {
+        (true, Some(Verdict::UnderBound)) => "!",
+        (true, Some(Verdict::OverBound)) => "~",
+        (true, _) => " ",
+        (false, _) => "?",
+    };
+    format!("{r:.2}{se}[{}]{mark}", p.arcs)
+}
+
+/// Per age class, the elevation bins pooled: the propagated and the direct (elevation-only)
+/// ratio, judged by the cells' rule.
+fn age_class_text(s: &mut String, m: &ModelCheck) {
+    let classes = m.age_classes();
+    if classes.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        s,
+        "  age classes, elevation bins pooled (a coarser cell, same rule):"
+    );
+    let _ = writeln!(
+        s,
+        "    {:<8}{:>10}  {:>17}  {:>17}",
+        "age", "samples", "propagated", "direct"
+    );
+    for c in &classes {
+        let direct = c.direct.as_ref().map_or("-".to_string(), pooled_text);
+        let _ = writeln!(
+            s,
+            "    {:<8}{:>10}  {:>17}  {direct:>17}",
+            age_label(c.class),
+            c.propagated.samples,
+            pooled_text(&c.propagated)
+        );
+    }
+    for c in classes.iter().filter(|c| c.propagated.judged) {
+        let Some(r) = c.propagated.ratio else {
+            continue;
+        };
+        match c.propagated.verdict {
+            Some(Verdict::UnderBound) => {
+                let _ = writeln!(
+                    s,
+                    "  FAIL: {} {} (bins pooled): under-bound, ratio {r:.3}",
+                    m.key(),
+                    age_label(c.class)
+                );
+            }
+            Some(Verdict::OverBound) => {
+                let _ = writeln!(
+                    s,
+                    "  warning: {} {} (bins pooled): over-bound, ratio {r:.3}: σ {:.2}× what the \
+                     data need",
+                    m.key(),
+                    age_label(c.class),
+                    1.0 / r
+                );
+            }
+            _ => {}
+        }
+    }
 }
 
 /// `k=1`, `k=2-4`, `k=5-10`, `k>10`.
@@ -419,6 +492,7 @@ pub fn report_text(check: &RestartedCheck) -> String {
     );
     for m in check.models() {
         model_text(&mut s, m);
+        age_class_text(&mut s, m);
     }
     let (short, no_model) = check.arcs_left_out();
     if short + no_model > 0 {
@@ -428,6 +502,13 @@ pub fn report_text(check: &RestartedCheck) -> String {
             c.min_arc_s
         );
     }
+    let (pok, pover, punder) = check.age_class_verdict_counts();
+    let _ = writeln!(
+        s,
+        "check: {} judged age classes (bins pooled): {pok} ok, {pover} over-bound, {punder} \
+         under-bound",
+        pok + pover + punder
+    );
     let (ok, over, under) = check.verdict_counts();
     let judged = ok + over + under;
     let line = if judged == 0 {
@@ -449,6 +530,31 @@ pub fn report_json(check: &RestartedCheck, table: Option<&Path>) -> serde_json::
     let num = |v: Option<f64>| v.filter(|x| x.is_finite());
     let mut cells = Vec::new();
     let mut models = Vec::new();
+    let mut age_classes = Vec::new();
+    let pooled = |p: Option<&PooledRatio>| match p {
+        None => serde_json::Value::Null,
+        Some(p) => serde_json::json!({
+            "samples": p.samples,
+            "arcs": p.arcs,
+            "ratio": num(p.ratio),
+            "ratio_se": num(p.ratio_se),
+            "judged": p.judged,
+            "verdict": p.verdict.map(|v| v.as_str()),
+        }),
+    };
+    for m in check.models() {
+        let k = m.key();
+        for a in m.age_classes() {
+            age_classes.push(serde_json::json!({
+                "system": k.system.to_string(),
+                "signals": k.signals,
+                "combination": k.combination.as_str(),
+                "age_class": a.class.label(),
+                "propagated": pooled(Some(&a.propagated)),
+                "direct": pooled(a.direct.as_ref()),
+            }));
+        }
+    }
     for m in check.models() {
         let k = m.key();
         let (ok, over, under) = m.verdict_counts();
@@ -487,6 +593,7 @@ pub fn report_json(check: &RestartedCheck, table: Option<&Path>) -> serde_json::
         }
     }
     let (ok, over, under) = check.verdict_counts();
+    let (pok, pover, punder) = check.age_class_verdict_counts();
     serde_json::json!({
         "table": table.map(|p| p.display().to_string()),
         "smoothing_s": c.smoothing_s,
@@ -502,9 +609,13 @@ pub fn report_json(check: &RestartedCheck, table: Option<&Path>) -> serde_json::
         "judged_cells": ok + over + under,
         "over_bound_cells": over,
         "under_bound_cells": under,
-        "pass": under == 0,
+        "pass": under + punder == 0,
+        "judged_age_classes": pok + pover + punder,
+        "over_bound_age_classes": pover,
+        "under_bound_age_classes": punder,
         "models": models,
         "cells": cells,
+        "age_classes": age_classes,
     })
 }
 
