@@ -189,7 +189,9 @@ fn issue_7_compare_on_nist_2023() {
 /// youngest filters where the propagated one does not (ALGORITHM.md §4: the direct table
 /// under-predicts k = 1 by 1.4-3.5×).
 fn check_restarted_by_age(json: &serde_json::Value) {
-    let rows = json["restarted_by_age"].as_array().expect("restarted_by_age");
+    let rows = json["restarted_by_age"]
+        .as_array()
+        .expect("restarted_by_age");
     for model in ["G C1W+C2W", "E C1C+C5Q"] {
         let n = rows
             .iter()
@@ -218,7 +220,10 @@ fn check_restarted_by_age(json: &serde_json::Value) {
     let g1 = rows
         .iter()
         .find(|r| {
-            r["model"].as_str().is_some_and(|m| m.starts_with("G C1W+C2W")) && r["age_class"] == "1"
+            r["model"]
+                .as_str()
+                .is_some_and(|m| m.starts_with("G C1W+C2W"))
+                && r["age_class"] == "1"
         })
         .expect("G k = 1");
     assert_eq!(g1["elevation"]["verdict"], "under-bound", "{g1}");
@@ -228,7 +233,10 @@ fn check_restarted_by_age(json: &serde_json::Value) {
         g1["propagated"]["ratio"].as_f64().expect("ratio"),
         g1["elevation"]["ratio"].as_f64().expect("ratio"),
     );
-    assert!(e > 1.4 * p, "k = 1: elevation-only {e} against propagated {p}");
+    assert!(
+        e > 1.4 * p,
+        "k = 1: elevation-only {e} against propagated {p}"
+    );
 }
 
 /// The simulated scenario of docs/benchmark.md (12 h at 1 Hz, seed 1, built-in table as the

@@ -174,7 +174,9 @@ fn issue_20_cells_carry_their_fields_and_verdicts_follow_from_ratios() {
     for c in classes {
         for side in ["propagated", "direct"] {
             let p = &c[side];
-            let Some(r) = p["ratio"].as_f64() else { continue };
+            let Some(r) = p["ratio"].as_f64() else {
+                continue;
+            };
             let arcs = p["arcs"].as_u64().expect("arcs");
             let judged = arcs >= min_arcs && p["ratio_se"].as_f64().is_some_and(|s| s <= max_se);
             assert_eq!(p["judged"], judged, "{c}");

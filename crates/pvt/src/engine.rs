@@ -149,6 +149,10 @@ impl OrbitSource for PreciseOrbits {
     }
 }
 
+/// A Hatch filter counts as converged once it is this many time constants old (k·dt ≥ 3T):
+/// [`Weighting::Elevation`] uses a line of sight from then on.
+pub const CONVERGED_T_FACTOR: f64 = 3.0;
+
 /// How lines of sight are weighted.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Weighting {
@@ -913,7 +917,7 @@ impl<'a> Engine<'a> {
         let mut unhealthy = Vec::new();
         let mut klob: Vec<Option<f64>> = Vec::new();
         let mask_rad = self.config.elevation_mask_deg.to_radians();
-        let converge_s = 3.0 * self.config.smoothing_s;
+        let converge_s = CONVERGED_T_FACTOR * self.config.smoothing_s;
         // The receiver's local frame, once per epoch.
         let frame = prior.map(|p| {
             let g = ecef_to_geodetic(p);

@@ -11,6 +11,7 @@ use obs::Sat;
 use pvt::engine::Weighting;
 use serde::Serialize;
 
+use pvt::engine::CONVERGED_T_FACTOR;
 use smooth::{OVER_BOUND_RATIO, UNDER_BOUND_RATIO};
 
 use crate::output::write_atomically;
@@ -811,6 +812,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         &reports,
         normalised.as_deref(),
         &ages,
+        dt_s,
         hal,
         val,
         &outputs[0].1,
@@ -880,6 +882,7 @@ fn report_md(
     reports: &BTreeMap<&str, ModeReport>,
     normalised: Option<&[NormalisedCell]>,
     ages: &[AgeRow],
+    dt_s: f64,
     hal: f64,
     val: f64,
     _propagated: &ModeRun,
@@ -941,6 +944,19 @@ fn report_md(
              age (docs/calibration.md). Judged with ≥ {} arcs and a standard error ≤ {}; \
              ok within [{OVER_BOUND_RATIO:.2}, {UNDER_BOUND_RATIO:.2}].\n",
             c.min_arc_s, c.max_epochs, c.min_arcs, c.max_ratio_se
+        );
+        let last_s = c.max_epochs as f64 * dt_s;
+        let entry_s = CONVERGED_T_FACTOR * args.run.smoothing_s;
+        let _ = writeln!(
+            s,
+            "k > 10 is k = 11-{} here: filters up to {last_s:.0} s old, {} the {entry_s:.0} s \
+             (3T) after which the elevation mode uses a line of sight.\n",
+            c.max_epochs,
+            if last_s < entry_s {
+                "younger than"
+            } else {
+                "reaching"
+            }
         );
         if ages.is_empty() {
             let _ = writeln!(
