@@ -424,3 +424,86 @@ fn the_same_day_twice_pools_into_the_same_model_with_double_counts() {
         }
     }
 }
+
+/// ZIMM with `--check`, `--check-out` and `extra` options: (table, check).
+fn zimm(name: &str, extra: &[&str]) -> (serde_json::Value, serde_json::Value) {
+    let dir = scratch(name);
+    let (table, check) = (dir.join("zimm.json"), dir.join("check.json"));
+    let mut args = vec![
+        "calibrate".to_string(),
+        "--obs".into(),
+        rinex("zimm0010.21o"),
+        "--nav".into(),
+        rinex("cbw10010.21n.gz"),
+        "--systems".into(),
+        "G".into(),
+        "--smoothing-s".into(),
+        "300".into(),
+        "--check".into(),
+        "--out".into(),
+        table.display().to_string(),
+        "--check-out".into(),
+        check.display().to_string(),
+    ];
+    args.extend(extra.iter().map(|s| s.to_string()));
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let o = pvt_app(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = (read_json(&table), read_json(&check));
+    let _ = std::fs::remove_dir_all(&dir);
+    out
+}
+
+/// Issue 20, ZIMM's converged cells (docs/calibration.md): with the default τ bound (10⁴ s)
+/// its lowest bins end on the bound and their converged filters over-bound at 0.50-0.53;
+/// `--max-tau-s 1000` (about the shortest arc used) lifts every judged k > 10 cell below 20° by
+/// more than 0.1 and leaves no cell under-bound; a bound ≤ 1 s is refused.
+#[test]
+fn issue_20_zimm_tau_bound_lifts_the_converged_cells() {
+    let worst_converged = |check: &serde_json::Value| -> Vec<(f64, f64)> {
+        check["cells"]
+            .as_array()
+            .expect("cells")
+            .iter()
+            .filter(|c| c["judged"] == true && c["age_class"] == ">10")
+            .filter(|c| f(c, "elev_hi_deg") <= 20.0)
+            .map(|c| (f(c, "elev_lo_deg"), f(c, "ratio")))
+            .collect()
+    };
+    let (table, check) = zimm("zimm-default", &[]);
+    let bins = model(&table, "G")["bins"].as_array().expect("bins");
+    assert!(
+        bins.iter()
+            .any(|b| f(b, "elevation_deg") < 15.0 && (f(b, "tau_s") - 1e4).abs() < 1.0),
+        "a low bin on the 10⁴ s bound"
+    );
+    let (table_t, check_t) = zimm("zimm-tau", &["--max-tau-s", "1000"]);
+    let bins = model(&table_t, "G")["bins"].as_array().expect("bins");
+    assert!(bins.iter().all(|b| f(b, "tau_s") <= 1000.0 + 1e-6));
+    let (before, after) = (worst_converged(&check), worst_converged(&check_t));
+    assert!(
+        !before.is_empty() && before.len() == after.len(),
+        "{before:?} {after:?}"
+    );
+    for ((lo, b), (lo_t, a)) in before.iter().zip(&after) {
+        assert_eq!(lo, lo_t);
+        assert!(a > &(b + 0.1), "{lo}°: {b} → {a}");
+    }
+    for c in [&check, &check_t] {
+        assert_eq!(c["under_bound_cells"], 0, "{c}");
+    }
+    let o = pvt_app(&[
+        "calibrate",
+        "--obs",
+        &rinex("zimm0010.21o"),
+        "--nav",
+        &rinex("cbw10010.21n.gz"),
+        "--out",
+        "/tmp/never.json",
+        "--max-tau-s",
+        "1",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("--max-tau-s") && e.lines().count() == 1, "{e}");
+}

@@ -67,6 +67,11 @@ pub struct Args {
     /// epoch interval.
     #[arg(long, default_value_t = 2000.0)]
     max_lag_s: f64,
+    /// Upper bound of the Gauss-Markov τ in the fit (s, within (1, 100000]); ALGORITHM.md §4's
+    /// 10⁴ s by default. `--max-tau-s 1000` (about the shortest arc used) keeps the fit from a
+    /// τ the arcs cannot resolve (docs/calibration.md, ZIMM).
+    #[arg(long, default_value_t = 1e4)]
+    max_tau_s: f64,
     /// The calibration table to write (JSON, docs/calibration-table.md); written atomically.
     #[arg(long, required_unless_present = "out_dir", conflicts_with = "out_dir")]
     out: Option<PathBuf>,
@@ -220,6 +225,7 @@ fn calibrate_files(
     config.bin_deg = args.bin_deg;
     config.min_elevation_deg = args.elevation_mask_deg;
     config.max_lag_s = args.max_lag_s.max(interval_s);
+    config.max_tau_s = args.max_tau_s;
     config.noise_floor_m = args.noise_floor_m;
     config.min_arc_s = args.min_arc_s;
     config.smoothing_s = args.smoothing_s;
@@ -476,6 +482,7 @@ fn validate(args: &Args) -> anyhow::Result<()> {
             args.max_lag_s,
             Range::above(0.0, SECONDS_PER_DAY),
         ),
+        ("--max-tau-s", args.max_tau_s, Range::above(1.0, 1e5)),
         (
             "--noise-floor-m",
             args.noise_floor_m,
