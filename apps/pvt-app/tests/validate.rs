@@ -110,6 +110,17 @@ fn issue_20_morning_table_does_not_under_bound_the_afternoon() {
     assert!(a.stderr.contains("check: pass"), "{}", a.stderr);
 }
 
+/// The verdict a ratio must have (issue 20's asymmetric limits).
+fn verdict_of(r: f64) -> &'static str {
+    if r > UNDER_BOUND {
+        "under-bound"
+    } else if r < OVER_BOUND {
+        "over-bound"
+    } else {
+        "ok"
+    }
+}
+
 #[test]
 fn issue_20_cells_carry_their_fields_and_verdicts_follow_from_ratios() {
     let a = afternoon();
@@ -143,13 +154,7 @@ fn issue_20_cells_carry_their_fields_and_verdicts_follow_from_ratios() {
             assert_eq!(c["judged"], false);
             continue;
         };
-        let want = if r > UNDER_BOUND {
-            "under-bound"
-        } else if r < OVER_BOUND {
-            "over-bound"
-        } else {
-            "ok"
-        };
+        let want = verdict_of(r);
         assert_eq!(c["verdict"], want, "{c}");
         let arcs = c["arcs"].as_u64().expect("arcs");
         let se = c["ratio_se"].as_f64();
@@ -180,13 +185,7 @@ fn issue_20_cells_carry_their_fields_and_verdicts_follow_from_ratios() {
             let arcs = p["arcs"].as_u64().expect("arcs");
             let judged = arcs >= min_arcs && p["ratio_se"].as_f64().is_some_and(|s| s <= max_se);
             assert_eq!(p["judged"], judged, "{c}");
-            let want = if r > UNDER_BOUND {
-                "under-bound"
-            } else if r < OVER_BOUND {
-                "over-bound"
-            } else {
-                "ok"
-            };
+            let want = verdict_of(r);
             assert_eq!(p["verdict"], want, "{c}");
             if side == "propagated" && judged && want == "over-bound" {
                 pooled_over += 1;

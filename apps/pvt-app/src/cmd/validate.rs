@@ -297,17 +297,7 @@ pub fn verdict_result(check: &RestartedCheck) -> anyhow::Result<()> {
 
 /// `ratio±se[arcs]` with the judged marks of the cells.
 fn pooled_text(p: &PooledRatio) -> String {
-    let Some(r) = p.ratio else {
-        return "-".into();
-    };
-    let se = p.ratio_se.map_or(String::new(), |s| format!("±{s:.2}"));
-    let mark = match (p.judged, p.verdict) {
-        (true, Some(Verdict::UnderBound)) => "!",
-        (true, Some(Verdict::OverBound)) => "~",
-        (true, _) => " ",
-        (false, _) => "?",
-    };
-    format!("{r:.2}{se}[{}]{mark}", p.arcs)
+    ratio_text(p.ratio, p.ratio_se, p.arcs, p.judged, p.verdict)
 }
 
 /// Per age class, the elevation bins pooled: the propagated and the direct (elevation-only)
@@ -375,17 +365,28 @@ fn age_label(c: AgeClass) -> String {
 }
 
 fn cell_text(c: &CheckCell) -> String {
-    let Some(r) = c.ratio else {
+    ratio_text(c.ratio, c.ratio_se, c.arcs, c.judged, c.verdict)
+}
+
+/// `ratio±se[arcs]` and its mark: `!` under-bound, `~` over-bound (judged), `?` not judged.
+fn ratio_text(
+    ratio: Option<f64>,
+    ratio_se: Option<f64>,
+    arcs: u64,
+    judged: bool,
+    verdict: Option<Verdict>,
+) -> String {
+    let Some(r) = ratio else {
         return "-".into();
     };
-    let se = c.ratio_se.map_or(String::new(), |s| format!("±{s:.2}"));
-    let mark = match (c.judged, c.verdict) {
+    let se = ratio_se.map_or(String::new(), |s| format!("±{s:.2}"));
+    let mark = match (judged, verdict) {
         (true, Some(Verdict::UnderBound)) => "!",
         (true, Some(Verdict::OverBound)) => "~",
         (true, _) => " ",
         (false, _) => "?",
     };
-    format!("{r:.2}{se}[{}]{mark}", c.arcs)
+    format!("{r:.2}{se}[{arcs}]{mark}")
 }
 
 fn model_text(s: &mut String, m: &ModelCheck) {
