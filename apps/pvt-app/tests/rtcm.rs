@@ -1257,8 +1257,13 @@ fn issue_24_live_takes_solves_engine_options() {
     // Stanford diagrams): the same default.
     const SAME_DEFAULT: &[&str] = &["alert-limits"];
     // Files (a stream carries its observations and ephemerides; no precise products in real
-    // time), the ephemeris rule (real time: `transmitted`), the batch and the plot options.
+    // time), the ephemeris rule (real time: `transmitted`), the batch and the plot options, the
+    // map exports beside a file output, and the σ_SIS estimate over a whole run (its `apply`
+    // is a second pass).
     const NOT_FOR_A_STREAM: &[&str] = &[
+        "export",
+        "estimate-sis",
+        "sis-out",
         "obs",
         "nav",
         "sp3",
