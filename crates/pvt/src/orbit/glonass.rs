@@ -154,13 +154,13 @@ impl GlonassNodes {
 mod tests {
     use super::*;
 
-    #[test]
-    fn nodes_equal_the_direct_integration_bit_for_bit() {
-        let eph = GlonassEphemeris {
+    /// A state from the 2023-01-01 file (R05 at 00:15 UTC), clock terms zero.
+    fn r05() -> GlonassEphemeris {
+        GlonassEphemeris {
             sat: obs::Sat::new(obs::Constellation::Glonass, 5),
             toc: Epoch::from_ns(0, obs::TimeSystem::Gpst),
-            minus_tau_n_s: 1e-5,
-            gamma_n: 1e-12,
+            minus_tau_n_s: 0.0,
+            gamma_n: 0.0,
             transmission: None,
             pos_m: [-1.880853417969e7, 3.961640136719e6, 1.676125048828e7],
             vel_m_per_s: [-2.272194862366e3, -3.519315719604e2, -2.470417022705e3],
@@ -169,6 +169,15 @@ mod tests {
             frequency_channel: 1,
             age_days: 0.0,
             group_delay_l1_l2_s: None,
+        }
+    }
+
+    #[test]
+    fn nodes_equal_the_direct_integration_bit_for_bit() {
+        let eph = GlonassEphemeris {
+            minus_tau_n_s: 1e-5,
+            gamma_n: 1e-12,
+            ..r05()
         };
         let nodes = GlonassNodes::default();
         // Both sides, on and off the grid, inside and beyond the kept nodes (max age 600 s).
@@ -189,21 +198,7 @@ mod tests {
 
     #[test]
     fn integration_is_reversible_and_step_independent() {
-        // A state from the 2023-01-01 file (R05 at 00:15 UTC).
-        let eph = GlonassEphemeris {
-            sat: obs::Sat::new(obs::Constellation::Glonass, 5),
-            toc: Epoch::from_ns(0, obs::TimeSystem::Gpst),
-            minus_tau_n_s: 0.0,
-            gamma_n: 0.0,
-            transmission: None,
-            pos_m: [-1.880853417969e7, 3.961640136719e6, 1.676125048828e7],
-            vel_m_per_s: [-2.272194862366e3, -3.519315719604e2, -2.470417022705e3],
-            acc_m_per_s2: [0.0, 9.313225746155e-7, -2.793967723846e-6],
-            health: 0,
-            frequency_channel: 1,
-            age_days: 0.0,
-            group_delay_l1_l2_s: None,
-        };
+        let eph = r05();
         let t = Epoch::from_ns(900 * obs::time::NS_PER_S, obs::TimeSystem::Gpst);
         let fwd = glonass_state(&eph, t);
         let back = glonass_state(
