@@ -785,7 +785,10 @@ fn summary_table(jobs: &[batch::Job], reports: &[anyhow::Result<JobReport>]) -> 
                         Some(solved.iter().map(f).fold(0.0, f64::max))
                     };
                     set("sats_mean", batch::cell(mean(|x| x.2 as f64), 1));
-                    set("sats_by_system", used_by_system_text(&o.compact, "; "));
+                    set(
+                        "sats_by_system",
+                        used_by_system_text(&used_by_system_means(&o.compact), "; "),
+                    );
                     set("hpl_mean_m", batch::cell(mean(|x| x.0), 2));
                     set("hpl_max_m", batch::cell(max(|x| x.0), 2));
                     set("vpl_mean_m", batch::cell(mean(|x| x.1), 2));
@@ -1195,7 +1198,7 @@ fn enu_to_ecef_cov(sol: &pvt::Solution) -> [[f64; 3]; 3] {
 }
 
 /// Mean lines of sight used per solved epoch, per constellation that has any.
-pub fn used_by_system_means(rows: &[Compact]) -> Vec<(Constellation, f64)> {
+fn used_by_system_means(rows: &[Compact]) -> Vec<(Constellation, f64)> {
     let solved: Vec<&Compact> = rows.iter().filter(|r| r.solution.is_some()).collect();
     if solved.is_empty() {
         return Vec::new();
@@ -1213,8 +1216,8 @@ pub fn used_by_system_means(rows: &[Compact]) -> Vec<(Constellation, f64)> {
 }
 
 /// [`used_by_system_means`] as text: `G 8.7, R 6.0` (`sep` between constellations).
-fn used_by_system_text(rows: &[Compact], sep: &str) -> String {
-    used_by_system_means(rows)
+fn used_by_system_text(means: &[(Constellation, f64)], sep: &str) -> String {
+    means
         .iter()
         .map(|(sys, n)| format!("{} {n:.1}", sys.letter()))
         .collect::<Vec<_>>()
@@ -1255,7 +1258,7 @@ pub fn summary(rows: &[Compact], meta: &RunMeta) -> String {
             let _ = writeln!(
                 s,
                 "lines of sight used per epoch by constellation: {}",
-                used_by_system_text(rows, ", ")
+                used_by_system_text(&per_system, ", ")
             );
         }
     }

@@ -401,12 +401,7 @@ impl EphemerisStore {
     /// delays then refer the clock to the signals, [`crate::group_delay_s`]); nearest in
     /// reference time (ties: latest transmission, which drops stale repeats of merged files).
     pub fn select(&self, sat: Sat, t: Epoch, sel: Selection) -> Result<&Ephemeris, Error> {
-        let entry = self.keys.get(&sat).ok_or(Error::NoEphemeris { sat, t })?;
-        let i = self.select_in(entry, sat, t, sel)?;
-        entry
-            .ephemerides
-            .get(i)
-            .ok_or(Error::NoEphemeris { sat, t })
+        self.chosen(sat, t, sel).map(|(eph, _)| eph)
     }
 
     /// The ephemeris [`EphemerisStore::select`] chooses and its state at `t` (no group
@@ -418,17 +413,28 @@ impl EphemerisStore {
         t: Epoch,
         sel: Selection,
     ) -> Result<(&Ephemeris, SatState), Error> {
+        let (eph, nodes) = self.chosen(sat, t, sel)?;
+        let state = match (eph, nodes) {
+            (Ephemeris::Glonass(g), Some(nodes)) => stamp(eph, nodes.state(g, t, max_age_s(eph))),
+            _ => ephemeris_state(eph, t),
+        };
+        Ok((eph, state))
+    }
+
+    /// The ephemeris [`EphemerisStore::select`] chooses, with its GLONASS integration nodes.
+    fn chosen(
+        &self,
+        sat: Sat,
+        t: Epoch,
+        sel: Selection,
+    ) -> Result<(&Ephemeris, Option<&GlonassNodes>), Error> {
         let entry = self.keys.get(&sat).ok_or(Error::NoEphemeris { sat, t })?;
         let i = self.select_in(entry, sat, t, sel)?;
         let eph = entry
             .ephemerides
             .get(i)
             .ok_or(Error::NoEphemeris { sat, t })?;
-        let state = match (eph, entry.glonass.get(i)) {
-            (Ephemeris::Glonass(g), Some(nodes)) => stamp(eph, nodes.state(g, t, max_age_s(eph))),
-            _ => ephemeris_state(eph, t),
-        };
-        Ok((eph, state))
+        Ok((eph, entry.glonass.get(i)))
     }
 
     /// The index in `sat_keys` of the ephemeris [`EphemerisStore::select`] chooses.
