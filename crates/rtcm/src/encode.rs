@@ -781,12 +781,9 @@ pub(crate) fn legacy_lock_ms(i: u32) -> u32 {
     (s * 1000) as u32
 }
 
-const P2_24: f64 = 1.0 / 16_777_216.0;
-const P2_29: f64 = 1.0 / 536_870_912.0;
-const P2_31: f64 = 1.0 / 2_147_483_648.0;
-
-/// Semicircles to radians, as the decoder.
-const SC2RAD: f64 = 3.141_592_653_589_8;
+// The decoder's scale factors and π, one home each.
+use crate::eph::SC2RAD;
+use crate::msm::{P2_24, P2_29, P2_31};
 
 fn p2(n: i32) -> f64 {
     2f64.powi(n)

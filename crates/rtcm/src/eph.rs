@@ -11,8 +11,10 @@ use obs::{Constellation, Epoch, Sat, TimeSystem};
 use crate::bits::Bits;
 use crate::MessageError;
 
-/// Semicircles to radians, as the ICDs define π (IS-GPS-200 §20.3.3.4.3.1).
-const SC2RAD: f64 = 3.141_592_653_589_8;
+/// Semicircles to radians, as the ICDs define π (IS-GPS-200 §20.3.3.4.3.1): deliberately not
+/// `std::f64::consts::PI`, the broadcast values are scaled with this one.
+#[allow(clippy::approx_constant)]
+pub(crate) const SC2RAD: f64 = 3.141_592_653_589_8;
 
 fn p2(n: i32) -> f64 {
     2f64.powi(n)

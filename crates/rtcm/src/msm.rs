@@ -272,9 +272,9 @@ pub fn decode_msm(payload: &[u8]) -> Result<MsmMessage, MessageError> {
 }
 
 const P2_10: f64 = 1.0 / 1024.0;
-const P2_24: f64 = 1.0 / 16_777_216.0;
-const P2_29: f64 = 1.0 / 536_870_912.0;
-const P2_31: f64 = 1.0 / 2_147_483_648.0;
+pub(crate) const P2_24: f64 = 1.0 / 16_777_216.0;
+pub(crate) const P2_29: f64 = 1.0 / 536_870_912.0;
+pub(crate) const P2_31: f64 = 1.0 / 2_147_483_648.0;
 
 #[cfg(test)]
 mod tests {
