@@ -8,22 +8,14 @@
 use std::process::ExitCode;
 
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
+use pipeline::{batch, output, rtcm_input, run, sis_report, source, spill, stats, truth};
 
-mod batch;
 mod cmd;
 mod config;
 mod export;
 mod figures;
-mod output;
 mod plot;
 mod report;
-mod rtcm_input;
-mod run;
-mod sis_report;
-mod source;
-mod spill;
-mod stats;
-mod truth;
 
 /// Carrier-smoothed GNSS positioning with propagated error bounds and protection levels.
 #[derive(Parser)]

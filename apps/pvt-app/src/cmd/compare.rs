@@ -632,7 +632,7 @@ fn restarted_by_age(args: &RunArgs, interval_s: f64) -> anyhow::Result<Vec<AgeRo
         arcs.extend(file.arcs);
     }
     let mut config = smooth::CheckConfig::new(interval_s, args.smoothing_s);
-    config.form = super::validate::parse_form(&args.propagator)?;
+    config.form = crate::run::parse_form(&args.propagator)?;
     config.sigma_phase_m = args.sigma_phase_m;
     config.direct_converged =
         !pvt::engine::direct_calibration_applies(&table, interval_s, args.smoothing_s);

@@ -148,15 +148,6 @@ impl Window {
     }
 }
 
-/// Parses `--propagator`.
-pub fn parse_form(s: &str) -> anyhow::Result<Form> {
-    match s {
-        "simplified" => Ok(Form::Simplified),
-        "exact" => Ok(Form::Exact),
-        other => bail!("--propagator {other:?}: expected simplified or exact"),
-    }
-}
-
 /// Runs `validate`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     use crate::run::{check_range, Range, MAX_SMOOTHING_S};
@@ -185,7 +176,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if args.min_arcs < 2 {
         bail!("--min-arcs must be at least 2 (a standard error needs two arcs)");
     }
-    let form = parse_form(&args.propagator)?;
+    let form = crate::run::parse_form(&args.propagator)?;
     let window = Window::parse(args.from.as_deref(), args.to.as_deref())?;
     let systems = parse_systems(&args.systems)?;
     let combination: Combination = args
