@@ -2,12 +2,12 @@
 //! 5 %, τ within 15 % in every bin with enough samples.
 //!
 //! The chain is the one `pvt-app calibrate` runs (pvt::cmc arcs split by the Hatch filter's
-//! reset rules, then the stochastic accumulator), fed in memory by `pvt::sim` with the built-in
+//! reset rules, then the stochastic accumulator), fed in memory by `sim` with the built-in
 //! table as the true model. Several seeds pool into one table, as several days would.
 
 use obs::Constellation;
 use pvt::cmc::{CmcArcs, CmcConfig};
-use pvt::sim::{SimConfig, Simulator};
+use sim::{SimConfig, Simulator};
 use stochastic::{CalibrationAccumulator, CalibrationConfig, CalibrationTable, Combination};
 
 /// Relative tolerance on σ_WN and σ_GM (issue 8).

@@ -11,7 +11,7 @@ use std::collections::BTreeMap;
 
 use obs::{Constellation, Epoch, Sat};
 use pvt::engine::{Engine, EngineConfig, SisSigma, Weighting};
-use pvt::sim::{SimConfig, Simulator};
+use sim::{SimConfig, Simulator};
 use stochastic::{CalibrationTable, Combination};
 
 /// smooth's default reset limit on gaps (s).

@@ -21,7 +21,7 @@ use std::time::Instant;
 
 use obs::{Constellation, Sat};
 use pvt::engine::{Engine, EngineConfig, SisSigma, Weighting};
-use pvt::sim::{SimConfig, Simulator};
+use sim::{SimConfig, Simulator};
 use smooth::{FrequencyPair, HatchConfig, LineOfSight, Observation, SmootherConfig, Variant};
 use stochastic::{CalibrationTable, Combination, ElevationModel};
 

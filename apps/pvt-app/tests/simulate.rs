@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use obs::ObsEpoch;
-use pvt::sim::{SimConfig, Simulator};
+use sim::{SimConfig, Simulator};
 use stochastic::CalibrationTable;
 
 /// Default station of `simulate` (TLSE-like).

@@ -15,9 +15,9 @@
 //! pseudorange with satellite clock and group delays removed, σ) and gives a [`Solution`]
 //! (position, receiver clock per constellation, ENU covariance, DOPs, protection levels, the
 //! residual test and any exclusion). [`engine::Engine`] runs the whole chain epoch by epoch
-//! (orbits, corrections, `smooth` line-of-sight filters, weights, [`solve`]); [`sim`]
-//! simulates observation files with known truth; [`cmc`] extracts code-minus-carrier arcs for
-//! `stochastic`'s calibration.
+//! (orbits, corrections, `smooth` line-of-sight filters, weights, [`solve`]); [`cmc`]
+//! extracts code-minus-carrier arcs for `stochastic`'s calibration. The simulator is the `sim`
+//! crate.
 //!
 //! What it does not do: no I/O, no printing; no NeQuick-G or BDGIM ionosphere; no antenna
 //! phase-centre variations, satellite or receiver, and no receiver antenna offsets (the receiver
@@ -74,7 +74,6 @@ mod fault_mode;
 pub mod geodesy;
 mod lsq;
 mod orbit;
-pub mod sim;
 pub mod sis_vce;
 
 pub use biases::{clock_reference_code, CodeBiases, BROADCAST_ISC_HALF_WINDOW_S};

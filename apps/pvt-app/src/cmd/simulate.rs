@@ -15,8 +15,8 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context};
 use obs::nav::writer::{NavWriter, NavWriterConfig};
 use obs::{Epoch, ObsWriter, TimeSystem};
-use pvt::sim::{SimConfig, Simulator, DEFAULT_STATION_ECEF_M};
 use serde_json::json;
+use sim::{SimConfig, Simulator, DEFAULT_STATION_ECEF_M};
 use stochastic::CalibrationTable;
 
 use crate::run::{load_table, parse_systems};
@@ -65,7 +65,7 @@ pub struct Args {
     #[arg(long, value_delimiter = ',')]
     sis_sigma: Vec<String>,
     /// Correlation time of the signal-in-space error (s, within (0, 604800]).
-    #[arg(long, default_value_t = pvt::sim::DEFAULT_SIS_TAU_S)]
+    #[arg(long, default_value_t = sim::DEFAULT_SIS_TAU_S)]
     sis_tau_s: f64,
 }
 
@@ -80,7 +80,7 @@ fn parse_fault(
     systems: &[obs::Constellation],
     duration_s: f64,
     ramp: bool,
-) -> anyhow::Result<pvt::sim::SimFault> {
+) -> anyhow::Result<sim::SimFault> {
     let what = if ramp { "RATE_M_S" } else { "STEP_M" };
     let usage = || {
         format!(
@@ -122,7 +122,7 @@ fn parse_fault(
     if value.abs() > max {
         bail!("{option} {text:?}: {what} {value} is not within [-{max}, {max}]");
     }
-    Ok(pvt::sim::SimFault {
+    Ok(sim::SimFault {
         sat,
         start_ns: (start_s * 1e3).round() as i64 * 1_000_000,
         step_m: if ramp { 0.0 } else { value },
@@ -518,7 +518,7 @@ fn truth_json(
         "ionosphere": {
             "model": "single layer, VTEC = s (4 + 16 (1 + cos(2 pi (h_local - 14)/24))/2 \
                 (0.55 + 0.45 cos lat_ipp)) TECU, thin-shell obliquity; code +I, phase -I, (f1/f)^2",
-            "layer_height_m": pvt::sim::IONO_LAYER_HEIGHT_M,
+            "layer_height_m": sim::IONO_LAYER_HEIGHT_M,
             "vtec_scale": sim.iono_scale(),
         },
         "orbits": "broadcast ephemerides are exact; zero group delays; signal-in-space error: \

@@ -16,7 +16,7 @@ use obs::nav::{Ephemeris, KeplerEphemeris, NavMessage};
 use obs::time::{NS_PER_S, NS_PER_WEEK};
 use obs::{Constellation, Epoch, Sat, TimeSystem};
 
-use crate::constants::{gm_m3_per_s2, OMEGA_E_GPS_RAD_PER_S};
+use pvt::constants::{gm_m3_per_s2, OMEGA_E_GPS_RAD_PER_S};
 
 /// GPS-like semi-major axis (m).
 pub const GPS_SEMI_MAJOR_AXIS_M: f64 = 26_560_000.0;
@@ -263,7 +263,7 @@ pub fn broadcast_ephemerides(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::orbit::kepler::kepler_state;
+    use pvt::kepler_state;
 
     #[test]
     fn records_of_one_satellite_describe_one_orbit() {
@@ -290,7 +290,7 @@ mod tests {
             };
             let mid = a.toe.add_ns(b.toe.ns_since(a.toe) / 2);
             let (sa, sb) = (kepler_state(a, mid), kepler_state(b, mid));
-            let d = crate::orbit::distance_m(sa.pos_ecef_m, sb.pos_ecef_m);
+            let d = pvt::distance_m(sa.pos_ecef_m, sb.pos_ecef_m);
             assert!(d < TOL_M, "{} {} {d}", a.sat, mid.iso8601());
             assert!((sa.clock_s - sb.clock_s).abs() < TOL_CLOCK_S);
             let r = (sa.pos_ecef_m.iter().map(|v| v * v).sum::<f64>()).sqrt();

@@ -20,7 +20,7 @@
 //!   satellite is in view or not), on code and carrier alike ([`LosTruth::sis_m`]).
 //! - dt_r: receiver clock (bias + drift + random walk) and a constant Galileo inter-system
 //!   bias; the epoch time tags are the receiver's clock readings.
-//! - T: the troposphere of [`crate::corrections::troposphere_delay_m`] (the solver removes it
+//! - T: the troposphere of [`pvt::corrections::troposphere_delay_m`] (the solver removes it
 //!   exactly). I1: first-order ionosphere of a smooth single-layer VTEC model (350 km, diurnal
 //!   cosine), code +, phase -, scaled by (f1/f)²: the iono-free combinations are free of it.
 //! - ε_f: the three-component error of ALGORITHM.md §2 per line of sight and frequency, with
@@ -40,7 +40,7 @@
 //! which can move a value across a rounding boundary (rare: ~1e-6 per value).
 //!
 //! ```
-//! use pvt::sim::{SimConfig, Simulator};
+//! use sim::{SimConfig, Simulator};
 //! let table = stochastic::CalibrationTable::builtin_default();
 //! let mut config = SimConfig::new(7);
 //! config.duration_s = 10.0;
@@ -51,8 +51,11 @@
 //! assert!(epochs[0].obs.len() >= 10); // GPS + Galileo above the horizon
 //! assert_eq!(epochs[0].obs.len(), epochs[0].truth.lines.len());
 //! assert_eq!(header.codes(obs::Constellation::Gps).len(), 4);
-//! # Ok::<(), pvt::sim::SimError>(())
+//! # Ok::<(), sim::SimError>(())
 //! ```
+
+#![deny(missing_docs)]
+#![forbid(unsafe_code)]
 
 mod constellation;
 
@@ -72,11 +75,11 @@ pub use constellation::{
     GALILEO_SEMI_MAJOR_AXIS_M, GALILEO_TOE_SPACING_S, GPS_SEMI_MAJOR_AXIS_M, GPS_TOE_SPACING_S,
 };
 
-use crate::constants::{C_M_PER_S, OMEGA_E_GPS_RAD_PER_S};
-use crate::corrections::{earth_rotation, troposphere_delay_m};
-use crate::geodesy::{ecef_to_geodetic, enu_rotation, Geodetic};
-use crate::orbit::signals::{Band, Signals};
-use crate::orbit::store::{EphemerisStore, Selection};
+use pvt::constants::{C_M_PER_S, OMEGA_E_GPS_RAD_PER_S};
+use pvt::corrections::{earth_rotation, troposphere_delay_m};
+use pvt::geodesy::{ecef_to_geodetic, enu_rotation, Geodetic};
+use pvt::{Band, Signals};
+use pvt::{EphemerisStore, Selection};
 
 /// Default station: a TLSE-like position (Toulouse), ECEF (m).
 pub const DEFAULT_STATION_ECEF_M: [f64; 3] = [4_627_851.6, 119_640.4, 4_372_993.8];
@@ -782,7 +785,7 @@ impl Simulator {
                 }
             }
             let rot = earth_rotation(st.pos_ecef_m, tau, OMEGA_E_GPS_RAD_PER_S);
-            let d = crate::orbit::distance_m(rot, rx);
+            let d = pvt::distance_m(rot, rx);
             let new_tau = d / C_M_PER_S;
             let change = (new_tau - tau).abs();
             tau = new_tau;
@@ -1040,7 +1043,7 @@ fn build_header(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::orbit::store::ephemeris_state;
+    use pvt::ephemeris_state;
 
     fn short(seed: u64, duration_s: f64) -> Simulator {
         let mut c = SimConfig::new(seed);
@@ -1104,7 +1107,7 @@ mod tests {
                 .expect("ephemeris");
             let s = ephemeris_state(eph, t_tx);
             let rot = earth_rotation(s.pos_ecef_m, tau, OMEGA_E_GPS_RAD_PER_S);
-            let d = crate::orbit::distance_m(rot, rx);
+            let d = pvt::distance_m(rot, rx);
             assert!((d - l.geometric_range_m).abs() < 1e-3, "{} {d}", l.sat);
         }
     }
