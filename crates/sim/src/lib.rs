@@ -58,6 +58,9 @@
 #![forbid(unsafe_code)]
 
 mod constellation;
+mod error;
+mod parse;
+pub mod scenario;
 
 use std::f64::consts::PI;
 
@@ -74,6 +77,8 @@ pub use constellation::{
     broadcast_ephemerides, orbits, OrbitDef, GALILEO_FNAV_DATA_SOURCE, GALILEO_INAV_DATA_SOURCE,
     GALILEO_SEMI_MAJOR_AXIS_M, GALILEO_TOE_SPACING_S, GPS_SEMI_MAJOR_AXIS_M, GPS_TOE_SPACING_S,
 };
+pub use error::{FaultKind, SimError};
+pub use parse::{parse_sis_item, MAX_FAULT_RATE_M_S, MAX_FAULT_STEP_M};
 
 use pvt::constants::{C_M_PER_S, OMEGA_E_GPS_RAD_PER_S};
 use pvt::corrections::{earth_rotation, troposphere_delay_m};
@@ -193,23 +198,6 @@ impl SimConfig {
 fn default_start_ns() -> i64 {
     // 2024-06-01 is 16 218 days after 1980-01-06.
     16_218 * 86_400 * NS_PER_S
-}
-
-/// Why a scenario cannot be simulated.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[non_exhaustive]
-pub enum SimError {
-    /// A setting is out of range.
-    #[error("invalid simulation setting: {0}")]
-    Invalid(String),
-    /// The error-model table has no iono-free model for a constellation simulated.
-    #[error("the error-model table has no iono-free model for system {system} ({signals})")]
-    NoModel {
-        /// The constellation letter.
-        system: char,
-        /// The signals looked for.
-        signals: &'static str,
-    },
 }
 
 /// A cycle slip injected into the carrier phases of one satellite.
@@ -352,10 +340,9 @@ fn signals_of(system: Constellation, table: &CalibrationTable) -> Result<SystemS
         Constellation::Gps => (["C1C", "L1C", "C2W", "L2W"], "C1C+C2W", Band::L2),
         Constellation::Galileo => (["C1C", "L1C", "C5Q", "L5Q"], "C1C+C5Q", Band::E5a),
         other => {
-            return Err(SimError::Invalid(format!(
-                "system {} is not simulated (use G and/or E)",
-                other.letter()
-            )))
+            return Err(SimError::NotSimulated {
+                system: other.letter(),
+            })
         }
     };
     let model = table
@@ -459,26 +446,25 @@ impl Simulator {
         let c = config;
         let ok = |x: f64| x.is_finite() && x > 0.0;
         if !ok(c.duration_s) || !ok(c.interval_s) {
-            return Err(SimError::Invalid(format!(
-                "duration {} s and interval {} s must be positive",
-                c.duration_s, c.interval_s
-            )));
+            return Err(SimError::Length {
+                duration_s: c.duration_s,
+                interval_s: c.interval_s,
+            });
         }
         let interval_ms = (c.interval_s * 1000.0).round();
         if (interval_ms - c.interval_s * 1000.0).abs() > 1e-6 || interval_ms < 1.0 {
-            return Err(SimError::Invalid(format!(
-                "interval {} s is not a whole number of milliseconds",
-                c.interval_s
-            )));
+            return Err(SimError::Interval {
+                interval_s: c.interval_s,
+            });
         }
         let interval_ns = interval_ms as i64 * 1_000_000;
         let n_epochs = (c.duration_s / c.interval_s).round().max(1.0);
         if n_epochs > 1e8 {
-            return Err(SimError::Invalid(format!("{n_epochs} epochs is too many")));
+            return Err(SimError::TooManyEpochs { epochs: n_epochs });
         }
         let n_epochs = n_epochs as u64;
         if c.systems.is_empty() {
-            return Err(SimError::Invalid("no constellation".into()));
+            return Err(SimError::NoConstellation);
         }
         let non_negative = |x: f64| x.is_finite() && x >= 0.0;
         let mask_ok =
@@ -490,29 +476,24 @@ impl Simulator {
             && c.sis_tau_s.is_finite()
             && c.sis_tau_s > 0.0)
         {
-            return Err(SimError::Invalid(
-                "signal-in-space σ must be within [0, 100] m and its correlation time > 0".into(),
-            ));
+            return Err(SimError::SisSetting);
         }
         if !(non_negative(c.carrier_sigma_m)
             && non_negative(c.slips_per_hour)
             && non_negative(c.gaps_per_hour)
             && mask_ok)
         {
-            return Err(SimError::Invalid(
-                "carrier σ, slip and gap rates must be ≥ 0 and the mask within -5..90°".into(),
-            ));
+            return Err(SimError::NoiseSetting);
         }
         let r = c.station_ecef_m.iter().map(|v| v * v).sum::<f64>().sqrt();
         if !(6.0e6..7.0e6).contains(&r) {
-            return Err(SimError::Invalid(format!(
-                "station {:?} is not near the Earth's surface",
-                c.station_ecef_m
-            )));
+            return Err(SimError::Station {
+                station_ecef_m: c.station_ecef_m,
+            });
         }
         let start = c.start.to_system(TimeSystem::Gpst);
         if start.ns() % 1_000_000 != 0 {
-            return Err(SimError::Invalid("start is not a whole millisecond".into()));
+            return Err(SimError::Start);
         }
         let mut plans = Vec::new();
         for system in Constellation::ALL {
@@ -520,11 +501,12 @@ impl Simulator {
                 plans.push(signals_of(system, table)?);
             }
         }
-        if c.systems
+        if let Some(s) = c
+            .systems
             .iter()
-            .any(|s| !plans.iter().any(|p| p.system == *s))
+            .find(|s| !plans.iter().any(|p| p.system == **s))
         {
-            return Err(SimError::Invalid("only G and E are simulated".into()));
+            return Err(SimError::NotSimulated { system: s.letter() });
         }
         let systems: Vec<Constellation> = plans.iter().map(|p| p.system).collect();
         let last = start.add_ns((n_epochs as i64 - 1) * interval_ns);

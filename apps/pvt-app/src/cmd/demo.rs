@@ -7,9 +7,6 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 
-/// The station of the default scenario (ECEF, m; near Toulouse).
-pub const DEMO_STATION_ECEF_M: [f64; 3] = [4_627_851.6, 119_640.4, 4_372_993.8];
-
 /// Options of `demo`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -36,7 +33,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
     let p = |name: &str| dir.join(name).display().to_string();
-    let station = DEMO_STATION_ECEF_M.map(|v| format!("{v}")).join(",");
+    let station = sim::DEFAULT_STATION_ECEF_M
+        .map(|v| format!("{v}"))
+        .join(",");
     let started = std::time::Instant::now();
 
     eprintln!(
