@@ -13,7 +13,7 @@ for crate in obs stochastic; do
 done
 run cargo test -p obs --features serde --lib -q
 # smooth and pvt take stochastic without its default features: nothing here may need serde.
-run cargo check -p smooth -p pvt -p sim -p rtcm --all-targets
+run cargo check -p gnss-constants -p smooth -p pvt -p sim -p rtcm --all-targets
 # The library crates pack and their packages build on their own (issue 12). Together:
 # smooth, pvt, sim and rtcm need their path dependencies, unpublished, in the same run.
 # The packages are verified in a target directory of their own, made afresh: cargo builds the
@@ -23,7 +23,7 @@ target_dir="$(cargo metadata --format-version 1 --no-deps | sed -n 's/.*"target_
 verify_dir="${target_dir:-target}/package-verify"
 rm -rf "$verify_dir" "${target_dir:-target}/package"
 CARGO_TARGET_DIR="$verify_dir" \
-run cargo package -p obs -p stochastic -p smooth -p pvt -p sim -p rtcm --allow-dirty -q
+run cargo package -p gnss-constants -p obs -p stochastic -p smooth -p pvt -p sim -p rtcm --allow-dirty -q
 # No public item without docs and no broken intra-doc link (issue 12).
 RUSTDOCFLAGS="-D warnings" run cargo doc --workspace --no-deps -q
 echo "check-features: ok" >&2

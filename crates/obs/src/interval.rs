@@ -69,11 +69,27 @@ impl IntervalLearner {
     /// The most frequent positive spacing (ns; ties go to the shorter), `None` before two
     /// increasing epochs.
     pub fn interval_ns(&self) -> Option<i64> {
-        self.counts
-            .iter()
-            .max_by_key(|&(&dt, &n)| (n, std::cmp::Reverse(dt)))
-            .map(|(&dt, _)| dt)
+        most_frequent_spacing_ns(self.counts.iter().map(|(&dt, &n)| (dt, n)))
     }
+}
+
+/// The most frequent positive spacing (ns) of `(spacing_ns, count)` pairs, ties to the shorter:
+/// the one rule for an epoch interval from the epochs (the learner's, and a whole file's
+/// spacing counts). `None` when no spacing is positive.
+pub fn most_frequent_spacing_ns<N: Ord>(counts: impl IntoIterator<Item = (i64, N)>) -> Option<i64> {
+    counts
+        .into_iter()
+        .filter(|(dt, _)| *dt > 0)
+        .max_by(|a, b| a.1.cmp(&b.1).then(b.0.cmp(&a.0)))
+        .map(|(dt, _)| dt)
+}
+
+/// The interval of a run before its epochs tell: `given_s` (a setting of the caller) when
+/// finite and > 0, else the header's INTERVAL when it is.
+pub fn interval_before_epochs_s(given_s: Option<f64>, header_s: Option<f64>) -> Option<f64> {
+    given_s
+        .filter(|v| v.is_finite() && *v > 0.0)
+        .or(nominal_interval(header_s, None).interval_s)
 }
 
 /// The interval a run uses, and what to tell the user about it.
@@ -119,6 +135,24 @@ mod tests {
     use super::*;
 
     const S: i64 = 1_000_000_000;
+
+    #[test]
+    fn most_frequent_spacing_ties_to_the_shorter_and_skips_non_positive() {
+        assert_eq!(
+            most_frequent_spacing_ns([(30, 5u32), (1, 5), (0, 9), (-1, 9)]),
+            Some(1)
+        );
+        assert_eq!(most_frequent_spacing_ns([(30, 6u64), (1, 5)]), Some(30));
+        assert_eq!(most_frequent_spacing_ns([(0, 6u64), (-30, 5)]), None);
+    }
+
+    #[test]
+    fn interval_before_epochs_takes_a_valid_setting_else_the_header() {
+        assert_eq!(interval_before_epochs_s(Some(5.0), Some(30.0)), Some(5.0));
+        assert_eq!(interval_before_epochs_s(Some(0.0), Some(30.0)), Some(30.0));
+        assert_eq!(interval_before_epochs_s(Some(f64::NAN), Some(-1.0)), None);
+        assert_eq!(interval_before_epochs_s(None, None), None);
+    }
 
     fn learnt(times_s: &[i64]) -> Option<i64> {
         let mut l = IntervalLearner::new();

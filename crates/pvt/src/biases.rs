@@ -152,7 +152,7 @@ impl CodeBiases {
 mod tests {
     use super::*;
 
-    const C_M_PER_S: f64 = 299_792_458.0;
+    use crate::constants::C_M_PER_S;
 
     /// The CNAV inter-signal corrections against IS-GPS-200 §30.3.3.3.1.1.1 by hand: with
     /// T_GD = 5 ns, ISC_L1C/A = +1 ns, ISC_L2C = −2 ns the satellite clock of a C/A user is

@@ -176,10 +176,8 @@ impl<'a> CmcArcs<'a> {
             .slips
             .validate()
             .map_err(|e| EngineError::Invalid(e.to_string()))?;
-        let nominal_dt_s = config
-            .interval_s
-            .filter(|v| v.is_finite() && *v > 0.0)
-            .or(obs::interval::nominal_interval(header.interval_s, None).interval_s);
+        let nominal_dt_s =
+            obs::interval::interval_before_epochs_s(config.interval_s, header.interval_s);
         let hatch = smooth::HatchConfig::new(smooth::DEFAULT_SMOOTHING_S, nominal_dt_s)
             .map_err(|e| EngineError::Invalid(e.to_string()))?;
         let mut plans = BTreeMap::new();
@@ -618,8 +616,8 @@ G    4 C1C C2W L1C L2W                                      SYS / # / OBS TYPES
         let config = CmcConfig::new(vec![Constellation::Gps], Combination::IonoFree);
         let mut arcs = CmcArcs::new(&h, &orbits, None, config).expect("GPS plan");
         let (l1, l2) = (
-            smooth::SPEED_OF_LIGHT_M_S / smooth::F_L1_HZ,
-            smooth::SPEED_OF_LIGHT_M_S / smooth::F_L2_HZ,
+            smooth::C_M_PER_S / smooth::F_L1_HZ,
+            smooth::C_M_PER_S / smooth::F_L2_HZ,
         );
         // Range 2.2e7 m growing 100 m per epoch; the phases carry ambiguities of 1000 and
         // 2000 cycles; no ionosphere: y = P_IF - L_IF = -(γ·1000 λ1 - 2000 λ2)/(γ - 1).

@@ -5,8 +5,9 @@
 
 use obs::Constellation;
 
-/// Speed of light in vacuum (m/s).
-pub const C_M_PER_S: f64 = 299_792_458.0;
+// The speed of light and the carrier frequencies have their one home in `gnss-constants`,
+// below every crate that needs them (stochastic, smooth).
+pub use gnss_constants::*;
 
 /// GPS/QZSS/NavIC Earth gravitational constant μ (m³/s², WGS-84 value of IS-GPS-200).
 pub const GM_GPS_M3_PER_S2: f64 = 3.986005e14;
@@ -33,32 +34,6 @@ pub const J2_GLONASS: f64 = 1.082_625_75e-3;
 pub const WGS84_A_M: f64 = 6_378_137.0;
 /// WGS-84 flattening.
 pub const WGS84_F: f64 = 1.0 / 298.257_223_563;
-
-/// GPS L1 / Galileo E1 / BeiDou B1C frequency (Hz).
-pub const F_L1_HZ: f64 = 1_575.42e6;
-/// GPS L2 frequency (Hz).
-pub const F_L2_HZ: f64 = 1_227.60e6;
-/// GPS L5 / Galileo E5a / BeiDou B2a frequency (Hz).
-pub const F_L5_HZ: f64 = 1_176.45e6;
-/// Galileo E5b / BeiDou B2I frequency (Hz).
-pub const F_E5B_HZ: f64 = 1_207.14e6;
-/// Galileo E5 (AltBOC, E5a + E5b) / BeiDou B2 (B2a + B2b) centre frequency (Hz).
-pub const F_E5_HZ: f64 = 1_191.795e6;
-/// Galileo E6 frequency (Hz).
-pub const F_E6_HZ: f64 = 1_278.75e6;
-/// BeiDou B1I frequency (Hz).
-pub const F_B1I_HZ: f64 = 1_561.098e6;
-/// BeiDou B3I frequency (Hz).
-pub const F_B3I_HZ: f64 = 1_268.52e6;
-/// GLONASS G1 centre frequency for channel 0 (Hz).
-pub const F_G1_HZ: f64 = 1_602.0e6;
-/// GLONASS G2 centre frequency for channel 0 (Hz).
-pub const F_G2_HZ: f64 = 1_246.0e6;
-
-/// GLONASS G1 channel spacing (Hz): f = 1602 MHz + k · 562.5 kHz.
-pub const F_G1_STEP_HZ: f64 = 562.5e3;
-/// GLONASS G2 channel spacing (Hz): f = 1246 MHz + k · 437.5 kHz.
-pub const F_G2_STEP_HZ: f64 = 437.5e3;
 
 /// μ of a constellation's broadcast orbits.
 pub fn gm_m3_per_s2(system: Constellation) -> f64 {

@@ -850,10 +850,8 @@ impl<'a> Engine<'a> {
             }
             plans.insert(system, plan);
         }
-        let nominal_dt_s = config
-            .interval_s
-            .filter(|v| v.is_finite() && *v > 0.0)
-            .or(obs::interval::nominal_interval(header.interval_s, None).interval_s);
+        let nominal_dt_s =
+            obs::interval::interval_before_epochs_s(config.interval_s, header.interval_s);
         let direct_from_model = nominal_dt_s
             .filter(|&dt| !direct_calibration_applies(table, dt, config.smoothing_s))
             .map(|dt| (dt, config.smoothing_s));

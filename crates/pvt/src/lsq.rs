@@ -573,10 +573,19 @@ fn weighted_transpose(h: &DMatrix<f64>, w: &DVector<f64>) -> DMatrix<f64> {
     ht
 }
 
-/// The satellite position rotated by the Earth's rotation during the signal's flight to `rx`.
+/// The Sagnac correction of the solver's range model, its one home: the satellite position at
+/// transmit time `sat_ecef_m` (ECEF of the transmit time) rotated by Ω̇e τ about Z into the
+/// frame of reception at `receiver_ecef_m`, τ = |sat - receiver| / c the flight time of the
+/// unrotated distance (one step; [`crate::corrections::corrected_range_m`] iterates τ on the
+/// rotated distance). The range the solver models is then |rotated - receiver|.
+pub fn sagnac_rotated_m(sat_ecef_m: [f64; 3], receiver_ecef_m: [f64; 3]) -> [f64; 3] {
+    let tau_s = crate::orbit::distance_m(sat_ecef_m, receiver_ecef_m) / C_M_PER_S;
+    earth_rotation(sat_ecef_m, tau_s, OMEGA_E_GPS_RAD_PER_S)
+}
+
+/// [`sagnac_rotated_m`] on the solver's vectors.
 fn sagnac(sat: [f64; 3], rx: Vector3<f64>) -> Vector3<f64> {
-    let tau = (Vector3::new(sat[0], sat[1], sat[2]) - rx).norm() / C_M_PER_S;
-    let r = earth_rotation(sat, tau, OMEGA_E_GPS_RAD_PER_S);
+    let r = sagnac_rotated_m(sat, [rx[0], rx[1], rx[2]]);
     Vector3::new(r[0], r[1], r[2])
 }
 
@@ -704,6 +713,21 @@ pub fn chi_square_quantile(p: f64, dof: usize) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The Sagnac rotation by hand: a satellite 20 000 km straight above the equator point on
+    /// the X axis (x = 6 378 137 m) turns, over τ = 20 000 km / c = 66.7 ms, by Ω̇e τ = 4.86 µrad
+    /// towards -y: 26 378 137 m × 4.86 µrad ≈ 128.3 m, z untouched.
+    #[test]
+    fn sagnac_rotation_by_hand() {
+        let rx = [6_378_137.0, 0.0, 0.0];
+        let sat = [26_378_137.0, 0.0, 0.0];
+        let r = sagnac_rotated_m(sat, rx);
+        let angle = OMEGA_E_GPS_RAD_PER_S * 20_000_000.0 / C_M_PER_S;
+        assert!((r[1] + sat[0] * angle.sin()).abs() < 1e-9, "{r:?}");
+        assert!((r[0] - sat[0] * angle.cos()).abs() < 1e-9);
+        assert!((r[1] + 128.3).abs() < 0.05);
+        assert_eq!(r[2], 0.0);
+    }
     use crate::geodesy::geodetic_to_ecef;
     use rand::SeedableRng;
     use rand_distr::{Distribution, Normal};

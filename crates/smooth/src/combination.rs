@@ -2,14 +2,8 @@
 
 use crate::error::{positive, Error};
 
-/// Speed of light in vacuum (m/s), as in IS-GPS-200.
-pub const SPEED_OF_LIGHT_M_S: f64 = 299_792_458.0;
-/// GPS L1 / Galileo E1 carrier frequency (Hz).
-pub const F_L1_HZ: f64 = 1_575.42e6;
-/// GPS L2 carrier frequency (Hz).
-pub const F_L2_HZ: f64 = 1_227.60e6;
-/// GPS L5 / Galileo E5a carrier frequency (Hz).
-pub const F_L5_HZ: f64 = 1_176.45e6;
+// The speed of light and the frequencies: their one home is `gnss-constants`.
+use gnss_constants::{C_M_PER_S, F_L1_HZ, F_L2_HZ, F_L5_HZ};
 
 /// Two carrier frequencies f1 > f2 and the combinations formed from them.
 ///
@@ -98,7 +92,7 @@ impl FrequencyPair {
 
     /// Wide-lane wavelength c/(f1 - f2) (m), 0.862 m for GPS L1/L2.
     pub fn wide_lane_wavelength_m(&self) -> f64 {
-        SPEED_OF_LIGHT_M_S / (self.f1_hz - self.f2_hz)
+        C_M_PER_S / (self.f1_hz - self.f2_hz)
     }
 
     /// Melbourne-Wübbena combination (m): wide-lane phase minus narrow-lane code,

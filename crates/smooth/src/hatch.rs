@@ -48,12 +48,8 @@ impl HatchConfig {
     }
 }
 
-/// The Hatch weight w_k = max(1/k, dt/T), clamped to 1 (k ≥ 1; `k = 0` is treated as 1).
-#[inline]
-pub fn hatch_weight(k: u32, dt_s: f64, smoothing_s: f64) -> f64 {
-    let inv_k = 1.0 / f64::from(k.max(1));
-    inv_k.max(dt_s / smoothing_s).min(1.0)
-}
+// The Hatch weight's one home is `stochastic` (the calibration's recursions use it too).
+pub use stochastic::hatch_weight;
 
 /// Nanoseconds to seconds without a division, exact for whole seconds (the integer split is a
 /// multiply by a constant; the fraction part carries at most one rounding).
@@ -230,15 +226,6 @@ mod tests {
     use super::*;
 
     const NS: i64 = 1_000_000_000;
-
-    #[test]
-    fn weight_follows_one_over_k_then_dt_over_t() {
-        assert_eq!(hatch_weight(1, 1.0, 100.0), 1.0);
-        assert_eq!(hatch_weight(4, 1.0, 100.0), 0.25);
-        assert_eq!(hatch_weight(100, 1.0, 100.0), 0.01);
-        assert_eq!(hatch_weight(500, 1.0, 100.0), 0.01);
-        assert_eq!(hatch_weight(3, 300.0, 100.0), 1.0);
-    }
 
     #[test]
     fn gap_keeps_nominal_weight_and_counts_epochs() {

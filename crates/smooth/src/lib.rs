@@ -50,9 +50,10 @@ pub use check::{
     Verdict, DEFAULT_CHECK_EPOCHS, MAX_JUDGED_RATIO_SE, MIN_JUDGED_ARCS, OVER_BOUND_RATIO,
     UNDER_BOUND_RATIO,
 };
-pub use combination::{FrequencyPair, F_L1_HZ, F_L2_HZ, F_L5_HZ, SPEED_OF_LIGHT_M_S};
+pub use combination::FrequencyPair;
 pub use detect::{LliRule, ResetReason, SlipConfig};
 pub use error::Error;
+pub use gnss_constants::{C_M_PER_S, F_L1_HZ, F_L2_HZ, F_L5_HZ};
 pub use hatch::{hatch_weight, HatchConfig, HatchFilter, HatchStep, DEFAULT_SMOOTHING_S};
 pub use los::{LineOfSight, Observation, Smoothed, SmootherConfig, Variant};
 pub use propagator::{Form, Propagator};

@@ -4,8 +4,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use smooth::{
-    Error, FrequencyPair, LineOfSight, Observation, ResetReason, SmootherConfig, Variant,
-    SPEED_OF_LIGHT_M_S,
+    Error, FrequencyPair, LineOfSight, Observation, ResetReason, SmootherConfig, Variant, C_M_PER_S,
 };
 use stochastic::ModelParams;
 
@@ -28,10 +27,7 @@ fn dual_config() -> SmootherConfig {
 fn dual_arc(n: usize, slip: impl Fn(usize) -> (f64, f64)) -> Vec<(i64, Observation)> {
     let pair = FrequencyPair::GPS_L1_L2;
     let g = pair.gamma();
-    let (lambda1, lambda2) = (
-        SPEED_OF_LIGHT_M_S / pair.f1_hz(),
-        SPEED_OF_LIGHT_M_S / pair.f2_hz(),
-    );
+    let (lambda1, lambda2) = (C_M_PER_S / pair.f1_hz(), C_M_PER_S / pair.f2_hz());
     let mut rng = ChaCha8Rng::seed_from_u64(4);
     let code = Normal::new(0.0, 0.3).expect("valid σ");
     let phase = Normal::new(0.0, 0.002).expect("valid σ");
@@ -222,10 +218,7 @@ fn quiet_flagged_arc(
 ) -> Vec<(i64, Observation)> {
     let pair = FrequencyPair::GPS_L1_L2;
     let g = pair.gamma();
-    let (lambda1, lambda2) = (
-        SPEED_OF_LIGHT_M_S / pair.f1_hz(),
-        SPEED_OF_LIGHT_M_S / pair.f2_hz(),
-    );
+    let (lambda1, lambda2) = (C_M_PER_S / pair.f1_hz(), C_M_PER_S / pair.f2_hz());
     let mut rng = ChaCha8Rng::seed_from_u64(11);
     let code = Normal::new(0.0, 0.3).expect("valid σ");
     let phase = Normal::new(0.0, 0.002).expect("valid σ");

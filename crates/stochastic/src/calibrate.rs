@@ -5,6 +5,7 @@ use std::collections::BTreeMap;
 
 use crate::error::ArcProblem;
 use crate::fit::{fit_exponential, FitBounds};
+use crate::hatch::hatch_weight;
 use crate::table::{AcfPoint, CalibratedModel, CalibrationBin, CalibrationTable, ModelKey};
 use crate::{Error, ModelParams};
 
@@ -58,7 +59,7 @@ pub fn split_arcs<'a>(
 /// Smooth an arc's code-minus-carrier as the Hatch filter would and keep the converged part.
 ///
 /// The raw arc mean is removed first. Then ŷ_k = w_k y_k + (1 - w_k) ŷ_{k-1},
-/// w_k = max(1/k, dt/T), k = 1 at the arc's first sample: the Hatch recursion of
+/// w_k = max(1/k, dt/T) ([`hatch_weight`]), k = 1 at the arc's first sample: the Hatch recursion of
 /// ALGORITHM.md §1 applied to R - Φ, where the phase differences cancel, so the smoothed
 /// code-minus-carrier is exactly R̂ - Φ of a Hatch filter reset at the arc start. (The real
 /// filter, with its slip detection, is in `smooth`.) Samples with k·dt ≥ `converged_factor`·T
@@ -74,13 +75,16 @@ pub fn converged_smoothed_cmc(
         return Vec::new();
     }
     let mean = arc.iter().map(|s| s.cmc_m).sum::<f64>() / arc.len() as f64;
-    let w_inf = (interval_s / smoothing_s).min(1.0);
     let mut out = Vec::new();
     let mut s = 0.0;
     for (i, x) in arc.iter().enumerate() {
-        let k = (i + 1) as f64;
-        let w = (1.0 / k).max(w_inf);
+        let w = hatch_weight(
+            u32::try_from(i + 1).unwrap_or(u32::MAX),
+            interval_s,
+            smoothing_s,
+        );
         s = w * (x.cmc_m - mean) + (1.0 - w) * s;
+        let k = (i + 1) as f64;
         if k * interval_s >= converged_factor * smoothing_s {
             out.push(SmoothedSample {
                 elevation_rad: x.elevation_rad,
@@ -125,12 +129,11 @@ pub fn for_each_restarted_smoothing(
         return;
     }
     let mean = arc.iter().map(|s| s.cmc_m).sum::<f64>() / arc.len() as f64;
-    let w_inf = (interval_s / smoothing_s).min(1.0);
     for start in 0..arc.len() {
         let mut s = 0.0;
         for (j, x) in arc[start..].iter().take(max_epochs as usize).enumerate() {
             let k = (j + 1) as u32;
-            let w = (1.0 / f64::from(k)).max(w_inf);
+            let w = hatch_weight(k, interval_s, smoothing_s);
             s = w * (x.cmc_m - mean) + (1.0 - w) * s;
             f(RestartedSample {
                 start,

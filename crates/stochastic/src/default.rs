@@ -3,20 +3,7 @@
 use crate::table::{CalibratedModel, CalibrationBin, CalibrationTable, Combination, ModelKey};
 use crate::ModelParams;
 
-/// GPS L1 / Galileo E1 (Hz).
-const F_L1_HZ: f64 = 1_575.42e6;
-/// GPS L2 (Hz).
-const F_L2_HZ: f64 = 1_227.60e6;
-/// GPS L5 / Galileo E5a (Hz).
-const F_L5_HZ: f64 = 1_176.45e6;
-/// GLONASS G1 at channel 0 (Hz).
-const F_G1_HZ: f64 = 1_602.0e6;
-/// GLONASS G2 at channel 0 (Hz).
-const F_G2_HZ: f64 = 1_246.0e6;
-/// BeiDou B1I (Hz).
-const F_B1I_HZ: f64 = 1_561.098e6;
-/// BeiDou B3I (Hz).
-const F_B3I_HZ: f64 = 1_268.52e6;
+use gnss_constants::{F_B1I_HZ, F_B3I_HZ, F_G1_HZ, F_G2_HZ, F_L1_HZ, F_L2_HZ, F_L5_HZ};
 
 /// Smoothing constant the built-in `sigma_smoothed_m` is computed for (s).
 pub const BUILTIN_SMOOTHING_S: f64 = 100.0;

@@ -69,6 +69,7 @@ mod error;
 mod fit;
 #[cfg(feature = "serde")]
 pub mod format;
+mod hatch;
 mod model;
 mod ratio;
 mod table;
@@ -81,6 +82,7 @@ pub use calibrate::{
 pub use default::{BUILTIN_INTERVAL_S, BUILTIN_NOISE_FLOOR_M, BUILTIN_SMOOTHING_S};
 pub use error::{ArcProblem, Error, TableLocation, TableProblem};
 pub use fit::{fit_exponential, ExponentialFit, FitBounds};
+pub use hatch::hatch_weight;
 pub use model::{ElevationModel, ErrorModel, ModelParams};
 pub use ratio::{AgeClass, RatioCell, RatioTable};
 pub use table::{
