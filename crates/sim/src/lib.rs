@@ -20,7 +20,7 @@
 //!   satellite is in view or not), on code and carrier alike ([`LosTruth::sis_m`]).
 //! - dt_r: receiver clock (bias + drift + random walk) and a constant Galileo inter-system
 //!   bias; the epoch time tags are the receiver's clock readings.
-//! - T: the troposphere of [`crate::corrections::troposphere_delay_m`] (the solver removes it
+//! - T: the troposphere of [`pvt::corrections::troposphere_delay_m`] (the solver removes it
 //!   exactly). I1: first-order ionosphere of a smooth single-layer VTEC model (350 km, diurnal
 //!   cosine), code +, phase -, scaled by (f1/f)²: the iono-free combinations are free of it.
 //! - ε_f: the three-component error of ALGORITHM.md §2 per line of sight and frequency, with
@@ -40,7 +40,7 @@
 //! which can move a value across a rounding boundary (rare: ~1e-6 per value).
 //!
 //! ```
-//! use pvt::sim::{SimConfig, Simulator};
+//! use sim::{SimConfig, Simulator};
 //! let table = stochastic::CalibrationTable::builtin_default();
 //! let mut config = SimConfig::new(7);
 //! config.duration_s = 10.0;
@@ -51,10 +51,16 @@
 //! assert!(epochs[0].obs.len() >= 10); // GPS + Galileo above the horizon
 //! assert_eq!(epochs[0].obs.len(), epochs[0].truth.lines.len());
 //! assert_eq!(header.codes(obs::Constellation::Gps).len(), 4);
-//! # Ok::<(), pvt::sim::SimError>(())
+//! # Ok::<(), sim::SimError>(())
 //! ```
 
+#![deny(missing_docs)]
+#![forbid(unsafe_code)]
+
 mod constellation;
+mod error;
+mod parse;
+pub mod scenario;
 
 use std::f64::consts::PI;
 
@@ -71,12 +77,14 @@ pub use constellation::{
     broadcast_ephemerides, orbits, OrbitDef, GALILEO_FNAV_DATA_SOURCE, GALILEO_INAV_DATA_SOURCE,
     GALILEO_SEMI_MAJOR_AXIS_M, GALILEO_TOE_SPACING_S, GPS_SEMI_MAJOR_AXIS_M, GPS_TOE_SPACING_S,
 };
+pub use error::{FaultKind, SimError};
+pub use parse::{parse_sis_item, MAX_FAULT_RATE_M_S, MAX_FAULT_STEP_M};
 
-use crate::constants::{C_M_PER_S, OMEGA_E_GPS_RAD_PER_S};
-use crate::corrections::{earth_rotation, troposphere_delay_m};
-use crate::geodesy::{ecef_to_geodetic, enu_rotation, Geodetic};
-use crate::orbit::signals::{Band, Signals};
-use crate::orbit::store::{EphemerisStore, Selection};
+use pvt::constants::{C_M_PER_S, OMEGA_E_GPS_RAD_PER_S};
+use pvt::corrections::{earth_rotation, troposphere_delay_m};
+use pvt::geodesy::{ecef_to_geodetic, enu_rotation, Geodetic};
+use pvt::{Band, Signals};
+use pvt::{EphemerisStore, Selection};
 
 /// Default station: a TLSE-like position (Toulouse), ECEF (m).
 pub const DEFAULT_STATION_ECEF_M: [f64; 3] = [4_627_851.6, 119_640.4, 4_372_993.8];
@@ -190,23 +198,6 @@ impl SimConfig {
 fn default_start_ns() -> i64 {
     // 2024-06-01 is 16 218 days after 1980-01-06.
     16_218 * 86_400 * NS_PER_S
-}
-
-/// Why a scenario cannot be simulated.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[non_exhaustive]
-pub enum SimError {
-    /// A setting is out of range.
-    #[error("invalid simulation setting: {0}")]
-    Invalid(String),
-    /// The error-model table has no iono-free model for a constellation simulated.
-    #[error("the error-model table has no iono-free model for system {system} ({signals})")]
-    NoModel {
-        /// The constellation letter.
-        system: char,
-        /// The signals looked for.
-        signals: &'static str,
-    },
 }
 
 /// A cycle slip injected into the carrier phases of one satellite.
@@ -349,10 +340,9 @@ fn signals_of(system: Constellation, table: &CalibrationTable) -> Result<SystemS
         Constellation::Gps => (["C1C", "L1C", "C2W", "L2W"], "C1C+C2W", Band::L2),
         Constellation::Galileo => (["C1C", "L1C", "C5Q", "L5Q"], "C1C+C5Q", Band::E5a),
         other => {
-            return Err(SimError::Invalid(format!(
-                "system {} is not simulated (use G and/or E)",
-                other.letter()
-            )))
+            return Err(SimError::NotSimulated {
+                system: other.letter(),
+            })
         }
     };
     let model = table
@@ -456,26 +446,25 @@ impl Simulator {
         let c = config;
         let ok = |x: f64| x.is_finite() && x > 0.0;
         if !ok(c.duration_s) || !ok(c.interval_s) {
-            return Err(SimError::Invalid(format!(
-                "duration {} s and interval {} s must be positive",
-                c.duration_s, c.interval_s
-            )));
+            return Err(SimError::Length {
+                duration_s: c.duration_s,
+                interval_s: c.interval_s,
+            });
         }
         let interval_ms = (c.interval_s * 1000.0).round();
         if (interval_ms - c.interval_s * 1000.0).abs() > 1e-6 || interval_ms < 1.0 {
-            return Err(SimError::Invalid(format!(
-                "interval {} s is not a whole number of milliseconds",
-                c.interval_s
-            )));
+            return Err(SimError::Interval {
+                interval_s: c.interval_s,
+            });
         }
         let interval_ns = interval_ms as i64 * 1_000_000;
         let n_epochs = (c.duration_s / c.interval_s).round().max(1.0);
         if n_epochs > 1e8 {
-            return Err(SimError::Invalid(format!("{n_epochs} epochs is too many")));
+            return Err(SimError::TooManyEpochs { epochs: n_epochs });
         }
         let n_epochs = n_epochs as u64;
         if c.systems.is_empty() {
-            return Err(SimError::Invalid("no constellation".into()));
+            return Err(SimError::NoConstellation);
         }
         let non_negative = |x: f64| x.is_finite() && x >= 0.0;
         let mask_ok =
@@ -487,29 +476,24 @@ impl Simulator {
             && c.sis_tau_s.is_finite()
             && c.sis_tau_s > 0.0)
         {
-            return Err(SimError::Invalid(
-                "signal-in-space σ must be within [0, 100] m and its correlation time > 0".into(),
-            ));
+            return Err(SimError::SisSetting);
         }
         if !(non_negative(c.carrier_sigma_m)
             && non_negative(c.slips_per_hour)
             && non_negative(c.gaps_per_hour)
             && mask_ok)
         {
-            return Err(SimError::Invalid(
-                "carrier σ, slip and gap rates must be ≥ 0 and the mask within -5..90°".into(),
-            ));
+            return Err(SimError::NoiseSetting);
         }
         let r = c.station_ecef_m.iter().map(|v| v * v).sum::<f64>().sqrt();
         if !(6.0e6..7.0e6).contains(&r) {
-            return Err(SimError::Invalid(format!(
-                "station {:?} is not near the Earth's surface",
-                c.station_ecef_m
-            )));
+            return Err(SimError::Station {
+                station_ecef_m: c.station_ecef_m,
+            });
         }
         let start = c.start.to_system(TimeSystem::Gpst);
         if start.ns() % 1_000_000 != 0 {
-            return Err(SimError::Invalid("start is not a whole millisecond".into()));
+            return Err(SimError::Start);
         }
         let mut plans = Vec::new();
         for system in Constellation::ALL {
@@ -517,11 +501,12 @@ impl Simulator {
                 plans.push(signals_of(system, table)?);
             }
         }
-        if c.systems
+        if let Some(s) = c
+            .systems
             .iter()
-            .any(|s| !plans.iter().any(|p| p.system == *s))
+            .find(|s| !plans.iter().any(|p| p.system == **s))
         {
-            return Err(SimError::Invalid("only G and E are simulated".into()));
+            return Err(SimError::NotSimulated { system: s.letter() });
         }
         let systems: Vec<Constellation> = plans.iter().map(|p| p.system).collect();
         let last = start.add_ns((n_epochs as i64 - 1) * interval_ns);
@@ -782,7 +767,7 @@ impl Simulator {
                 }
             }
             let rot = earth_rotation(st.pos_ecef_m, tau, OMEGA_E_GPS_RAD_PER_S);
-            let d = crate::orbit::distance_m(rot, rx);
+            let d = pvt::distance_m(rot, rx);
             let new_tau = d / C_M_PER_S;
             let change = (new_tau - tau).abs();
             tau = new_tau;
@@ -1040,7 +1025,7 @@ fn build_header(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::orbit::store::ephemeris_state;
+    use pvt::ephemeris_state;
 
     fn short(seed: u64, duration_s: f64) -> Simulator {
         let mut c = SimConfig::new(seed);
@@ -1104,7 +1089,7 @@ mod tests {
                 .expect("ephemeris");
             let s = ephemeris_state(eph, t_tx);
             let rot = earth_rotation(s.pos_ecef_m, tau, OMEGA_E_GPS_RAD_PER_S);
-            let d = crate::orbit::distance_m(rot, rx);
+            let d = pvt::distance_m(rot, rx);
             assert!((d - l.geometric_range_m).abs() < 1e-3, "{} {d}", l.sat);
         }
     }
