@@ -9,13 +9,11 @@ use std::process::ExitCode;
 
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use pipeline::{batch, output, rtcm_input, run, sis_report, source, spill, stats, truth};
+// `::report`: the crate, not the module `report` this line names.
+use ::report::{export, figures, html as report, plot};
 
 mod cmd;
 mod config;
-mod export;
-mod figures;
-mod plot;
-mod report;
 
 /// Carrier-smoothed GNSS positioning with propagated error bounds and protection levels.
 #[derive(Parser)]

@@ -1,4 +1,4 @@
-//! What the commands put into their HTML reports ([`crate::report`]) and the frame of their
+//! What the commands put into their HTML reports ([`crate::html`]) and the frame of their
 //! plots: kept here so that each command only hands over what it computed.
 
 use std::path::{Path, PathBuf};
@@ -6,8 +6,8 @@ use std::path::{Path, PathBuf};
 use obs::{Epoch, TimeSystem};
 
 use crate::plot::Frame;
-use crate::report::Report;
-use crate::run::RunMeta;
+use crate::html::Report;
+use pipeline::run::RunMeta;
 
 /// The frame of a run's plots: its marker, its first epoch's date, the chosen time system.
 pub fn run_frame(meta: &RunMeta, t0: Option<Epoch>, system: TimeSystem) -> Frame {
@@ -19,7 +19,7 @@ pub fn run_frame(meta: &RunMeta, t0: Option<Epoch>, system: TimeSystem) -> Frame
 }
 
 /// The input files of a positioning run, as given.
-pub fn run_files(run: &crate::run::RunArgs) -> Vec<(String, String)> {
+pub fn run_files(run: &pipeline::run::RunArgs) -> Vec<(String, String)> {
     let join = |v: &[PathBuf]| {
         v.iter()
             .map(|p| p.display().to_string())
@@ -104,7 +104,7 @@ pub fn solve_report(
     dir: &Path,
     frame: &Frame,
     meta: &RunMeta,
-    run: &crate::run::RunArgs,
+    run: &pipeline::run::RunArgs,
     summary_text: &str,
     stanford: Option<(&crate::plot::Stanford, &crate::plot::Stanford)>,
     plot_dir: Option<&Path>,
@@ -131,7 +131,7 @@ pub fn solve_report(
 
 /// The table of the Stanford-ESA region counts (H and V).
 pub fn stanford_table(r: &mut Report, h: &crate::plot::Stanford, v: &crate::plot::Stanford) {
-    let rows: Vec<Vec<String>> = crate::stats::Region::ALL
+    let rows: Vec<Vec<String>> = pipeline::stats::Region::ALL
         .iter()
         .map(|reg| {
             vec![
@@ -152,7 +152,7 @@ pub fn stanford_table(r: &mut Report, h: &crate::plot::Stanford, v: &crate::plot
 pub fn batch_report(
     dir: &Path,
     command: &str,
-    table: &crate::batch::Table,
+    table: &pipeline::batch::Table,
     stanford: Option<(&crate::plot::Stanford, &crate::plot::Stanford)>,
     plot_dir: Option<&Path>,
     system: TimeSystem,

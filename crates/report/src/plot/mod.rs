@@ -229,7 +229,7 @@ impl Chart {
     /// Writes the chart to `path` (atomically, never over an input).
     pub fn write(&self, path: &Path) -> anyhow::Result<()> {
         let text = self.render()?;
-        crate::output::write_atomically(path, text.as_bytes())
+        pipeline::output::write_atomically(path, text.as_bytes())
     }
 
     /// The SVG text.

@@ -4,7 +4,7 @@
 //!
 //! Accumulated epoch by epoch into fixed bins: memory does not grow with the file's length, and
 //! batches pool their jobs' diagrams with [`Stanford::merge`]. The region counts come from the
-//! exact values ([`crate::stats::Region::of`]), not from the bins.
+//! exact values ([`pipeline::stats::Region::of`]), not from the bins.
 
 use std::path::Path;
 
@@ -13,7 +13,7 @@ use anyhow::bail;
 use super::axis::Axis;
 use super::svg::{self, Anchor, Svg};
 use super::{draw_frame, draw_titles, style, Frame, PlotArea};
-use crate::stats::Region;
+use pipeline::stats::Region;
 
 /// Lowest decade of the bins (values below land in the first bin).
 const DECADE_LO: i32 = -2;
@@ -130,7 +130,7 @@ impl Stanford {
         al_name: &str,
     ) -> anyhow::Result<()> {
         let text = self.render(title, frame, pl_label, error_label, al_name)?;
-        crate::output::write_atomically(path, text.as_bytes())
+        pipeline::output::write_atomically(path, text.as_bytes())
     }
 
     /// The SVG text; `al_name` names the alert limit ("HAL", "VAL").

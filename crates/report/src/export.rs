@@ -19,7 +19,7 @@ use std::fmt::Write as _;
 
 use obs::TimeSystem;
 
-use crate::run::Row;
+use pipeline::run::Row;
 
 /// The export formats.
 pub const FORMATS: [&str; 4] = ["kml", "geojson", "gpx", "nmea"];

@@ -73,7 +73,7 @@ impl SkyPlot {
     /// Writes the sky plot (atomically, never over an input).
     pub fn write(&self, path: &Path, title: &str, frame: &Frame) -> anyhow::Result<()> {
         let text = self.render(title, frame)?;
-        crate::output::write_atomically(path, text.as_bytes())
+        pipeline::output::write_atomically(path, text.as_bytes())
     }
 
     /// The SVG text.

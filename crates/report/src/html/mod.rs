@@ -130,7 +130,7 @@ impl Report {
     }
 
     /// The inputs table of a positioning run: the observation header and the files given.
-    pub fn inputs(&mut self, meta: &crate::run::RunMeta, files: &[(String, String)]) {
+    pub fn inputs(&mut self, meta: &pipeline::run::RunMeta, files: &[(String, String)]) {
         let h = &meta.header;
         let mut rows: Vec<Vec<String>> = files
             .iter()
@@ -207,7 +207,7 @@ impl Report {
         );
         s.push_str(&self.body);
         s.push_str("</body>\n</html>\n");
-        crate::output::write_atomically(&path, s.as_bytes())?;
+        pipeline::output::write_atomically(&path, s.as_bytes())?;
         Ok(path)
     }
 }

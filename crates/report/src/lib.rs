@@ -1,0 +1,14 @@
+//! The pictures and reports of a run, as functions from data to text and files: SVG charts
+//! ([`plot`]), the self-contained HTML report with its Markdown subset ([`html`]), what each
+//! command puts into its report ([`figures`]) and the map and receiver exports of a solution
+//! ([`export`]: KML, GeoJSON, GPX, NMEA).
+//!
+//! It formats what the pipeline and the numerical crates computed; it computes no statistic and
+//! no GNSS quantity of its own (those live in `pipeline::stats` and `pvt`), parses no
+//! argument but its own report options, and writes files only atomically
+//! (`pipeline::output::write_atomically`), never over an input.
+
+pub mod export;
+pub mod figures;
+pub mod html;
+pub mod plot;
