@@ -71,6 +71,52 @@ impl Region {
     }
 }
 
+/// Epoch counts by Stanford region (a Stanford-ESA diagram's table), from the exact values of
+/// each epoch; counts of several runs pool with [`RegionCounts::merge`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct RegionCounts {
+    /// Nominal, MI, HMI, unavailable (the order of [`Region::ALL`]).
+    pub counts: [u64; 4],
+}
+
+impl RegionCounts {
+    /// Counts one epoch (protection level, absolute error, alert limit; m) in its region; an
+    /// epoch with a non-finite value is left out (returns whether it was counted).
+    pub fn add(&mut self, pl_m: f64, error_m: f64, al_m: f64) -> bool {
+        if !(pl_m.is_finite() && error_m.is_finite()) {
+            return false;
+        }
+        let region = Region::of(pl_m, error_m, al_m);
+        if let Some(i) = Region::ALL.iter().position(|r| *r == region) {
+            self.counts[i] += 1;
+        }
+        true
+    }
+
+    /// Adds another table's epochs (same alert limit).
+    pub fn merge(&mut self, other: &RegionCounts) {
+        for (a, b) in self.counts.iter_mut().zip(other.counts) {
+            *a += b;
+        }
+    }
+
+    /// Epochs counted.
+    pub fn total(&self) -> u64 {
+        self.counts.iter().sum()
+    }
+
+    /// The count of `region`.
+    pub fn of(&self, region: Region) -> u64 {
+        self.counts[Region::ALL.iter().position(|r| *r == region).unwrap_or(0)]
+    }
+
+    /// The share of `region` in the epochs (%); `None` without any epoch.
+    pub fn share_pct(&self, region: Region) -> Option<f64> {
+        let n = self.total();
+        (n > 0).then(|| 100.0 * self.of(region) as f64 / n as f64)
+    }
+}
+
 /// Nearest-rank percentile (`p` in 0..=100) of unsorted values; 0 for an empty slice.
 pub fn percentile(values: &[f64], p: f64) -> f64 {
     if values.is_empty() {
@@ -141,6 +187,26 @@ mod tests {
         assert_eq!(Region::of(10.0, 40.0, al), Region::Hazardous);
         assert_eq!(Region::of(40.0, 1.0, al), Region::Unavailable);
         assert_eq!(Region::of(45.0, 50.0, al), Region::Unavailable);
+    }
+
+    #[test]
+    fn region_counts_pool_and_share() {
+        let al = 40.0;
+        let mut a = RegionCounts::default();
+        // One epoch a region, and one left out (no protection level).
+        for (pl, e) in [(10.0, 1.0), (10.0, 11.0), (10.0, 45.0), (50.0, 1.0)] {
+            assert!(a.add(pl, e, al));
+        }
+        assert!(!a.add(f64::NAN, 1.0, al));
+        assert!(!a.add(10.0, f64::INFINITY, al));
+        let mut b = RegionCounts::default();
+        assert_eq!(b.share_pct(Region::Nominal), None);
+        assert!(b.add(5.0, 0.0, al));
+        b.merge(&a);
+        assert_eq!(b.counts, [2, 1, 1, 1]);
+        assert_eq!((b.total(), b.of(Region::Hazardous)), (5, 1));
+        assert_eq!(b.share_pct(Region::Nominal), Some(40.0));
+        assert_eq!(b.share_pct(Region::Unavailable), Some(20.0));
     }
 
     #[test]

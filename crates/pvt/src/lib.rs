@@ -82,8 +82,8 @@ pub use engine::OrbitSource;
 pub use error::Error;
 pub use fault_mode::{q_inverse, FaultModeConfig, FaultModeLevels, FaultModeUse, FAULT_GROUPS};
 pub use lsq::{
-    chi_square_quantile, protection_levels, solve, Delays, FaultTest, Line, NoDelays, Solution,
-    SolveError, SolverConfig,
+    chi_square_quantile, error_ellipse, protection_levels, solve, Delays, ErrorEllipse, FaultTest,
+    Line, NoDelays, Solution, SolveError, SolverConfig,
 };
 pub use orbit::antenna::{antex_frequency, body_axes, sun_ecef_m, SatelliteAntennas};
 pub use orbit::clocks::{PreciseClocks, MAX_BRIDGED_SAMPLES as CLOCK_MAX_BRIDGED_SAMPLES};

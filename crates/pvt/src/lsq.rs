@@ -197,11 +197,34 @@ impl Solution {
 
 /// Horizontal and vertical protection levels from an ENU covariance (ALGORITHM.md §5).
 pub fn protection_levels(cov_enu_m2: &[[f64; 3]; 3], k_h: f64, k_v: f64) -> (f64, f64) {
-    let (de2, dn2, den) = (cov_enu_m2[0][0], cov_enu_m2[1][1], cov_enu_m2[0][1]);
-    let d_major = ((de2 + dn2) / 2.0 + (((de2 - dn2) / 2.0).powi(2) + den * den).sqrt())
-        .max(0.0)
-        .sqrt();
+    let d_major = error_ellipse(cov_enu_m2).semi_major_m;
     (k_h * d_major, k_v * cov_enu_m2[2][2].max(0.0).sqrt())
+}
+
+/// The horizontal error ellipse of an ENU covariance (1 σ).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ErrorEllipse {
+    /// σ along the semi-major axis (m): `d_major` of the protection levels.
+    pub semi_major_m: f64,
+    /// σ along the semi-minor axis (m).
+    pub semi_minor_m: f64,
+    /// Direction of the major axis, from true north clockwise (deg, in [0, 180)).
+    pub orientation_deg: f64,
+}
+
+/// The horizontal error ellipse of the east/north block of an ENU covariance (m²): the
+/// eigenvalues `(σe² + σn²)/2 ± √(((σe² − σn²)/2)² + σen²)` and the major axis at
+/// θ = ½·atan2(2σen, σe² − σn²) from east counter-clockwise, 90° − θ from north clockwise.
+pub fn error_ellipse(cov_enu_m2: &[[f64; 3]; 3]) -> ErrorEllipse {
+    let (de2, dn2, den) = (cov_enu_m2[0][0], cov_enu_m2[1][1], cov_enu_m2[0][1]);
+    let mean = (de2 + dn2) / 2.0;
+    let d = (((de2 - dn2) / 2.0).powi(2) + den * den).sqrt();
+    let theta = 0.5 * (2.0 * den).atan2(de2 - dn2);
+    ErrorEllipse {
+        semi_major_m: (mean + d).max(0.0).sqrt(),
+        semi_minor_m: (mean - d).max(0.0).sqrt(),
+        orientation_deg: (90.0 - theta.to_degrees()).rem_euclid(180.0),
+    }
 }
 
 /// Solves one epoch: iterated weighted least squares from `prior_ecef_m` (Earth centre if
@@ -912,6 +935,38 @@ mod tests {
         let [se, sn, su] = s.sigma_enu_m();
         assert!(s.hpl_m >= 6.0 * se.max(sn) - 1e-12);
         assert!((s.vpl_m - 5.33 * su).abs() < 1e-12);
+    }
+
+    #[test]
+    fn error_ellipse_recovers_the_axes_it_was_built_from() {
+        // Σ = a² u uᵀ + b² v vᵀ for a major axis u at azimuth az (east = sin az, north = cos az)
+        // and v ⊥ u: the ellipse gives back a, b and az (mod 180°).
+        for (a, b, az_deg) in [
+            (2.0, 1.0, 90.0),
+            (2.0, 1.0, 0.0),
+            (3.0, 1.0, 45.0),
+            (1.5, 0.2, 120.0),
+        ] {
+            let az = f64::to_radians(az_deg);
+            let (u, v) = ([az.sin(), az.cos()], [az.cos(), -az.sin()]);
+            let mut cov = [[0.0; 3]; 3];
+            for i in 0..2 {
+                for j in 0..2 {
+                    cov[i][j] = a * a * u[i] * u[j] + b * b * v[i] * v[j];
+                }
+            }
+            cov[2][2] = 9.0;
+            let e = error_ellipse(&cov);
+            assert!((e.semi_major_m - a).abs() < 1e-12, "{e:?}");
+            assert!((e.semi_minor_m - b).abs() < 1e-12, "{e:?}");
+            let d = (e.orientation_deg - az_deg).rem_euclid(180.0);
+            assert!(d.min(180.0 - d) < 1e-9, "{e:?} for {az_deg}");
+            // The protection levels scale the same major axis.
+            assert_eq!(
+                protection_levels(&cov, 6.0, 5.33),
+                (6.0 * e.semi_major_m, 5.33 * 3.0)
+            );
+        }
     }
 
     #[test]

@@ -46,7 +46,7 @@ impl Exporter {
 
     /// What the file starts with; `name` names the track (the station).
     pub fn header(&self, name: &str) -> String {
-        let name = xml(name);
+        let name = crate::markup::escape(name);
         match self.format {
             "kml" => format!(
                 "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n\
@@ -155,7 +155,12 @@ impl Exporter {
                 )));
                 let c = &sol.cov_enu_m2;
                 let [se, sn, su] = sol.sigma_enu_m();
-                let (major, minor, orient) = error_ellipse(c[0][0], c[1][1], c[0][1]);
+                let e = pvt::error_ellipse(c);
+                let (major, minor, orient) = (
+                    finite(e.semi_major_m),
+                    finite(e.semi_minor_m),
+                    finite(e.orientation_deg),
+                );
                 s.push_str(&sentence(&format!(
                     "GPGST,{hms},,{major:.3},{minor:.3},{orient:.1},{:.3},{:.3},{:.3}",
                     finite(sn),
@@ -188,13 +193,6 @@ fn finite(v: f64) -> f64 {
     }
 }
 
-fn xml(text: &str) -> String {
-    text.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
-}
-
 /// `ddmm.mmmmmm` (latitude, `deg_digits` 2) or `dddmm.mmmmmm` (longitude, 3) and hemisphere.
 fn nmea_angle(deg: f64, deg_digits: usize, pos: char, neg: char) -> (String, char) {
     let a = deg.abs();
@@ -217,21 +215,6 @@ pub fn sentence(body: &str) -> String {
     format!("${body}*{cs:02X}\r\n")
 }
 
-/// σ of the semi-major and semi-minor axes of the horizontal error ellipse (m) and the
-/// orientation of the major axis (deg from true north, clockwise) from the east/north
-/// covariance.
-fn error_ellipse(ee: f64, nn: f64, en: f64) -> (f64, f64, f64) {
-    let mean = 0.5 * (ee + nn);
-    let d = (0.25 * (ee - nn).powi(2) + en * en).sqrt();
-    let major = (mean + d).max(0.0).sqrt();
-    let minor = (mean - d).max(0.0).sqrt();
-    // The major axis direction: angle from east counter-clockwise θ = ½ atan2(2en, ee − nn);
-    // from north clockwise 90° − θ.
-    let theta = 0.5 * (2.0 * en).atan2(ee - nn);
-    let orient = (90.0 - theta.to_degrees()).rem_euclid(180.0);
-    (finite(major), finite(minor), finite(orient))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -246,13 +229,5 @@ mod tests {
         );
         assert_eq!(nmea_angle(48.1173, 2, 'N', 'S').0, "4807.038000");
         assert_eq!(nmea_angle(-1.5, 3, 'E', 'W'), ("00130.000000".into(), 'W'));
-    }
-
-    #[test]
-    fn error_ellipse_axes() {
-        let (a, b, o) = error_ellipse(4.0, 1.0, 0.0);
-        assert!((a - 2.0).abs() < 1e-12 && (b - 1.0).abs() < 1e-12 && (o - 90.0).abs() < 1e-9);
-        let (_, _, o) = error_ellipse(1.0, 4.0, 0.0);
-        assert!(o.abs() < 1e-9 || (o - 180.0).abs() < 1e-9);
     }
 }

@@ -5,8 +5,8 @@ use std::path::{Path, PathBuf};
 
 use obs::{Epoch, TimeSystem};
 
-use crate::plot::Frame;
 use crate::html::Report;
+use crate::plot::Frame;
 use pipeline::run::RunMeta;
 
 /// The frame of a run's plots: its marker, its first epoch's date, the chosen time system.

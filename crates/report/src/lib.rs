@@ -11,4 +11,5 @@
 pub mod export;
 pub mod figures;
 pub mod html;
+mod markup;
 pub mod plot;

@@ -13,6 +13,7 @@ use crate::plot::Frame;
 
 mod markdown;
 
+pub use crate::markup::escape;
 pub use markdown::markdown_to_html;
 
 /// Options of the pictures and the report, shared by solve, compare, monitor and calibrate.
@@ -239,21 +240,6 @@ pub fn anchor(name: &str) -> String {
             }
         })
         .collect()
-}
-
-/// Escapes text for HTML.
-pub fn escape(text: &str) -> String {
-    let mut s = String::with_capacity(text.len());
-    for c in text.chars() {
-        match c {
-            '&' => s.push_str("&amp;"),
-            '<' => s.push_str("&lt;"),
-            '>' => s.push_str("&gt;"),
-            '"' => s.push_str("&quot;"),
-            c => s.push(c),
-        }
-    }
-    s
 }
 
 const STYLE: &str = "body{font-family:'DejaVu Sans',Arial,Helvetica,sans-serif;margin:24px auto;\

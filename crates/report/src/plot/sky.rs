@@ -9,8 +9,9 @@ use std::path::Path;
 
 use anyhow::bail;
 
+use super::area::draw_titles;
 use super::svg::{Anchor, Svg};
-use super::{draw_titles, style, Frame};
+use super::{style, Frame};
 
 /// The cell size of the kept points (deg).
 const CELL_DEG: f64 = 0.5;

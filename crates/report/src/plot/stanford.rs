@@ -4,16 +4,17 @@
 //!
 //! Accumulated epoch by epoch into fixed bins: memory does not grow with the file's length, and
 //! batches pool their jobs' diagrams with [`Stanford::merge`]. The region counts come from the
-//! exact values ([`pipeline::stats::Region::of`]), not from the bins.
+//! exact values ([`pipeline::stats::RegionCounts`]), not from the bins.
 
 use std::path::Path;
 
 use anyhow::bail;
 
+use super::area::{draw_frame, draw_titles, PlotArea};
 use super::axis::Axis;
 use super::svg::{self, Anchor, Svg};
-use super::{draw_frame, draw_titles, style, Frame, PlotArea};
-use pipeline::stats::Region;
+use super::{style, Frame};
+use pipeline::stats::{Region, RegionCounts};
 
 /// Lowest decade of the bins (values below land in the first bin).
 const DECADE_LO: i32 = -2;
@@ -28,28 +29,10 @@ const BINS: usize = DECADES * PER_DECADE;
 pub struct Stanford {
     alert_limit_m: f64,
     counts: Vec<u32>,
-    regions: [u64; 4],
+    regions: RegionCounts,
     /// Largest and smallest positive value seen on either axis.
     max_m: f64,
     min_m: f64,
-}
-
-/// The epoch counts by region.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct RegionCounts {
-    /// Nominal, MI, HMI, unavailable (the order of [`Region::ALL`]).
-    pub counts: [u64; 4],
-}
-
-impl RegionCounts {
-    /// Epochs in the diagram.
-    pub fn total(&self) -> u64 {
-        self.counts.iter().sum()
-    }
-    /// The count of `region`.
-    pub fn of(&self, region: Region) -> u64 {
-        self.counts[Region::ALL.iter().position(|r| *r == region).unwrap_or(0)]
-    }
 }
 
 fn bin_of(v: f64) -> usize {
@@ -74,7 +57,7 @@ impl Stanford {
         Stanford {
             alert_limit_m,
             counts: vec![0; BINS * BINS],
-            regions: [0; 4],
+            regions: RegionCounts::default(),
             max_m: 0.0,
             min_m: f64::INFINITY,
         }
@@ -86,10 +69,7 @@ impl Stanford {
             return;
         }
         let error_m = error_m.abs();
-        let region = Region::of(pl_m, error_m, self.alert_limit_m);
-        if let Some(i) = Region::ALL.iter().position(|r| *r == region) {
-            self.regions[i] += 1;
-        }
+        self.regions.add(pl_m, error_m, self.alert_limit_m);
         let cell = bin_of(error_m) * BINS + bin_of(pl_m);
         self.counts[cell] = self.counts[cell].saturating_add(1);
         for v in [pl_m, error_m] {
@@ -105,18 +85,14 @@ impl Stanford {
         for (a, b) in self.counts.iter_mut().zip(&other.counts) {
             *a = a.saturating_add(*b);
         }
-        for (a, b) in self.regions.iter_mut().zip(other.regions) {
-            *a += b;
-        }
+        self.regions.merge(&other.regions);
         self.max_m = self.max_m.max(other.max_m);
         self.min_m = self.min_m.min(other.min_m);
     }
 
     /// The region counts.
     pub fn regions(&self) -> RegionCounts {
-        RegionCounts {
-            counts: self.regions,
-        }
+        self.regions
     }
 
     /// Writes the diagram (atomically, never over an input).
@@ -418,7 +394,7 @@ impl Stanford {
         for r in Region::ALL {
             ty += 20.0;
             let c = counts.of(r);
-            let pct = 100.0 * c as f64 / n as f64;
+            let pct = counts.share_pct(r).unwrap_or(0.0);
             svg.text(
                 (tx, ty),
                 &format!("{}: {c} ({pct:.2} %)", r.name()),

@@ -3,6 +3,7 @@
 use std::fmt::Write as _;
 
 use super::style;
+use crate::markup::escape_all as escape;
 
 /// An SVG document being written.
 pub struct Svg {
@@ -11,22 +12,6 @@ pub struct Svg {
     height_px: f64,
     /// `data-*` attributes of the root element (what a test or a reader can check).
     data: Vec<(String, String)>,
-}
-
-/// Escapes text for XML.
-pub fn escape(text: &str) -> String {
-    let mut s = String::with_capacity(text.len());
-    for c in text.chars() {
-        match c {
-            '&' => s.push_str("&amp;"),
-            '<' => s.push_str("&lt;"),
-            '>' => s.push_str("&gt;"),
-            '"' => s.push_str("&quot;"),
-            '\'' => s.push_str("&apos;"),
-            c => s.push(c),
-        }
-    }
-    s
 }
 
 /// A coordinate rounded to 0.1 px (finite by construction of the callers; 0 otherwise).
