@@ -9,8 +9,9 @@ use std::path::Path;
 
 use anyhow::bail;
 
+use super::area::draw_titles;
 use super::svg::{Anchor, Svg};
-use super::{draw_titles, style, Frame};
+use super::{style, Frame};
 
 /// The cell size of the kept points (deg).
 const CELL_DEG: f64 = 0.5;
@@ -73,7 +74,7 @@ impl SkyPlot {
     /// Writes the sky plot (atomically, never over an input).
     pub fn write(&self, path: &Path, title: &str, frame: &Frame) -> anyhow::Result<()> {
         let text = self.render(title, frame)?;
-        crate::output::write_atomically(path, text.as_bytes())
+        pipeline::output::write_atomically(path, text.as_bytes())
     }
 
     /// The SVG text.

@@ -13,6 +13,7 @@ use crate::plot::Frame;
 
 mod markdown;
 
+pub use crate::markup::escape;
 pub use markdown::markdown_to_html;
 
 /// Options of the pictures and the report, shared by solve, compare, monitor and calibrate.
@@ -130,7 +131,7 @@ impl Report {
     }
 
     /// The inputs table of a positioning run: the observation header and the files given.
-    pub fn inputs(&mut self, meta: &crate::run::RunMeta, files: &[(String, String)]) {
+    pub fn inputs(&mut self, meta: &pipeline::run::RunMeta, files: &[(String, String)]) {
         let h = &meta.header;
         let mut rows: Vec<Vec<String>> = files
             .iter()
@@ -207,7 +208,7 @@ impl Report {
         );
         s.push_str(&self.body);
         s.push_str("</body>\n</html>\n");
-        crate::output::write_atomically(&path, s.as_bytes())?;
+        pipeline::output::write_atomically(&path, s.as_bytes())?;
         Ok(path)
     }
 }
@@ -239,21 +240,6 @@ pub fn anchor(name: &str) -> String {
             }
         })
         .collect()
-}
-
-/// Escapes text for HTML.
-pub fn escape(text: &str) -> String {
-    let mut s = String::with_capacity(text.len());
-    for c in text.chars() {
-        match c {
-            '&' => s.push_str("&amp;"),
-            '<' => s.push_str("&lt;"),
-            '>' => s.push_str("&gt;"),
-            '"' => s.push_str("&quot;"),
-            c => s.push(c),
-        }
-    }
-    s
 }
 
 const STYLE: &str = "body{font-family:'DejaVu Sans',Arial,Helvetica,sans-serif;margin:24px auto;\
