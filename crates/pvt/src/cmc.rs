@@ -172,14 +172,11 @@ impl<'a> CmcArcs<'a> {
         station_ecef_m: Option<[f64; 3]>,
         config: CmcConfig,
     ) -> Result<Self, EngineError> {
-        config
-            .slips
-            .validate()
-            .map_err(|e| EngineError::Invalid(e.to_string()))?;
+        config.slips.validate().map_err(EngineError::Filter)?;
         let nominal_dt_s =
             obs::interval::interval_before_epochs_s(config.interval_s, header.interval_s);
         let hatch = smooth::HatchConfig::new(smooth::DEFAULT_SMOOTHING_S, nominal_dt_s)
-            .map_err(|e| EngineError::Invalid(e.to_string()))?;
+            .map_err(EngineError::Filter)?;
         let mut plans = BTreeMap::new();
         let mut smoother = BTreeMap::new();
         for &system in &config.systems {
@@ -216,8 +213,7 @@ impl<'a> CmcArcs<'a> {
             tracks: BTreeMap::new(),
             arcs: Vec::new(),
             stats: CmcStats::default(),
-            model: ModelParams::new(1.0, 0.0, 1.0, 0.0)
-                .map_err(|e| EngineError::Invalid(e.to_string()))?,
+            model: ModelParams::new(1.0, 0.0, 1.0, 0.0).map_err(EngineError::Model)?,
         })
     }
 

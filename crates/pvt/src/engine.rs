@@ -339,6 +339,83 @@ impl EngineConfig {
             sigma_phase_m: 0.0,
         }
     }
+
+    /// Refuses settings the engine cannot work with ([`Engine::new`] calls it): T not finite
+    /// and > 0 ([`crate::Error::Smoothing`]); else [`crate::Error::Setting`] names the first of
+    /// these outside its range: the elevation mask within [-90, 90]°, the troposphere σ, the
+    /// ionosphere share and σ_Φ finite and ≥ 0, K_H and K_V finite and > 0, P_FA within (0, 1)
+    /// when given, every σ_SIS finite and ≥ 0. (The CLI's ranges, narrower, are its own.)
+    pub fn validate(&self) -> Result<(), EngineError> {
+        if !(self.smoothing_s > 0.0 && self.smoothing_s.is_finite()) {
+            return Err(EngineError::Smoothing {
+                smoothing_s: self.smoothing_s,
+            });
+        }
+        let non_negative = |v: f64| v.is_finite() && v >= 0.0;
+        let positive = |v: f64| v.is_finite() && v > 0.0;
+        let mask = self.elevation_mask_deg;
+        let pfa = self.solver.p_false_alarm;
+        let checks: [(&'static str, f64, bool, &'static str); 7] = [
+            (
+                "elevation_mask_deg",
+                mask,
+                (-90.0..=90.0).contains(&mask),
+                "[-90, 90]",
+            ),
+            (
+                "tropo_zenith_sigma_m",
+                self.tropo_zenith_sigma_m,
+                non_negative(self.tropo_zenith_sigma_m),
+                "[0, inf)",
+            ),
+            (
+                "iono_residual_share",
+                self.iono_residual_share,
+                non_negative(self.iono_residual_share),
+                "[0, inf)",
+            ),
+            (
+                "sigma_phase_m",
+                self.sigma_phase_m,
+                non_negative(self.sigma_phase_m),
+                "[0, inf)",
+            ),
+            (
+                "solver.k_h",
+                self.solver.k_h,
+                positive(self.solver.k_h),
+                "(0, inf)",
+            ),
+            (
+                "solver.k_v",
+                self.solver.k_v,
+                positive(self.solver.k_v),
+                "(0, inf)",
+            ),
+            (
+                "solver.p_false_alarm",
+                pfa.unwrap_or(0.5),
+                pfa.is_none_or(|p| p > 0.0 && p < 1.0),
+                "(0, 1)",
+            ),
+        ];
+        if let Some(&(setting, value, _, valid)) = checks.iter().find(|c| !c.2) {
+            return Err(EngineError::Setting {
+                setting,
+                value,
+                valid,
+            });
+        }
+        let sis = self.sis.sigma_m.iter().chain(&self.sis.beidou_igso_geo_m);
+        if let Some(&value) = sis.into_iter().find(|v| !non_negative(**v)) {
+            return Err(EngineError::Setting {
+                setting: "sis",
+                value,
+                valid: "[0, inf)",
+            });
+        }
+        Ok(())
+    }
 }
 
 /// The signals of one constellation: which observation codes feed the filter.
@@ -778,30 +855,9 @@ pub struct Engine<'a> {
     biases: Option<&'a crate::CodeBiases>,
 }
 
-/// Why an engine cannot be built.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[non_exhaustive]
-pub enum EngineError {
-    /// The observation file has none of the signals needed for a constellation.
-    #[error("no usable {combination} signals for system {system} in the observation header")]
-    NoSignals {
-        /// The constellation.
-        system: char,
-        /// The combination asked for.
-        combination: &'static str,
-    },
-    /// The calibration table has no model for a constellation asked for.
-    #[error("calibration table has no {combination} model for system {system}")]
-    NoModel {
-        /// The constellation.
-        system: char,
-        /// The combination.
-        combination: &'static str,
-    },
-    /// A setting is out of range.
-    #[error("invalid setting: {0}")]
-    Invalid(String),
-}
+/// Why an engine cannot be built: the crate's one error type, [`crate::Error`] (the engine's
+/// variants: `NoSignals`, `NoModel`, `Smoothing`, `Setting`, `Filter`, `Model`).
+pub type EngineError = crate::Error;
 
 impl<'a> Engine<'a> {
     /// Builds the chain: chooses signals from the header and models from the table.
@@ -811,12 +867,7 @@ impl<'a> Engine<'a> {
         table: &CalibrationTable,
         config: EngineConfig,
     ) -> Result<Engine<'a>, EngineError> {
-        if !(config.smoothing_s > 0.0 && config.smoothing_s.is_finite()) {
-            return Err(EngineError::Invalid(format!(
-                "smoothing time {} s",
-                config.smoothing_s
-            )));
-        }
+        config.validate()?;
         let mut plans = BTreeMap::new();
         let mut models = BTreeMap::new();
         let mut fallbacks = BTreeMap::new();
@@ -886,225 +937,36 @@ impl<'a> Engine<'a> {
         self.plans.values()
     }
 
-    /// Processes one observation epoch (flags 0 and 1; other records give `None`).
+    /// Processes one observation epoch (flags 0 and 1; other records give `None`): notes the
+    /// plans the receiver tracks, takes a prior position, turns each satellite into a line of
+    /// sight ([`Engine::add_line`]), weights the lines ([`solver_lines`]), solves, and names
+    /// the outcome ([`epoch_status`]).
     pub fn process(&mut self, epoch: &ObsEpoch) -> Option<EpochResult> {
         if !epoch.flag().is_observation() {
             return None;
         }
         let t = epoch.epoch();
-        let t_ns = t.gpst_ns();
-        // Once any satellite of a constellation has shown its plan's values, the plan is what
-        // the receiver tracks: new satellites wait for it instead of falling back.
-        for so in epoch.iter() {
-            if let Some(primary) = self.plans.get(&so.sat.system) {
-                if !self.primary_seen.contains(&so.sat.system) && extract(primary, so.obs).is_some()
-                {
-                    self.primary_seen.insert(so.sat.system);
-                }
-            }
-        }
+        self.note_tracked_plans(epoch);
         if self.prior_ecef_m.is_none() {
             self.prior_ecef_m = self.bootstrap(epoch);
         }
         let prior = self.prior_ecef_m;
-        let mut lines = Vec::new();
-        let mut reports = Vec::new();
-        let mut no_ephemeris = Vec::new();
-        let mut missing_reasons = Vec::new();
-        let mut unhealthy = Vec::new();
-        let mut klob: Vec<Option<f64>> = Vec::new();
-        let mask_rad = self.config.elevation_mask_deg.to_radians();
-        let converge_s = CONVERGED_T_FACTOR * self.config.smoothing_s;
         // The receiver's local frame, once per epoch.
         let frame = prior.map(|p| {
             let g = ecef_to_geodetic(p);
             (p, g, enu_rotation(g.lat_rad, g.lon_rad))
         });
         let tow_s = t.gps_week_tow_s().1;
+        let mut acc = EpochLines::default();
         for so in epoch.iter() {
-            let Some(primary) = self.plans.get(&so.sat.system) else {
-                continue;
-            };
-            // A satellite keeps the plan it started with; a new one takes the first plan whose
-            // codes have values for it.
-            let plan_index = match self.los.get(&so.sat) {
-                Some(l) => l.plan_index,
-                None => self.first_plan_with_values(primary, so.obs),
-            };
-            let plan = plan_at(&self.fallbacks, primary, plan_index);
-            if !self.config.beidou_geo
-                && so.sat.system == Constellation::BeiDou
-                && obs::nav::is_beidou_geo(so.sat.prn)
-            {
-                continue;
-            }
-            let channel_plan;
-            let plan = if so.sat.system == Constellation::Glonass {
-                match self.glonass_channel(so.sat) {
-                    Some(k) => {
-                        channel_plan = plan.on_channel(k);
-                        &channel_plan
-                    }
-                    None => {
-                        no_ephemeris.push(so.sat);
-                        missing_reasons.push(MissingReason::NoFrequencyChannel);
-                        continue;
-                    }
-                }
-            } else {
-                plan
-            };
-            let Some(ob) = extract(plan, so.obs) else {
-                continue;
-            };
-            let state = match self.sat_state(so.sat, t, ob.code1_m, plan.signals) {
-                Ok(state) => state,
-                Err(e) => {
-                    no_ephemeris.push(so.sat);
-                    missing_reasons.push(match e {
-                        crate::Error::UnsupportedSignal { .. } => MissingReason::NoGroupDelay,
-                        // Asked at the transmit time, where the selection looked.
-                        _ => self
-                            .store
-                            .why_missing(so.sat, t.add_ns(-flight_ns(ob.code1_m))),
-                    });
-                    continue;
-                }
-            };
-            if !state.healthy {
-                unhealthy.push(so.sat);
-                continue;
-            }
-            let (az, el) = match &frame {
-                Some((p, _, r)) => azimuth_elevation_in(p, r, state.pos_ecef_m),
-                None => (0.0, std::f64::consts::FRAC_PI_2),
-            };
-            let (model, calibrated) = match self.models.get(&so.sat.system) {
-                Some(m) => (&m.0, &m.1),
-                None => continue,
-            };
-            let los = match self.los.get_mut(&so.sat) {
-                Some(l) => l,
-                None => {
-                    let mut cfg = SmootherConfig::default();
-                    cfg.variant = match plan.combination {
-                        Combination::IonoFree => Variant::IonoFree,
-                        Combination::DivergenceFree => Variant::DivergenceFree,
-                        Combination::Single => Variant::SingleFrequency,
-                    };
-                    cfg.pair = plan.pair;
-                    cfg.slips.lli = self.config.lli;
-                    cfg.form = self.config.propagator;
-                    cfg.sigma_phase_m = self.config.sigma_phase_m;
-                    cfg.hatch =
-                        smooth::HatchConfig::new(self.config.smoothing_s, self.nominal_dt_s)
-                            .unwrap_or_default();
-                    let Ok(filter) = LineOfSight::new(cfg) else {
-                        continue;
-                    };
-                    self.los
-                        .entry(so.sat)
-                        .or_insert(LosState { filter, plan_index })
-                }
-            };
-            let Ok(s) = los.filter.update(t_ns, &ob, el, model) else {
-                continue;
-            };
-            // Signal in space: the constellation's σ and what the group delay approximates.
-            let sis = self
-                .config
-                .sis
-                .for_line(so.sat, state.pos_ecef_m)
-                .hypot(C_M_PER_S * state.group_delay_sigma_s);
-            let tropo_sigma = self.config.tropo_zenith_sigma_m * tropo_mapping(el);
-            let direct = match self.direct_from_model {
-                None => calibrated.sigma_smoothed_m_at(el),
-                Some((dt_s, t_s)) => model.params_at(el).converged_smoothed_sigma_m(dt_s, t_s),
-            };
-            let iono_sigma = match (plan.combination, self.config.klobuchar, &frame) {
-                (Combination::IonoFree, _, _) | (_, None, _) | (_, _, None) => 0.0,
-                (_, Some((a, b)), Some((_, g, _))) => {
-                    self.config.iono_residual_share * klobuchar_l1_m(a, b, *g, az, el, tow_s)
-                }
-            };
-            let base2 = sis * sis + tropo_sigma * tropo_sigma + iono_sigma * iono_sigma;
-            let model_sigma = (s.sigma_m * s.sigma_m + base2).sqrt();
-            let weight_sigma = match self.config.weighting {
-                Weighting::Propagated | Weighting::Equal => Some(model_sigma),
-                Weighting::Elevation => {
-                    let converged =
-                        s.since_reset_s + self.nominal_dt_s.unwrap_or(0.0) >= converge_s - 1e-6;
-                    match (converged, direct) {
-                        (true, Some(d)) => Some((d * d + base2).sqrt()),
-                        _ => None,
-                    }
-                }
-            };
-            // Code biases: the codes referred to the ones the satellite clock is defined for.
-            let code_bias_m = match (self.biases, plan.codes) {
-                (Some(b), Some(codes)) => b
-                    .line_bias_s(so.sat, codes, plan.code2.is_some(), state.message, t)
-                    .map(|s| -C_M_PER_S * s),
-                _ => None,
-            };
-            let range_m = s.range_m + C_M_PER_S * state.clock_s + code_bias_m.unwrap_or(0.0);
-            let usable = prior.is_some()
-                && el >= mask_rad
-                && weight_sigma.is_some()
-                && s.sigma_m.is_finite();
-            let report = LosReport {
-                sat: so.sat,
-                elevation_rad: el,
-                azimuth_rad: az,
-                k: s.k,
-                sigma_propagated_m: s.sigma_m,
-                sigma_direct_m: direct,
-                sigma_used_m: if usable { weight_sigma } else { None },
-                sigma_sis_m: sis,
-                range_m,
-                sat_pos_ecef_m: state.pos_ecef_m,
-                reset: s.reset.is_some(),
-                lli_overruled: s.lli_overruled,
-                message: state.message,
-                code_bias_m,
-            };
-            if usable {
-                let sigma_m = weight_sigma.unwrap_or(model_sigma);
-                lines.push((
-                    Line {
-                        clock_group: so.sat.system.index(),
-                        sat_pos_ecef_m: state.pos_ecef_m,
-                        range_m,
-                        sigma_m,
-                    },
-                    model_sigma,
-                ));
-                // Klobuchar gives the L1 delay; another band's is (f_L1 / f)² times it.
-                klob.push(match plan.combination {
-                    Combination::IonoFree => None,
-                    _ => Some((F_L1_HZ / plan.signals.first.frequency_hz()).powi(2)),
-                });
-                reports.insert(lines.len() - 1, report);
-            } else {
-                reports.push(report);
-            }
+            self.add_line(so, t, prior, frame.as_ref(), tow_s, &mut acc);
         }
-        // Equal weighting: one common σ (the RMS of the model σ) keeps the test statistic scaled.
-        let mut solver_lines: Vec<Line> = lines.iter().map(|l| l.0).collect();
-        if self.config.weighting == Weighting::Equal && !lines.is_empty() {
-            let rms = (lines.iter().map(|l| l.1 * l.1).sum::<f64>() / lines.len() as f64).sqrt();
-            for l in &mut solver_lines {
-                l.sigma_m = rms;
-            }
-        }
-        // The covariance uses each line's model σ: for equal weights through the sandwich
-        // (HᵀWH)⁻¹HᵀWΣWH(HᵀWH)⁻¹; otherwise the weights are the model.
-        let model_sigmas: Vec<f64> = lines.iter().map(|l| l.1).collect();
+        let (solver_lines, model_sigmas) = solver_lines(self.config.weighting, &acc.lines);
         let sandwich =
             (self.config.weighting == Weighting::Equal).then_some(model_sigmas.as_slice());
         let delays = RangeDelays {
             zenith: ZenithCache::default(),
-            iono: klob,
+            iono: acc.klob,
             klobuchar: self.config.klobuchar,
             tow_s,
         };
@@ -1116,33 +978,193 @@ impl<'a> Engine<'a> {
             &self.config.solver,
             sandwich,
         );
-        let (status, solution) = match result {
-            Ok(s) => {
-                self.prior_ecef_m = Some(s.pos_ecef_m);
-                (EpochStatus::Solved, Some(s))
-            }
-            // Missing ephemerides are the reason only when those lines would have sufficed.
-            Err(SolveError::TooFewSatellites { n, unknowns })
-                if !no_ephemeris.is_empty() && n + no_ephemeris.len() >= unknowns =>
-            {
-                (
-                    EpochStatus::NoEphemeris {
-                        missing: no_ephemeris.len(),
-                    },
-                    None,
-                )
-            }
-            Err(e) => (EpochStatus::Failed(e), None),
-        };
+        if let Ok(s) = &result {
+            self.prior_ecef_m = Some(s.pos_ecef_m);
+        }
+        let (status, solution) = epoch_status(result, acc.no_ephemeris.len());
         Some(EpochResult {
             time: t,
             status,
             solution,
-            lines: reports,
-            no_ephemeris,
-            missing_reasons,
-            unhealthy,
+            lines: acc.reports,
+            no_ephemeris: acc.no_ephemeris,
+            missing_reasons: acc.missing_reasons,
+            unhealthy: acc.unhealthy,
         })
+    }
+
+    /// Once any satellite of a constellation has shown its plan's values, the plan is what the
+    /// receiver tracks: new satellites wait for it instead of falling back.
+    fn note_tracked_plans(&mut self, epoch: &ObsEpoch) {
+        for so in epoch.iter() {
+            if let Some(primary) = self.plans.get(&so.sat.system) {
+                if !self.primary_seen.contains(&so.sat.system) && extract(primary, so.obs).is_some()
+                {
+                    self.primary_seen.insert(so.sat.system);
+                }
+            }
+        }
+    }
+
+    /// One satellite of the epoch at `t`: its plan, observation, transmit-time state, elevation,
+    /// filter update and σ budget, into `acc` (a line for the solver and its report, or why
+    /// it has none).
+    fn add_line(
+        &mut self,
+        so: obs::SatObs<'_>,
+        t: Epoch,
+        prior: Option<[f64; 3]>,
+        frame: Option<&([f64; 3], Geodetic, [[f64; 3]; 3])>,
+        tow_s: f64,
+        acc: &mut EpochLines,
+    ) {
+        let t_ns = t.gpst_ns();
+        let mask_rad = self.config.elevation_mask_deg.to_radians();
+        let converge_s = CONVERGED_T_FACTOR * self.config.smoothing_s;
+        let Some(primary) = self.plans.get(&so.sat.system) else {
+            return;
+        };
+        // A satellite keeps the plan it started with; a new one takes the first plan whose
+        // codes have values for it.
+        let plan_index = match self.los.get(&so.sat) {
+            Some(l) => l.plan_index,
+            None => self.first_plan_with_values(primary, so.obs),
+        };
+        let plan = plan_at(&self.fallbacks, primary, plan_index);
+        if !self.config.beidou_geo
+            && so.sat.system == Constellation::BeiDou
+            && obs::nav::is_beidou_geo(so.sat.prn)
+        {
+            return;
+        }
+        let channel_plan;
+        let plan = if so.sat.system == Constellation::Glonass {
+            match self.glonass_channel(so.sat) {
+                Some(k) => {
+                    channel_plan = plan.on_channel(k);
+                    &channel_plan
+                }
+                None => {
+                    acc.no_ephemeris.push(so.sat);
+                    acc.missing_reasons.push(MissingReason::NoFrequencyChannel);
+                    return;
+                }
+            }
+        } else {
+            plan
+        };
+        let Some(ob) = extract(plan, so.obs) else {
+            return;
+        };
+        let state = match self.sat_state(so.sat, t, ob.code1_m, plan.signals) {
+            Ok(state) => state,
+            Err(e) => {
+                acc.no_ephemeris.push(so.sat);
+                acc.missing_reasons.push(match e {
+                    crate::Error::UnsupportedSignal { .. } => MissingReason::NoGroupDelay,
+                    // Asked at the transmit time, where the selection looked.
+                    _ => self
+                        .store
+                        .why_missing(so.sat, t.add_ns(-flight_ns(ob.code1_m))),
+                });
+                return;
+            }
+        };
+        if !state.healthy {
+            acc.unhealthy.push(so.sat);
+            return;
+        }
+        let (az, el) = match &frame {
+            Some((p, _, r)) => azimuth_elevation_in(p, r, state.pos_ecef_m),
+            None => (0.0, std::f64::consts::FRAC_PI_2),
+        };
+        let (model, calibrated) = match self.models.get(&so.sat.system) {
+            Some(m) => (&m.0, &m.1),
+            None => return,
+        };
+        let los = match self.los.get_mut(&so.sat) {
+            Some(l) => l,
+            None => {
+                let cfg =
+                    smoother_config(&self.config, plan.combination, plan.pair, self.nominal_dt_s);
+                let Ok(filter) = LineOfSight::new(cfg) else {
+                    return;
+                };
+                self.los
+                    .entry(so.sat)
+                    .or_insert(LosState { filter, plan_index })
+            }
+        };
+        let Ok(s) = los.filter.update(t_ns, &ob, el, model) else {
+            return;
+        };
+        // Signal in space: the constellation's σ and what the group delay approximates.
+        let sis = self
+            .config
+            .sis
+            .for_line(so.sat, state.pos_ecef_m)
+            .hypot(C_M_PER_S * state.group_delay_sigma_s);
+        let tropo_sigma = self.config.tropo_zenith_sigma_m * tropo_mapping(el);
+        let direct = match self.direct_from_model {
+            None => calibrated.sigma_smoothed_m_at(el),
+            Some((dt_s, t_s)) => model.params_at(el).converged_smoothed_sigma_m(dt_s, t_s),
+        };
+        let iono_sigma = match (plan.combination, self.config.klobuchar, &frame) {
+            (Combination::IonoFree, _, _) | (_, None, _) | (_, _, None) => 0.0,
+            (_, Some((a, b)), Some((_, g, _))) => {
+                self.config.iono_residual_share * klobuchar_l1_m(a, b, *g, az, el, tow_s)
+            }
+        };
+        let base2 = sis * sis + tropo_sigma * tropo_sigma + iono_sigma * iono_sigma;
+        let converged = s.since_reset_s + self.nominal_dt_s.unwrap_or(0.0) >= converge_s - 1e-6;
+        let (model_sigma, weight_sigma) =
+            line_sigmas(self.config.weighting, s.sigma_m, base2, direct, converged);
+        // Code biases: the codes referred to the ones the satellite clock is defined for.
+        let code_bias_m = match (self.biases, plan.codes) {
+            (Some(b), Some(codes)) => b
+                .line_bias_s(so.sat, codes, plan.code2.is_some(), state.message, t)
+                .map(|s| -C_M_PER_S * s),
+            _ => None,
+        };
+        let range_m = s.range_m + C_M_PER_S * state.clock_s + code_bias_m.unwrap_or(0.0);
+        let usable =
+            prior.is_some() && el >= mask_rad && weight_sigma.is_some() && s.sigma_m.is_finite();
+        let report = LosReport {
+            sat: so.sat,
+            elevation_rad: el,
+            azimuth_rad: az,
+            k: s.k,
+            sigma_propagated_m: s.sigma_m,
+            sigma_direct_m: direct,
+            sigma_used_m: if usable { weight_sigma } else { None },
+            sigma_sis_m: sis,
+            range_m,
+            sat_pos_ecef_m: state.pos_ecef_m,
+            reset: s.reset.is_some(),
+            lli_overruled: s.lli_overruled,
+            message: state.message,
+            code_bias_m,
+        };
+        if usable {
+            let sigma_m = weight_sigma.unwrap_or(model_sigma);
+            acc.lines.push((
+                Line {
+                    clock_group: so.sat.system.index(),
+                    sat_pos_ecef_m: state.pos_ecef_m,
+                    range_m,
+                    sigma_m,
+                },
+                model_sigma,
+            ));
+            // Klobuchar gives the L1 delay; another band's is (f_L1 / f)² times it.
+            acc.klob.push(klobuchar_scale(
+                plan.combination,
+                plan.signals.first.frequency_hz(),
+            ));
+            acc.reports.insert(acc.lines.len() - 1, report);
+        } else {
+            acc.reports.push(report);
+        }
     }
 
     /// Satellite state at transmit time for a receive time `t` and a pseudorange.
@@ -1253,6 +1275,106 @@ impl<'a> Engine<'a> {
     }
 }
 
+/// What the lines of sight of one epoch gave: the solver's lines with their model σ, the
+/// reports (the solver's lines first, in their order), the satellites without an ephemeris
+/// and why, the unhealthy ones, and each solver line's Klobuchar scale.
+#[derive(Default)]
+struct EpochLines {
+    lines: Vec<(Line, f64)>,
+    reports: Vec<LosReport>,
+    no_ephemeris: Vec<Sat>,
+    missing_reasons: Vec<MissingReason>,
+    unhealthy: Vec<Sat>,
+    klob: Vec<Option<f64>>,
+}
+
+/// The σ of one line of sight: the model σ, √(σ_propagated² + `base_variance_m2`) (σ_SIS,
+/// troposphere and ionosphere residuals in quadrature), and the σ its weight uses: the
+/// model σ (propagated and equal weighting) or, for elevation-only weighting, √(σ_direct² +
+/// `base_variance_m2`) once the filter has `converged`, else none (the line waits).
+fn line_sigmas(
+    weighting: Weighting,
+    propagated_m: f64,
+    base_variance_m2: f64,
+    direct_m: Option<f64>,
+    converged: bool,
+) -> (f64, Option<f64>) {
+    let model_sigma = (propagated_m * propagated_m + base_variance_m2).sqrt();
+    let weight_sigma = match weighting {
+        Weighting::Propagated | Weighting::Equal => Some(model_sigma),
+        Weighting::Elevation => match (converged, direct_m) {
+            (true, Some(d)) => Some((d * d + base_variance_m2).sqrt()),
+            _ => None,
+        },
+    };
+    (model_sigma, weight_sigma)
+}
+
+/// The factor of the Klobuchar L1 delay on the first signal of a line, (f_L1 / f)²; `None`
+/// for the iono-free combination (no ionosphere left).
+fn klobuchar_scale(combination: Combination, first_frequency_hz: f64) -> Option<f64> {
+    match combination {
+        Combination::IonoFree => None,
+        _ => Some((F_L1_HZ / first_frequency_hz).powi(2)),
+    }
+}
+
+/// The filter settings of a new line of sight: the variant of the combination, the plan's
+/// frequency pair, the run's loss-of-lock rule, propagator form, σ_Φ and Hatch constant T
+/// (with the run's nominal interval when known).
+fn smoother_config(
+    config: &EngineConfig,
+    combination: Combination,
+    pair: Option<FrequencyPair>,
+    nominal_dt_s: Option<f64>,
+) -> SmootherConfig {
+    let mut cfg = SmootherConfig::default();
+    cfg.variant = match combination {
+        Combination::IonoFree => Variant::IonoFree,
+        Combination::DivergenceFree => Variant::DivergenceFree,
+        Combination::Single => Variant::SingleFrequency,
+    };
+    cfg.pair = pair;
+    cfg.slips.lli = config.lli;
+    cfg.form = config.propagator;
+    cfg.sigma_phase_m = config.sigma_phase_m;
+    cfg.hatch = smooth::HatchConfig::new(config.smoothing_s, nominal_dt_s).unwrap_or_default();
+    cfg
+}
+
+/// The solver's lines of an epoch and each one's model σ (for the covariance). Equal
+/// weighting gives every line one common σ, the RMS of the model σ, which keeps the test
+/// statistic scaled; the covariance then goes through the sandwich
+/// (HᵀWH)⁻¹HᵀWΣWH(HᵀWH)⁻¹ with the model σ. Otherwise the weights are the model.
+fn solver_lines(weighting: Weighting, lines: &[(Line, f64)]) -> (Vec<Line>, Vec<f64>) {
+    let mut solver_lines: Vec<Line> = lines.iter().map(|l| l.0).collect();
+    if weighting == Weighting::Equal && !lines.is_empty() {
+        let rms = (lines.iter().map(|l| l.1 * l.1).sum::<f64>() / lines.len() as f64).sqrt();
+        for l in &mut solver_lines {
+            l.sigma_m = rms;
+        }
+    }
+    (solver_lines, lines.iter().map(|l| l.1).collect())
+}
+
+/// The status of an epoch from the solver's result: solved, or the failure; missing
+/// ephemerides (`missing` satellites) are the reason only when those lines would have
+/// sufficed.
+fn epoch_status(
+    result: Result<Solution, SolveError>,
+    missing: usize,
+) -> (EpochStatus, Option<Solution>) {
+    match result {
+        Ok(s) => (EpochStatus::Solved, Some(s)),
+        Err(SolveError::TooFewSatellites { n, unknowns })
+            if missing > 0 && n + missing >= unknowns =>
+        {
+            (EpochStatus::NoEphemeris { missing }, None)
+        }
+        Err(e) => (EpochStatus::Failed(e), None),
+    }
+}
+
 /// Azimuth (0..2π from north) and elevation (rad) of a satellite from a receiver with its ENU
 /// rotation.
 fn azimuth_elevation_in(rx: &[f64; 3], r: &[[f64; 3]; 3], sat: [f64; 3]) -> (f64, f64) {
@@ -1336,3 +1458,6 @@ impl Delays for RangeDelays {
         self.klobuchar.is_some() && self.iono.get(index).copied().flatten().is_some()
     }
 }
+
+#[cfg(test)]
+mod tests;

@@ -91,7 +91,7 @@ pub use orbit::kepler::{eccentric_anomaly_rad, kepler_state};
 pub use orbit::precise::{PreciseOrbits, DEFAULT_NODES as PRECISE_DEFAULT_NODES};
 pub use orbit::signals::{
     band_of, group_delay_s, group_delay_sigma_s, parse_request, valid_codes_text, Band,
-    SignalRequestError, Signals, GALILEO_BGD_E5B_SIGMA_S, GPS_L5_ISC_SIGMA_S,
+    SignalProblem, SignalRequestError, Signals, GALILEO_BGD_E5B_SIGMA_S, GPS_L5_ISC_SIGMA_S,
 };
 pub use orbit::store::{
     ephemeris_state, implausibility, is_healthy, max_age_s, EphemerisRule, EphemerisStore,

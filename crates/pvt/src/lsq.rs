@@ -88,50 +88,10 @@ impl Default for SolverConfig {
     }
 }
 
-/// Why an epoch has no solution.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[non_exhaustive]
-pub enum SolveError {
-    /// Fewer lines of sight than unknowns.
-    #[error("too few satellites: {n} lines of sight for {unknowns} unknowns")]
-    TooFewSatellites {
-        /// Lines of sight available.
-        n: usize,
-        /// Unknowns (3 + one clock per constellation).
-        unknowns: usize,
-    },
-    /// The normal matrix cannot be inverted (degenerate geometry).
-    #[error("singular geometry")]
-    SingularGeometry,
-    /// The iteration did not converge.
-    #[error("least squares did not converge in {MAX_ITERATIONS} iterations")]
-    NotConverged,
-    /// An input value is not finite or a σ is not positive.
-    #[error("invalid input on line of sight {index}: {what}")]
-    InvalidInput {
-        /// Which line.
-        index: usize,
-        /// What is wrong.
-        what: &'static str,
-    },
-    /// Fault-mode protection levels were asked for and the subset without line `index` cannot
-    /// be solved: a fault on it could not be bounded.
-    #[error(
-        "fault mode of line of sight {index} cannot be monitored (its subset has too few lines)"
-    )]
-    FaultModeUnmonitorable {
-        /// The line whose subset is singular.
-        index: usize,
-    },
-    /// The residual test failed and no single exclusion restored consistency.
-    #[error("fault detected (test statistic {statistic:.1} > threshold {threshold:.1}), no exclusion passes")]
-    FaultNotExcluded {
-        /// Weighted sum of squared residuals.
-        statistic: f64,
-        /// Chi-square threshold.
-        threshold: f64,
-    },
-}
+/// Why an epoch has no solution: the crate's one error type, [`crate::Error`] (the
+/// solver's variants: `TooFewSatellites`, `SingularGeometry`, `NotConverged`, `InvalidInput`,
+/// `FaultModeUnmonitorable`, `FaultNotExcluded`).
+pub type SolveError = crate::Error;
 
 /// Result of the residual (chi-square) consistency test.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -279,18 +279,62 @@ pub fn group_delay_sigma_s(eph: &KeplerEphemeris, signals: Signals) -> f64 {
     }
 }
 
-/// Why a `--signals` value cannot be used for a constellation.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("{system}={spec}: {reason}; valid {system} codes: {valid}")]
-pub struct SignalRequestError {
-    /// The constellation letter.
-    pub system: char,
-    /// The value as given.
-    pub spec: String,
-    /// What is wrong.
-    pub reason: String,
-    /// The valid pseudorange codes of the constellation by band, for the message.
-    pub valid: String,
+/// Why a `--signals` value cannot be used for a constellation: the crate's one error type,
+/// [`crate::Error::SignalRequest`].
+pub type SignalRequestError = crate::Error;
+
+/// What is wrong with a `--signals` value ([`crate::Error::SignalRequest`]).
+#[derive(Debug, Clone, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum SignalProblem {
+    /// More than two codes.
+    TooManyCodes(usize),
+    /// Not a RINEX 3 observation code (as given).
+    NotACode(String),
+    /// An observation code that is not a pseudorange.
+    NotPseudorange(ObsCode),
+    /// Not a code of the constellation in the RINEX 3.05/4.01 tables.
+    NotInTables(ObsCode, Constellation),
+    /// A band this engine has no broadcast clock model for.
+    NoClockModel(ObsCode),
+    /// E6: no broadcast group delay.
+    E6(ObsCode),
+    /// Two codes on one band.
+    SameBand(ObsCode, ObsCode, Band),
+    /// Nothing given.
+    NoCode,
+}
+
+impl std::fmt::Display for SignalProblem {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SignalProblem::TooManyCodes(n) => {
+                write!(f, "{n} codes given; one code or an iono-free pair of two")
+            }
+            SignalProblem::NotACode(p) => write!(f, "{p:?} is not a RINEX 3 observation code"),
+            SignalProblem::NotPseudorange(p) => write!(f, "{p} is not a pseudorange code (C..)"),
+            SignalProblem::NotInTables(p, system) => {
+                write!(f, "{p} is not a {} code in RINEX 3.05/4.01", system.name())
+            }
+            SignalProblem::NoClockModel(p) => {
+                write!(
+                    f,
+                    "{p}: this engine has no broadcast clock model for that band"
+                )
+            }
+            SignalProblem::E6(p) => write!(
+                f,
+                "{p}: E6 has no broadcast group delay, so its range cannot be referred to the \
+                 broadcast clock"
+            ),
+            SignalProblem::SameBand(a, b, band) => write!(
+                f,
+                "{a} and {b} are both on {}; an iono-free pair needs two bands",
+                band.name()
+            ),
+            SignalProblem::NoCode => write!(f, "no code given"),
+        }
+    }
 }
 
 /// The pseudorange codes this engine computes ranges for, by band (`L1 C1C C1S ..., L2 ...`).
@@ -323,43 +367,30 @@ pub fn parse_request(
     system: Constellation,
     spec: &str,
 ) -> Result<(ObsCode, Option<ObsCode>), SignalRequestError> {
-    let fail = |reason: String| SignalRequestError {
+    let fail = |problem: SignalProblem| crate::Error::SignalRequest {
         system: system.letter(),
         spec: spec.to_string(),
-        reason,
+        problem,
         valid: valid_codes_text(system),
     };
     let parts: Vec<&str> = spec.split('+').map(str::trim).collect();
     if parts.len() > 2 {
-        return Err(fail(format!(
-            "{} codes given; one code or an iono-free pair of two",
-            parts.len()
-        )));
+        return Err(fail(SignalProblem::TooManyCodes(parts.len())));
     }
     let mut codes = Vec::new();
     for p in &parts {
         let code = ObsCode::parse(p)
             .filter(|c| c.bytes()[2] != b' ')
-            .ok_or_else(|| fail(format!("{p:?} is not a RINEX 3 observation code")))?;
+            .ok_or_else(|| fail(SignalProblem::NotACode(p.to_string())))?;
         if code.kind() != ObsKind::Pseudorange {
-            return Err(fail(format!("{p} is not a pseudorange code (C..)")));
+            return Err(fail(SignalProblem::NotPseudorange(code)));
         }
         if !is_valid(system, code) {
-            return Err(fail(format!(
-                "{p} is not a {} code in RINEX 3.05/4.01",
-                system.name()
-            )));
+            return Err(fail(SignalProblem::NotInTables(code, system)));
         }
-        let band = band_of(system, code).ok_or_else(|| {
-            fail(format!(
-                "{p}: this engine has no broadcast clock model for that band"
-            ))
-        })?;
+        let band = band_of(system, code).ok_or_else(|| fail(SignalProblem::NoClockModel(code)))?;
         if band == Band::E6 {
-            return Err(fail(format!(
-                "{p}: E6 has no broadcast group delay, so its range cannot be referred to the \
-                 broadcast clock"
-            )));
+            return Err(fail(SignalProblem::E6(code)));
         }
         codes.push((code, band));
     }
@@ -367,15 +398,12 @@ pub fn parse_request(
         [(a, _)] => Ok((*a, None)),
         [(a, ba), (b, bb)] => {
             if ba == bb {
-                Err(fail(format!(
-                    "{a} and {b} are both on {}; an iono-free pair needs two bands",
-                    ba.name()
-                )))
+                Err(fail(SignalProblem::SameBand(*a, *b, *ba)))
             } else {
                 Ok((*a, Some(*b)))
             }
         }
-        _ => Err(fail("no code given".to_string())),
+        _ => Err(fail(SignalProblem::NoCode)),
     }
 }
 
