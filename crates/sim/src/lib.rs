@@ -977,6 +977,22 @@ impl Iterator for Simulator {
     }
 }
 
+/// The RINEX `PGM / RUN BY / DATE` of the scenario's files: dated at the scenario start (not
+/// the wall clock, so the files are the same on every run).
+fn program(start: Epoch) -> [String; 3] {
+    let cal = start.calendar();
+    let date = format!(
+        "{:04}{:02}{:02} {:02}{:02}{:02} GPS",
+        cal.year,
+        cal.month,
+        cal.day,
+        cal.hour,
+        cal.minute,
+        cal.nanos_of_minute / NS_PER_S
+    );
+    ["pvt-app simulate".into(), "pvt".into(), date]
+}
+
 fn build_header(
     c: &SimConfig,
     plans: &[SystemSignals],
@@ -985,20 +1001,7 @@ fn build_header(
     interval_ns: i64,
 ) -> ObsHeader {
     let mut h = ObsHeader::new_v3();
-    let cal = first.calendar();
-    h.program = [
-        "pvt-app simulate".into(),
-        "pvt".into(),
-        format!(
-            "{:04}{:02}{:02} {:02}{:02}{:02} GPS",
-            cal.year,
-            cal.month,
-            cal.day,
-            cal.hour,
-            cal.minute,
-            cal.nanos_of_minute / NS_PER_S
-        ),
-    ];
+    h.program = program(first);
     h.comments = vec![
         format!("simulated scenario, seed {}", c.seed),
         "truth: truth.json (docs/simulator.md)".into(),

@@ -115,19 +115,9 @@ pub fn write_scenario<W: Write>(
 ) -> Result<Written, SimError> {
     // Navigation.
     let config = sim.config().clone();
-    let cal = config.start.calendar();
-    let date = format!(
-        "{:04}{:02}{:02} {:02}{:02}{:02} GPS",
-        cal.year,
-        cal.month,
-        cal.day,
-        cal.hour,
-        cal.minute,
-        cal.nanos_of_minute / 1_000_000_000
-    );
     let mut nav_config = NavWriterConfig::default();
     nav_config.system = None;
-    nav_config.program = ["pvt-app simulate".into(), "pvt".into(), date];
+    nav_config.program = crate::program(config.start);
     nav_config.comments = vec![
         format!("simulated broadcast ephemerides, seed {}", config.seed),
         "GPS-like 24 sats a=26560 km i=55; Galileo-like 24 sats".into(),
