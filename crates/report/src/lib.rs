@@ -5,8 +5,9 @@
 //!
 //! It formats what the pipeline and the numerical crates computed; it computes no statistic and
 //! no GNSS quantity of its own (those live in `pipeline::stats` and `pvt`), parses no
-//! argument but its own report options, and writes files only atomically
-//! (`pipeline::output::write_atomically`), never over an input.
+//! argument but its own report options, writes files only atomically
+//! (`pipeline::output::write_atomically`), never over an input, and prints nothing but the path
+//! of a written report ([`figures::finish`], on stderr).
 
 pub mod export;
 pub mod figures;

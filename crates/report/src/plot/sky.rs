@@ -154,12 +154,7 @@ impl SkyPlot {
         }
         // Classes, least severe first.
         for (i, (_, cells, _)) in self.classes.iter().enumerate() {
-            let (colour, r) = CLASS_STYLE[i.min(CLASS_STYLE.len() - 1)];
-            let shape = if i == 0 {
-                style::Marker::Circle
-            } else {
-                style::marker(i)
-            };
+            let (colour, r, shape) = class_style(i);
             for &(a, e) in cells {
                 let p = at(
                     (f64::from(a) + 0.5) * CELL_DEG,
@@ -177,7 +172,7 @@ impl SkyPlot {
         // nearest first, else is left out (named in the data attribute).
         let mut placed: Vec<(f64, f64, f64, f64)> = Vec::new();
         for (i, (_, cells, _)) in self.classes.iter().enumerate().skip(2) {
-            let r = CLASS_STYLE[i.min(CLASS_STYLE.len() - 1)].1 + 1.2;
+            let r = class_style(i).1 + 1.2;
             for &(a, e) in cells {
                 let p = at(
                     (f64::from(a) + 0.5) * CELL_DEG,
@@ -218,12 +213,7 @@ impl SkyPlot {
         let lx = cx + RADIUS_PX + 60.0;
         let mut ly = 110.0;
         for (i, (name, _, n)) in self.classes.iter().enumerate() {
-            let (colour, r) = CLASS_STYLE[i.min(CLASS_STYLE.len() - 1)];
-            let shape = if i == 0 {
-                style::Marker::Circle
-            } else {
-                style::marker(i)
-            };
+            let (colour, r, shape) = class_style(i);
             svg.raw(r#"<g class="legend-entry">"#);
             svg.marker((lx + 8.0, ly - 4.0), shape, r.max(2.5), colour);
             svg.text(
@@ -236,18 +226,27 @@ impl SkyPlot {
             svg.raw("</g>\n");
             ly += 22.0;
         }
-        ly += 10.0;
-        for line in [
+        let notes = [
             "north up, east right;",
             "radius: 90° − elevation;",
             "satellite names where their",
             "pass is lowest; rarer classes",
             "drawn last, larger, on top",
-        ] {
-            svg.text((lx, ly), line, style::TICK_PX, Anchor::Start, "note");
-            ly += 17.0;
-        }
+        ];
+        svg.text_lines((lx, ly + 10.0), &notes, style::TICK_PX, "note", 17.0);
         draw_titles(&mut svg, title, &frame.subtitle);
         Ok(svg.finish())
     }
+}
+
+/// Colour, marker radius (px) and shape of class `i` (the least severe a plain circle; classes
+/// past the last style share it).
+fn class_style(i: usize) -> (&'static str, f64, style::Marker) {
+    let (colour, r) = CLASS_STYLE[i.min(CLASS_STYLE.len() - 1)];
+    let shape = if i == 0 {
+        style::Marker::Circle
+    } else {
+        style::marker(i)
+    };
+    (colour, r, shape)
 }

@@ -403,17 +403,14 @@ impl Stanford {
                 "table",
             );
         }
-        ty += 34.0;
-        for line in [
+        let key = [
             "nominal: error ≤ PL < AL",
             "MI: PL < error < AL",
             "HMI: PL < AL ≤ error",
             "unavailable: PL ≥ AL",
             "bins: 20 a decade",
-        ] {
-            svg.text((tx, ty), line, style::TICK_PX, Anchor::Start, "table");
-            ty += 18.0;
-        }
+        ];
+        svg.text_lines((tx, ty + 34.0), &key, style::TICK_PX, "table", 18.0);
         draw_titles(&mut svg, title, &frame.subtitle);
         Ok(svg.finish())
     }

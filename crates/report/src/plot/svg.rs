@@ -213,6 +213,22 @@ impl Svg {
         self.text_rotated(p, text, size_px, anchor, class, 0.0);
     }
 
+    /// Lines of text from `p` down, left aligned, `step_px` apart.
+    pub fn text_lines(
+        &mut self,
+        p: (f64, f64),
+        lines: &[&str],
+        size_px: f64,
+        class: &str,
+        step_px: f64,
+    ) {
+        let mut y = p.1;
+        for line in lines {
+            self.text((p.0, y), line, size_px, Anchor::Start, class);
+            y += step_px;
+        }
+    }
+
     /// Text rotated by `deg` about its anchor point.
     pub fn text_rotated(
         &mut self,
