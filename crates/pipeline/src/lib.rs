@@ -6,11 +6,18 @@
 //! numerical crates below it (`pvt`, `smooth`, `stochastic`) do not.
 
 pub mod batch;
+pub mod convert;
+pub mod inspect;
+pub mod live;
 pub mod output;
+pub mod pos;
+pub mod rows;
 pub mod rtcm_input;
 pub mod run;
 pub mod sis_report;
+pub mod solve;
 pub mod source;
 pub mod spill;
 pub mod stats;
+pub mod summary;
 pub mod truth;

@@ -157,3 +157,103 @@ impl Drop for AtomicFile {
         }
     }
 }
+
+/// Where the rows go: a temporary sibling of the output file (renamed when complete) or stdout.
+pub enum Sink {
+    /// A file, written under its temporary sibling.
+    File {
+        /// The temporary sibling written.
+        tmp: PathBuf,
+        /// The final name.
+        path: PathBuf,
+        /// The writer of `tmp`.
+        w: std::io::BufWriter<std::fs::File>,
+    },
+    /// Standard output.
+    Stdout(std::io::BufWriter<std::io::Stdout>),
+}
+
+impl Sink {
+    /// Opens `out` (stdout when `None`), refused when it would replace an input.
+    pub fn open(out: Option<&Path>) -> anyhow::Result<Sink> {
+        match out {
+            None => Ok(Sink::Stdout(std::io::BufWriter::new(std::io::stdout()))),
+            Some(path) => {
+                check_writable(path)?;
+                let tmp = temporary(path);
+                let f = std::fs::File::create(&tmp)
+                    .with_context(|| format!("writing {}", path.display()))?;
+                Ok(Sink::File {
+                    tmp,
+                    path: path.to_path_buf(),
+                    w: std::io::BufWriter::new(f),
+                })
+            }
+        }
+    }
+    /// Writes `text`.
+    pub fn write(&mut self, text: &str) -> anyhow::Result<()> {
+        match self {
+            Sink::File { path, w, .. } => w
+                .write_all(text.as_bytes())
+                .with_context(|| format!("writing {}", path.display())),
+            Sink::Stdout(w) => w.write_all(text.as_bytes()).context("writing to stdout"),
+        }
+    }
+    /// Flushes, syncs and renames a file to its name.
+    pub fn finish(self) -> anyhow::Result<()> {
+        match self {
+            Sink::File { tmp, path, w } => {
+                let f = w
+                    .into_inner()
+                    .map_err(|e| e.into_error())
+                    .with_context(|| format!("writing {}", path.display()))?;
+                f.sync_all()
+                    .with_context(|| format!("writing {}", path.display()))?;
+                std::fs::rename(&tmp, &path).with_context(|| format!("writing {}", path.display()))
+            }
+            Sink::Stdout(mut w) => w.flush().context("writing to stdout"),
+        }
+    }
+    /// Whether the rows go to a file.
+    pub fn is_file(&self) -> bool {
+        matches!(self, Sink::File { .. })
+    }
+
+    /// Finishes a file with `prefix` before what was written (copied, never held in memory).
+    pub fn finish_with_prefix(self, prefix: &str) -> anyhow::Result<()> {
+        match self {
+            Sink::File { tmp, path, w } => {
+                let ctx = || format!("writing {}", path.display());
+                let f = w
+                    .into_inner()
+                    .map_err(|e| e.into_error())
+                    .with_context(ctx)?;
+                drop(f);
+                let body = temporary(&path.with_extension("body"));
+                std::fs::rename(&tmp, &body).with_context(ctx)?;
+                let result = (|| -> std::io::Result<()> {
+                    let mut out = std::io::BufWriter::new(std::fs::File::create(&tmp)?);
+                    out.write_all(prefix.as_bytes())?;
+                    std::io::copy(&mut std::fs::File::open(&body)?, &mut out)?;
+                    let f = out.into_inner().map_err(|e| e.into_error())?;
+                    f.sync_all()?;
+                    std::fs::rename(&tmp, &path)
+                })();
+                let _ = std::fs::remove_file(&body);
+                if result.is_err() {
+                    let _ = std::fs::remove_file(&tmp);
+                }
+                result.with_context(ctx)
+            }
+            Sink::Stdout(mut w) => w.flush().context("writing to stdout"),
+        }
+    }
+
+    /// Drops a partly written file (the final name is never created).
+    pub fn abandon(&self) {
+        if let Sink::File { tmp, .. } = self {
+            let _ = std::fs::remove_file(tmp);
+        }
+    }
+}

@@ -1,27 +1,16 @@
 //! `pvt-app convert FILE.rtcm3 --out DIR`: RINEX 3.05 observation and navigation files from an
 //! RTCM 3 capture (as RTKLIB's convbin does), so that a stream is reprocessed like any archive.
 //! `pvt-app convert OBS.rnx --nav NAV.rnx --to rtcm --out DIR`: the other way, an archive as the
-//! RTCM 3 stream a reference receiver would send (MSM7, MSM4 or legacy 1004/1012; see
-//! [`to_rtcm`]), to test a stream consumer (`live`, a receiver) on any archive.
-//!
-//! Two passes over the file: the first learns the signals (the header's codes), the station,
-//! the GLONASS channels, the interval and the date; the second writes, epoch by epoch (memory
-//! flat in file length). Ephemerides repeated by the stream are written once, with the time
-//! their first copy arrived (the last epoch before it) as transmission time.
+//! RTCM 3 stream a reference receiver would send (MSM7, MSM4 or legacy 1004/1012), to test a
+//! stream consumer (`live`, a receiver) on any archive. The passes are
+//! [`pipeline::convert`]'s; here: the options and the report on stderr.
 
-use std::collections::{BTreeMap, BTreeSet};
-use std::io::{BufReader, Write};
+use std::io::Write;
 use std::path::PathBuf;
 
-use anyhow::{bail, Context};
-use obs::nav::writer::{NavWriter, NavWriterConfig};
-use obs::nav::Ephemeris;
-use obs::{ObsEpoch, ObsWriter};
-use rtcm::rinex::{fill_epoch, header};
-use rtcm::{DecoderOptions, Event, RtcmReader};
+use anyhow::bail;
 
-use crate::output::AtomicFile;
-use crate::rtcm_input::{parse_date, report_lines, Scan};
+use crate::rtcm_input::parse_date;
 
 /// Options of `convert`.
 #[derive(clap::Args, Debug)]
@@ -58,37 +47,6 @@ pub struct Args {
     pub marker: Option<String>,
 }
 
-/// The key under which a repeated ephemeris is the same record: satellite, toe, issue of data
-/// and message (a Galileo I/NAV and F/NAV record of one toe and IODnav differ in their clocks).
-pub fn ephemeris_key(e: &Ephemeris) -> (obs::Sat, i64, u32, Option<obs::nav::NavMessage>) {
-    match e {
-        Ephemeris::Kepler(k) => (k.sat, k.toe.gpst_ns(), k.iode, Some(k.message)),
-        Ephemeris::Glonass(g) => (g.sat, g.toc.gpst_ns(), 0, None),
-    }
-}
-
-type Scanned<R> = (
-    RtcmReader<R>,
-    Scan,
-    obs::interval::IntervalLearner,
-    Option<u16>,
-);
-
-/// Pass 1: what the header needs.
-fn scan_file<R: std::io::Read>(source: R, options: &DecoderOptions) -> anyhow::Result<Scanned<R>> {
-    let mut reader = RtcmReader::new(source, options.clone());
-    let mut scan = Scan::default();
-    let mut learner = obs::interval::IntervalLearner::new();
-    let mut station_id = None;
-    while let Some((event, _)) = reader.next_event()? {
-        if let Event::Station(s) = &event {
-            station_id.get_or_insert(s.station_id);
-        }
-        scan.take(&event, &mut learner);
-    }
-    Ok((reader, scan, learner, station_id))
-}
-
 /// Runs `convert`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     if args.to == "rtcm" {
@@ -99,167 +57,41 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     let date = args.date.as_deref().map(parse_date).transpose()?;
     let path = &args.file;
-    crate::output::protect([path.as_path()]);
-    let open = || -> anyhow::Result<BufReader<std::fs::File>> {
-        let f = std::fs::File::open(path).with_context(|| format!("reading {}", path.display()))?;
-        Ok(BufReader::with_capacity(1 << 16, f))
-    };
-    if path.is_dir() {
-        bail!(
-            "reading {}: is a directory (an RTCM 3 capture is a file)",
-            path.display()
-        );
-    }
-    // Pass 1: the header.
-    let mut options = DecoderOptions::default();
-    options.date = date;
-    options.hold_epochs = true;
-    let (mut reader, mut scan, mut learner, mut station_id) =
-        scan_file(open()?, &options).with_context(|| format!("reading {}", path.display()))?;
-    if date.is_none() && reader.decoder().report().undated > 0 {
-        // Dated late (a 1013 or a complete-week ephemeris after the first epochs): once more,
-        // from the date found, so that the header has every epoch's signals.
-        if let Some(first) = scan.info.first {
-            options.date = Some(first);
-            (reader, scan, learner, station_id) = scan_file(open()?, &options)
-                .with_context(|| format!("reading {}", path.display()))?;
-        }
-    }
-    let Some(first) = scan.info.first else {
-        let mut lines = report_lines(reader.decoder().report(), &reader.frame_stats());
-        lines.truncate(3);
-        bail!(
-            "reading {}: no observation epoch could be decoded ({})",
-            path.display(),
-            lines.join("; ")
-        );
-    };
-    // Pass 2 dates the messages before the first date the stream gave, and knows every
-    // GLONASS channel from the start.
-    options.date = Some(date.unwrap_or(first));
-    options.glonass_channels = reader.decoder().glonass_channels().clone();
-    scan.info.glonass_channels = options.glonass_channels.clone();
-    scan.info.interval_s = learner.interval_ns().map(|ns| ns as f64 * 1e-9);
-    scan.info.marker_name = args
-        .marker
-        .clone()
-        .unwrap_or_else(|| format!("RTCM{:04}", station_id.unwrap_or(0)));
-    scan.info.program = [
-        format!("pvt-app {}", env!("CARGO_PKG_VERSION")),
-        String::new(),
-        String::new(),
-    ];
-    scan.info.comments = vec![format!(
-        "converted from RTCM 3: {}",
-        path.file_name()
-            .map_or(String::new(), |n| n.to_string_lossy().into_owned())
-    )];
-    let obs_header = header(&scan.signals, &scan.info);
-
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("creating --out {}", args.out.display()))?;
-    let stem = path
-        .file_name()
-        .map_or("rtcm".to_string(), |n| n.to_string_lossy().into_owned());
-    let stem = stem
-        .rsplit_once('.')
-        .map_or(stem.as_str(), |(a, _)| a)
-        .to_string();
-    let obs_path = args.out.join(format!("{stem}_MO.rnx"));
-    let nav_path = args.out.join(format!("{stem}_MN.rnx"));
-    let obs_file = AtomicFile::create(&obs_path)?;
-    let nav_file = AtomicFile::create(&nav_path)?;
-    let mut obs_out = ObsWriter::new(obs_file, &obs_header)
-        .with_context(|| format!("writing {}", obs_path.display()))?;
-    let mut config = NavWriterConfig::default();
-    config.program = scan.info.program.clone();
-    config.comments = scan.info.comments.clone();
-    let mut nav_out = NavWriter::new(nav_file, &config)
-        .with_context(|| format!("writing {}", nav_path.display()))?;
-
-    // Pass 2: the records.
-    let mut reader = RtcmReader::new(open()?, options);
-    let mut epoch = ObsEpoch::default();
-    let mut seen: BTreeSet<(obs::Sat, i64, u32, Option<obs::nav::NavMessage>)> = BTreeSet::new();
-    let (mut epochs, mut ephemerides, mut dropped, mut refused) = (0u64, 0u64, 0usize, 0u64);
-    let mut last: Option<obs::Epoch> = None;
-    while let Some((event, _)) = reader
-        .next_event()
-        .with_context(|| format!("reading {}", path.display()))?
-    {
-        match event {
-            Event::Epoch(r) => {
-                if r.time.is_none() || r.time <= last {
-                    continue;
-                }
-                last = r.time;
-                dropped += fill_epoch(&r, &obs_header, &mut epoch);
-                if epoch.is_empty() {
-                    continue;
-                }
-                obs_out
-                    .write_epoch(&epoch)
-                    .with_context(|| format!("writing {}", obs_path.display()))?;
-                epochs += 1;
-            }
-            Event::Ephemeris(e) => {
-                if seen.insert(ephemeris_key(&e)) {
-                    match nav_out.write_ephemeris(&e) {
-                        Ok(()) => ephemerides += 1,
-                        Err(_) => refused += 1,
-                    }
-                }
-            }
-            _ => {}
-        }
-    }
-    let mut obs_file = obs_out
-        .finish()
-        .with_context(|| format!("writing {}", obs_path.display()))?;
-    obs_file.flush()?;
-    obs_file.commit()?;
-    let nav_file = nav_out
-        .finish()
-        .with_context(|| format!("writing {}", nav_path.display()))?;
-    nav_file.commit()?;
+    let w = pipeline::convert::rtcm_to_rinex(path, &args.out, date, args.marker.as_deref())?;
     let mut err = std::io::stderr().lock();
     writeln!(
         err,
-        "{}: {epochs} epochs {} to {}, {ephemerides} ephemerides",
+        "{}: {} epochs {} to {}, {} ephemerides",
         path.display(),
-        first.iso8601(),
-        scan.info.last.unwrap_or(first).iso8601()
+        w.epochs,
+        w.first.iso8601(),
+        w.last.iso8601(),
+        w.ephemerides
     )?;
     writeln!(
         err,
         "wrote {} and {}",
-        obs_path.display(),
-        nav_path.display()
+        w.obs_path.display(),
+        w.nav_path.display()
     )?;
-    for l in report_lines(reader.decoder().report(), &reader.frame_stats()) {
+    for l in &w.report {
         writeln!(err, "{l}")?;
     }
-    if dropped > 0 {
-        writeln!(err, "{dropped} value(s) without a column were dropped")?;
+    if w.dropped > 0 {
+        writeln!(err, "{} value(s) without a column were dropped", w.dropped)?;
     }
-    if refused > 0 {
+    if w.refused > 0 {
         writeln!(
             err,
-            "{refused} ephemeris record(s) could not be written in RINEX 3.05"
+            "{} ephemeris record(s) could not be written in RINEX 3.05",
+            w.refused
         )?;
     }
     Ok(())
 }
 
-/// `--to rtcm`: the observation file epoch by epoch (memory flat), each epoch as the
-/// observation messages of [`rtcm::encode::ObsEncoder`]; before the first, a 1013 (the date)
-/// and a 1006 (the header's position and antenna height, when it has one); the ephemerides of
-/// the navigation files in order of transmission time (the record's own, else its toc), each
-/// just before the first epoch at or after it, and at the start the latest one of each
-/// satellite transmitted by then.
+/// `--to rtcm` ([`pipeline::convert::rinex_to_rtcm`]).
 pub fn to_rtcm(args: &Args) -> anyhow::Result<()> {
-    use rtcm::encode::{encode_date, encode_ephemeris, encode_station, EncoderOptions};
-    use rtcm::encode::{ObsEncoder, ObsMessages};
     if args.date.is_some() || args.marker.is_some() {
         bail!("--date and --marker: only for an RTCM 3 capture (without --to rtcm)");
     }
@@ -270,182 +102,27 @@ pub fn to_rtcm(args: &Args) -> anyhow::Result<()> {
         );
     }
     let path = &args.file;
-    if path.is_dir() {
-        bail!(
-            "reading {}: is a directory (a RINEX observation file)",
-            path.display()
-        );
-    }
-    crate::output::protect([path.as_path()]);
-    crate::output::protect(args.nav.iter().map(|p| p.as_path()));
-    let mut reader = obs::open(path).with_context(|| format!("reading {}", path.display()))?;
-    let header = reader.header().clone();
-    let mut ephemerides: Vec<(obs::Epoch, Ephemeris)> = Vec::new();
-    for nav in &args.nav {
-        let text =
-            obs::open_decompressed(nav).with_context(|| format!("reading {}", nav.display()))?;
-        let file = obs::nav::read(text).with_context(|| format!("reading {}", nav.display()))?;
-        for e in file.ephemerides {
-            let sent = match &e {
-                Ephemeris::Kepler(k) => k.transmission.unwrap_or(k.toc),
-                Ephemeris::Glonass(g) => g.transmission.unwrap_or(g.toc),
-            };
-            ephemerides.push((sent.to_system(obs::TimeSystem::Gpst), e));
-        }
-    }
-    ephemerides.sort_by_key(|(t, _)| t.gpst_ns());
-    let messages = match args.messages.as_str() {
-        "msm4" => ObsMessages::Msm4,
-        "legacy" => ObsMessages::Legacy,
-        _ => ObsMessages::Msm7,
-    };
-    let mut options = EncoderOptions::default();
-    options.messages = messages;
-    options.station_id = args.station_id;
-    let mut encoder = ObsEncoder::new(options);
-    for &(slot, k) in &header.glonass_slots {
-        encoder.set_glonass_channel(slot, k);
-    }
-    for (_, e) in &ephemerides {
-        if let Ephemeris::Glonass(g) = e {
-            encoder.set_glonass_channel(g.sat.prn, g.frequency_channel);
-        }
-    }
-
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("creating --out {}", args.out.display()))?;
-    let name = path
-        .file_name()
-        .map_or("obs".to_string(), |n| n.to_string_lossy().into_owned());
-    let mut stem = name.as_str();
-    for ext in [".gz", ".Z", ".crx", ".rnx", ".CRX", ".RNX"] {
-        stem = stem.strip_suffix(ext).unwrap_or(stem);
-    }
-    let out_path = args.out.join(format!("{stem}.rtcm3"));
-    let mut out = AtomicFile::create(&out_path)?;
-    let mut epoch = ObsEpoch::default();
-    let mut next_eph = 0usize;
-    let (mut epochs, mut sent_eph, mut bytes, mut refused) = (0u64, 0u64, 0u64, 0u64);
-    let mut first: Option<obs::Epoch> = None;
-    let mut last: Option<obs::Epoch> = None;
-    let write = |out: &mut AtomicFile, frame: &[u8], bytes: &mut u64| -> anyhow::Result<()> {
-        *bytes += frame.len() as u64;
-        out.write_all(frame)
-            .with_context(|| format!("writing {}", out_path.display()))
-    };
-    while reader
-        .next_epoch(&mut epoch)
-        .with_context(|| format!("reading {}", path.display()))?
-    {
-        let t = epoch.epoch().to_system(obs::TimeSystem::Gpst);
-        if first.is_none() {
-            first = Some(t);
-            write(&mut out, &encode_date(args.station_id, t), &mut bytes)?;
-            if let Some(p) = header.approx_position_m {
-                let h = header.antenna_delta_hen_m.map_or(0.0, |d| d[0]);
-                write(&mut out, &encode_station(args.station_id, p, h), &mut bytes)?;
-            }
-            // What a receiver holds at the start: the latest record of each satellite and
-            // message transmitted by then.
-            let mut latest: BTreeMap<(obs::Sat, String), usize> = BTreeMap::new();
-            while next_eph < ephemerides.len() && ephemerides[next_eph].0 <= t {
-                let e = &ephemerides[next_eph].1;
-                latest.insert((e.sat(), format!("{:?}", message_of(e))), next_eph);
-                next_eph += 1;
-            }
-            let mut start: Vec<usize> = latest.into_values().collect();
-            start.sort_unstable();
-            for i in start {
-                match encode_ephemeris(&ephemerides[i].1) {
-                    Some(f) => {
-                        write(&mut out, &f, &mut bytes)?;
-                        sent_eph += 1;
-                    }
-                    None => refused += 1,
-                }
-            }
-        }
-        while next_eph < ephemerides.len() && ephemerides[next_eph].0 <= t {
-            match encode_ephemeris(&ephemerides[next_eph].1) {
-                Some(f) => {
-                    write(&mut out, &f, &mut bytes)?;
-                    sent_eph += 1;
-                }
-                None => refused += 1,
-            }
-            next_eph += 1;
-        }
-        let frames = encoder.encode_epoch(&epoch, &header);
-        if frames.is_empty() {
-            continue;
-        }
-        for f in &frames {
-            write(&mut out, f, &mut bytes)?;
-        }
-        epochs += 1;
-        last = Some(t);
-    }
-    out.flush()?;
-    out.commit()?;
+    let w = pipeline::convert::rinex_to_rtcm(
+        path,
+        &args.nav,
+        &args.out,
+        &args.messages,
+        args.station_id,
+    )?;
     let mut err = std::io::stderr().lock();
-    let Some(first) = first else {
-        bail!("reading {}: no observation epoch", path.display());
-    };
     writeln!(
         err,
-        "{}: {epochs} epochs {} to {}, {sent_eph} ephemerides, {bytes} bytes",
+        "{}: {} epochs {} to {}, {} ephemerides, {} bytes",
         path.display(),
-        first.iso8601(),
-        last.unwrap_or(first).iso8601()
+        w.epochs,
+        w.first.iso8601(),
+        w.last.iso8601(),
+        w.ephemerides,
+        w.bytes
     )?;
-    writeln!(err, "wrote {}", out_path.display())?;
-    let r = encoder.report();
-    if !r.unsupported.is_empty() {
-        let list: Vec<String> = r
-            .unsupported
-            .iter()
-            .map(|(k, n)| format!("{k} {n}"))
-            .collect();
-        writeln!(
-            err,
-            "values without an RTCM signal, not sent: {}",
-            list.join(", ")
-        )?;
-    }
-    for (n, what) in [
-        (
-            r.out_of_range,
-            "value(s) outside their field's range sent as invalid",
-        ),
-        (
-            r.no_channel,
-            "GLONASS phase/Doppler value(s) without a frequency channel not sent",
-        ),
-        (
-            r.arcs_restarted,
-            "phase arc(s) restarted (phase drifted out of the field's range)",
-        ),
-        (
-            r.rounded_epochs,
-            "epoch(s) off the millisecond rounded to it",
-        ),
-        (r.event_epochs, "event epoch(s) not sent"),
-        (
-            refused,
-            "ephemeris record(s) without an RTCM message (NavIC) not sent",
-        ),
-    ] {
-        if n > 0 {
-            writeln!(err, "{n} {what}")?;
-        }
+    writeln!(err, "wrote {}", w.out_path.display())?;
+    for l in w.report_lines() {
+        writeln!(err, "{l}")?;
     }
     Ok(())
-}
-
-/// The navigation message of a record (GLONASS: its own).
-fn message_of(e: &Ephemeris) -> Option<obs::nav::NavMessage> {
-    match e {
-        Ephemeris::Kepler(k) => Some(k.message),
-        Ephemeris::Glonass(_) => None,
-    }
 }

@@ -11,4 +11,5 @@ pub mod propagate;
 pub mod satpos;
 pub mod simulate;
 pub mod solve;
+pub mod solve_plots;
 pub mod validate;
