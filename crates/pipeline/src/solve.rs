@@ -289,23 +289,10 @@ pub const SUMMARY_COLUMNS: [&str; 25] = [
     "notes",
 ];
 
-/// The columns of the batch summary that are statistics over the epochs: "n/a" when they have
-/// nothing to be computed from.
-const STATISTICS: [&str; 13] = [
-    "sats_mean",
-    "sats_by_system",
-    "h_rms_m",
-    "v_rms_m",
-    "h95_m",
-    "v95_m",
-    "misleading_h",
-    "misleading_v",
-    "hpl_mean_m",
-    "hpl_max_m",
-    "vpl_mean_m",
-    "vpl_max_m",
-    "exclusions",
-];
+/// The columns of the batch summary that are statistics over the epochs (`sats_mean` to
+/// `exclusions`, indices into [`SUMMARY_COLUMNS`]): "n/a" when they have nothing to be computed
+/// from.
+const STATISTICS: std::ops::Range<usize> = 6..19;
 
 /// The batch summary: one row a job, failed ones with their error.
 pub fn summary_table(jobs: &[batch::Job], reports: &[anyhow::Result<JobReport>]) -> batch::Table {
@@ -398,11 +385,9 @@ pub fn summary_table(jobs: &[batch::Job], reports: &[anyhow::Result<JobReport>])
                 set("result", "ok".into());
                 set("notes", o.notes.join("; "));
                 // A statistic with nothing to be computed from (no solved epoch, no truth).
-                for col in STATISTICS {
-                    if let Some(i) = SUMMARY_COLUMNS.iter().position(|c| *c == col) {
-                        if row[i].is_empty() {
-                            row[i] = batch::NOT_AVAILABLE.into();
-                        }
+                for cell in &mut row[STATISTICS] {
+                    if cell.is_empty() {
+                        *cell = batch::NOT_AVAILABLE.into();
                     }
                 }
             }
@@ -426,5 +411,17 @@ pub fn summary_table(jobs: &[batch::Job], reports: &[anyhow::Result<JobReport>])
             "result",
         ],
         rows,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_statistics_are_the_columns_from_sats_mean_to_exclusions() {
+        assert_eq!(SUMMARY_COLUMNS[STATISTICS.start], "sats_mean");
+        assert_eq!(SUMMARY_COLUMNS[STATISTICS.end - 1], "exclusions");
+        assert_eq!(STATISTICS.len(), 13);
     }
 }
