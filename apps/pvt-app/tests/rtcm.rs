@@ -1044,19 +1044,25 @@ fn issue_24_live_rows_carry_the_monitors_alarms_on_the_faulty_satellite() {
     ]);
     let residuals = std::fs::read_to_string(mon.join("residuals.csv")).expect("residuals.csv");
     let (_, monitored) = self::rows(&residuals);
-    let mut monitor_alarms: Vec<(String, String)> = monitored
+    // The epochs as times (`live` writes them with milliseconds, docs/output.md).
+    let ns = |text: &str| {
+        obs::Epoch::parse_iso8601(text, obs::TimeSystem::Gpst)
+            .expect("ISO 8601 time")
+            .gpst_ns()
+    };
+    let mut monitor_alarms: Vec<(i64, String)> = monitored
         .iter()
         .filter(|r| r["alarm"] == "1")
-        .map(|r| (r["time_gpst"].clone(), r["sat"].clone()))
+        .map(|r| (ns(&r["time_gpst"]), r["sat"].clone()))
         .collect();
     monitor_alarms.sort();
-    let mut live_alarms: Vec<(String, String)> = rows
+    let mut live_alarms: Vec<(i64, String)> = rows
         .iter()
         .filter(|r| !r["los_alarms"].is_empty())
         .flat_map(|r| {
             r["los_alarms"]
                 .split(';')
-                .map(|s| (r["time_gpst"].clone(), s.to_string()))
+                .map(|s| (ns(&r["time_gpst"]), s.to_string()))
                 .collect::<Vec<_>>()
         })
         .collect();

@@ -5,6 +5,7 @@
 //! The CLI (`pvt-app`), the tests and the Python package call it. It reads and writes files; the
 //! numerical crates below it (`pvt`, `smooth`, `stochastic`) do not.
 
+pub mod alarms;
 pub mod batch;
 pub mod convert;
 pub mod inspect;

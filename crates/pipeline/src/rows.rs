@@ -4,10 +4,12 @@
 //! CSV records are written by the `csv` crate and the JSON objects by `serde_json` from the same
 //! cells (docs/output.md: the columns, their units and sign conventions).
 
-use obs::{Sat, TimeSystem};
+use obs::TimeSystem;
 use serde::ser::{SerializeMap, Serializer};
 
 use crate::run::Row;
+
+pub use crate::alarms::{Alarms, LiveRow, LosCheck};
 
 /// One value of a row.
 #[derive(Debug, Clone, PartialEq)]
@@ -76,7 +78,7 @@ pub trait Columns {
 /// One epoch of `solve` (and the first columns of `live`), docs/output.md.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct OutputRow {
-    /// The epoch on the GPS clock, ISO 8601.
+    /// The epoch on the GPS clock, ISO 8601 with milliseconds ([`iso8601_ms`]).
     pub time_gpst: String,
     /// GPS week.
     pub week: i64,
@@ -143,7 +145,7 @@ impl OutputRow {
             .and_then(|i| r.lines.get(i))
             .map(|l| l.sat.to_string());
         OutputRow {
-            time_gpst: t.iso8601(),
+            time_gpst: iso8601_ms(t),
             week,
             tow_s,
             status: r.status.word(),
@@ -171,7 +173,7 @@ impl Columns for OutputRow {
         let f = |v: Option<f64>, d| Cell::fixed(v, d);
         let mut c = vec![
             ("time_gpst", Cell::Text(self.time_gpst.clone())),
-            ("week", Cell::Fixed(self.week as f64, 0)),
+            ("week", Cell::Int(self.week)),
             ("tow_s", Cell::Fixed(self.tow_s, 3)),
             ("status", Cell::Text(self.status.into())),
             ("x_m", f(s.map(|s| s.pos_ecef_m[0]), 4)),
@@ -182,7 +184,7 @@ impl Columns for OutputRow {
             ("height_m", f(s.map(|s| s.height_m), 4)),
             (
                 "n_sats",
-                s.map_or(Cell::Empty, |s| Cell::Fixed(s.n_sats as f64, 0)),
+                s.map_or(Cell::Empty, |s| Cell::Int(s.n_sats as i64)),
             ),
             ("gdop", f(s.map(|s| s.dop[0]), 3)),
             ("hdop", f(s.map(|s| s.dop[1]), 3)),
@@ -203,122 +205,34 @@ impl Columns for OutputRow {
             "excluded",
             self.excluded.clone().map_or(Cell::Empty, Cell::Text),
         ));
-        c.push(("n_seen", Cell::Fixed(self.n_seen as f64, 0)));
+        c.push(("n_seen", Cell::Int(self.n_seen as i64)));
         c
     }
 }
 
-/// A line of sight check of `live` at a known position (`monitor`'s range-domain test).
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct LosCheck {
-    /// Lines of sight tested.
-    pub monitored: usize,
-    /// Those whose residual is beyond K·σ.
-    pub alarms: Vec<Sat>,
-    /// The largest |residual / σ| (finite ones).
-    pub max_abs_normalised: Option<f64>,
-}
-
-/// The alarms of one epoch: the residual test of the position solution (fault detected: a
-/// satellite excluded, or a fault not excluded), the protection levels against the alert
-/// limits, and, at a known position, the range-domain test of every line of sight.
-#[derive(Debug, Default, PartialEq)]
-pub struct Alarms {
-    /// A fault detected (excluded or not).
-    pub fault_detected: Option<bool>,
-    /// The residual test statistic.
-    pub test_statistic: Option<f64>,
-    /// Its threshold.
-    pub test_threshold: Option<f64>,
-    /// HPL above HAL.
-    pub hpl_exceeds_hal: Option<bool>,
-    /// VPL above VAL.
-    pub vpl_exceeds_val: Option<bool>,
-    /// The range-domain test, at a known position.
-    pub los: Option<LosCheck>,
-}
-
-impl Alarms {
-    /// The alarms of `row` against the alert limits HAL, VAL (m), with the range-domain test.
-    pub fn of(row: &Row, (hal_m, val_m): (f64, f64), los: Option<LosCheck>) -> Alarms {
-        let r = &row.result;
-        let not_excluded = matches!(
-            r.status,
-            pvt::engine::EpochStatus::Failed(pvt::SolveError::FaultNotExcluded { .. })
-        );
-        let mut a = Alarms {
-            los,
-            ..Alarms::default()
-        };
-        match &r.solution {
-            Some(sol) => {
-                a.fault_detected = Some(sol.excluded.is_some() || not_excluded);
-                a.test_statistic = Some(sol.test.statistic).filter(|v| v.is_finite());
-                a.test_threshold = sol.test.threshold.filter(|v| v.is_finite());
-                a.hpl_exceeds_hal = Some(sol.hpl_m > hal_m);
-                a.vpl_exceeds_val = Some(sol.vpl_m > val_m);
-            }
-            None => a.fault_detected = not_excluded.then_some(true),
-        }
-        a
-    }
-}
-
-impl Alarms {
-    /// The column names.
-    pub fn columns() -> Vec<&'static str> {
-        Alarms::default()
-            .cells()
-            .into_iter()
-            .map(|(name, _)| name)
-            .collect()
-    }
-}
-
-impl Columns for Alarms {
-    fn cells(&self) -> Vec<(&'static str, Cell)> {
-        let flag = |v: Option<bool>| v.map_or(Cell::Empty, Cell::Flag);
-        let real = |v: Option<f64>| v.map_or(Cell::Empty, |v| Cell::Real(v, 3));
-        let los = self.los.as_ref();
-        vec![
-            ("fault_detected", flag(self.fault_detected)),
-            ("test_statistic", real(self.test_statistic)),
-            ("test_threshold", real(self.test_threshold)),
-            ("hpl_exceeds_hal", flag(self.hpl_exceeds_hal)),
-            ("vpl_exceeds_val", flag(self.vpl_exceeds_val)),
-            (
-                "los_monitored",
-                los.map_or(Cell::Empty, |l| Cell::Int(l.monitored as i64)),
-            ),
-            (
-                "los_alarms",
-                Cell::List(
-                    los.map(|l| l.alarms.iter().map(Sat::to_string).collect())
-                        .unwrap_or_default(),
-                ),
-            ),
-            (
-                "max_abs_normalised",
-                real(los.and_then(|l| l.max_abs_normalised)),
-            ),
-        ]
-    }
-}
-
-/// A row of `live`: `solve`'s columns, then the alarms.
-pub struct LiveRow<'a> {
-    /// The epoch.
-    pub row: &'a OutputRow,
-    /// Its alarms.
-    pub alarms: &'a Alarms,
-}
-
-impl Columns for LiveRow<'_> {
-    fn cells(&self) -> Vec<(&'static str, Cell)> {
-        let mut c = self.row.cells();
-        c.extend(self.alarms.cells());
-        c
-    }
+/// `t` as ISO 8601 with milliseconds, fixed width (`2024-01-01T12:00:00.000`, 23 characters):
+/// the same number of decimals on every row (the epoch rounded to the nearest millisecond, as
+/// `tow_s` is).
+pub fn iso8601_ms(t: obs::Epoch) -> String {
+    const NS_PER_MS: i64 = 1_000_000;
+    let r = t.ns().rem_euclid(NS_PER_MS);
+    let t = t.add_ns(if 2 * r >= NS_PER_MS {
+        NS_PER_MS - r
+    } else {
+        -r
+    });
+    let c = t.calendar();
+    let ns_per_s = obs::time::NS_PER_S;
+    format!(
+        "{:04}-{:02}-{:02}T{:02}:{:02}:{:02}.{:03}",
+        c.year,
+        c.month,
+        c.day,
+        c.hour,
+        c.minute,
+        c.nanos_of_minute / ns_per_s,
+        c.nanos_of_minute % ns_per_s / NS_PER_MS
+    )
 }
 
 /// A row serialised as a map of its cells, in column order (`serde_json` writes one object).
@@ -326,8 +240,7 @@ pub struct Json<'a, T>(pub &'a T);
 
 impl<T: Columns> serde::Serialize for Json<'_, T> {
     fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
-        let mut cells = self.0.cells();
-        cells.sort_by_key(|(name, _)| *name);
+        let cells = self.0.cells();
         let mut map = serializer.serialize_map(Some(cells.len()))?;
         for (name, cell) in &cells {
             map.serialize_entry(name, &cell.json())?;
@@ -383,10 +296,11 @@ pub fn json_line<T: Columns>(row: &T) -> anyhow::Result<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use obs::Sat;
 
     fn solved() -> OutputRow {
         OutputRow {
-            time_gpst: "2024-01-01T12:00:00".into(),
+            time_gpst: "2024-01-01T12:00:00.000".into(),
             week: 2295,
             tow_s: 43_200.0,
             status: "ok",
@@ -418,11 +332,21 @@ mod tests {
         assert!(header.ends_with("err_u_m,excluded,n_seen\n"));
         let line = csv_line(&r).unwrap();
         assert_eq!(line.split(',').count(), names.len());
-        assert!(line.starts_with("2024-01-01T12:00:00,2295,43200.000,ok,4627851.7500,"));
+        assert!(line.starts_with("2024-01-01T12:00:00.000,2295,43200.000,ok,4627851.7500,"));
         let json: serde_json::Value = serde_json::from_str(&json_line(&r).unwrap()).unwrap();
         let obj = json.as_object().unwrap();
         assert_eq!(obj.len(), names.len());
         assert_eq!(obj["hpl_m"], serde_json::json!(3.25));
+        // Integers as integers, keys in the column order.
+        assert_eq!(obj["week"].as_i64(), Some(2295));
+        assert_eq!(obj["n_sats"].as_i64(), Some(14));
+        let line = json_line(&r).unwrap();
+        assert!(
+            line.starts_with(
+                r#"{"time_gpst":"2024-01-01T12:00:00.000","week":2295,"tow_s":43200.0,"#
+            ),
+            "{line}"
+        );
         // Never NaN in an output: a non-finite value is null.
         assert_eq!(obj["err_u_m"], serde_json::Value::Null);
         assert_eq!(obj["excluded"], serde_json::Value::Null);
@@ -438,7 +362,7 @@ mod tests {
         let line = csv_line(&r).unwrap();
         assert_eq!(
             line,
-            "2024-01-01T12:00:00,2295,43200.000,ok,,,,,,,,,,,,,,,,,20\n"
+            "2024-01-01T12:00:00.000,2295,43200.000,ok,,,,,,,,,,,,,,,,,20\n"
         );
     }
 
@@ -463,5 +387,23 @@ mod tests {
         })
         .unwrap();
         assert!(line.ends_with(",20,0,,,,,9,G05;E11,4.500\n"), "{line}");
+    }
+
+    #[test]
+    fn the_time_has_milliseconds_on_every_row() {
+        use obs::{Epoch, TimeSystem};
+        let t = Epoch::parse_iso8601("2024-01-01T12:00:00", TimeSystem::Gpst).unwrap();
+        assert_eq!(iso8601_ms(t), "2024-01-01T12:00:00.000");
+        assert_eq!(iso8601_ms(t.add_ns(500_000_000)), "2024-01-01T12:00:00.500");
+        // Rounded to the millisecond, carrying into the minute, the hour and the day.
+        let before_midnight =
+            Epoch::parse_iso8601("2023-12-31T23:59:59", TimeSystem::Gpst).unwrap();
+        assert_eq!(
+            iso8601_ms(before_midnight.add_ns(999_600_000)),
+            "2024-01-01T00:00:00.000"
+        );
+        assert_eq!(iso8601_ms(t.add_ns(1_499_999)), "2024-01-01T12:00:00.001");
+        assert_eq!(iso8601_ms(t.add_ns(-1)), "2024-01-01T12:00:00.000");
+        assert_eq!(iso8601_ms(t).len(), 23);
     }
 }
