@@ -5,12 +5,20 @@
 //! The CLI (`pvt-app`), the tests and the Python package call it. It reads and writes files; the
 //! numerical crates below it (`pvt`, `smooth`, `stochastic`) do not.
 
+pub mod alarms;
 pub mod batch;
+pub mod convert;
+pub mod inspect;
+pub mod live;
 pub mod output;
+pub mod pos;
+pub mod rows;
 pub mod rtcm_input;
 pub mod run;
 pub mod sis_report;
+pub mod solve;
 pub mod source;
 pub mod spill;
 pub mod stats;
+pub mod summary;
 pub mod truth;
