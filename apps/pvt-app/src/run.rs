@@ -125,6 +125,11 @@ pub struct RunArgs {
     /// `--propagator exact`.
     #[arg(long, default_value_t = 0.0)]
     pub sigma_phase_m: f64,
+    /// Solid Earth tide (IERS 2010, docs/solve.md "Solid Earth tide"): `on` corrects the
+    /// ranges for the antenna's tidal displacement, so that the solution is the conventional
+    /// tide-free position of the truth coordinates; `off` gives the instantaneous one.
+    #[arg(long, default_value = "on", value_parser = ["on", "off"])]
+    pub solid_tide: String,
     /// Truth: the marker's ECEF position `X,Y,Z` (m, negative values as they are:
     /// `--truth -1288398.574,...`), within 1 km below and 10 km above the WGS-84 ellipsoid; the
     /// header antenna offset is added.
@@ -867,6 +872,8 @@ pub fn engine_config(
         Range::closed(0.0, 1.0),
     )?;
     config.sigma_phase_m = args.sigma_phase_m;
+    // The value parser admits only `on` and `off`.
+    config.solid_tide = args.solid_tide == "on";
     config.signal_override = signal_override;
     config.klobuchar = klobuchar;
     config.beidou_geo = args.beidou_geo;

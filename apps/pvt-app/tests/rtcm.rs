@@ -1247,6 +1247,7 @@ fn issue_24_live_takes_solves_engine_options() {
         "p-sat",
         "propagator",
         "sigma-phase-m",
+        "solid-tide",
         "truth",
         "truth-csv",
         "weighting",

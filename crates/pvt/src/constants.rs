@@ -17,6 +17,14 @@ pub const GM_BEIDOU_M3_PER_S2: f64 = 3.986004418e14;
 /// GLONASS μ (PZ-90.11 / GLONASS ICD 2008 edition 5.1, m³/s²).
 pub const GM_GLONASS_M3_PER_S2: f64 = 3.986004418e14;
 
+/// Geocentric gravitational constant of the IERS Conventions 2010 (Table 1.1, TCG-compatible),
+/// for the solid Earth tide.
+pub const GM_EARTH_IERS_M3_PER_S2: f64 = 3.986004418e14;
+/// Heliocentric gravitational constant (IERS Conventions 2010 Table 1.1, TCB-compatible).
+pub const GM_SUN_M3_PER_S2: f64 = 1.32712442099e20;
+/// Moon-Earth mass ratio (IERS Conventions 2010 Table 1.1).
+pub const MOON_EARTH_MASS_RATIO: f64 = 0.0123000371;
+
 /// GPS/QZSS/NavIC/Galileo Earth rotation rate Ω̇e (rad/s).
 pub const OMEGA_E_GPS_RAD_PER_S: f64 = 7.2921151467e-5;
 /// BeiDou Earth rotation rate (CGCS2000, rad/s).

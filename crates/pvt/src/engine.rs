@@ -308,6 +308,9 @@ pub struct EngineConfig {
     pub propagator: smooth::Form,
     /// White carrier noise σ_Φ of the smoothed phase combination (m) for the exact form.
     pub sigma_phase_m: f64,
+    /// Whether the ranges are corrected for the solid Earth tide displacement of the receiver
+    /// ([`crate::tides`]; default [`crate::tides::DEFAULT_SOLID_TIDE`]).
+    pub solid_tide: bool,
 }
 
 impl EngineConfig {
@@ -337,6 +340,7 @@ impl EngineConfig {
             lli: smooth::LliRule::default(),
             propagator: smooth::Form::Simplified,
             sigma_phase_m: 0.0,
+            solid_tide: crate::tides::DEFAULT_SOLID_TIDE,
         }
     }
 }
@@ -923,6 +927,7 @@ impl<'a> Engine<'a> {
             (p, g, enu_rotation(g.lat_rad, g.lon_rad))
         });
         let tow_s = t.gps_week_tow_s().1;
+        let tide = crate::tides::ReceiverTide::at(self.config.solid_tide, prior, t);
         for so in epoch.iter() {
             let Some(primary) = self.plans.get(&so.sat.system) else {
                 continue;
@@ -1049,7 +1054,10 @@ impl<'a> Engine<'a> {
                     .map(|s| -C_M_PER_S * s),
                 _ => None,
             };
-            let range_m = s.range_m + C_M_PER_S * state.clock_s + code_bias_m.unwrap_or(0.0);
+            let range_m = s.range_m
+                + C_M_PER_S * state.clock_s
+                + code_bias_m.unwrap_or(0.0)
+                + tide.map_or(0.0, |d| d.range_correction_m(state.pos_ecef_m));
             let usable = prior.is_some()
                 && el >= mask_rad
                 && weight_sigma.is_some()

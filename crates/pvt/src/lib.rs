@@ -8,7 +8,8 @@
 //! SP3, with the clocks of RINEX clock files when given ([`PreciseClocks`]) and at the satellite
 //! antenna phase centres of ANTEX files when given ([`SatelliteAntennas`]). [`CodeBiases`]
 //! refers each code to the one its satellite clock is defined for (Bias-SINEX OSB/DSB,
-//! [`clock_reference_code`]). Corrections ([`corrections`]): Earth rotation, troposphere, Klobuchar; [`geodesy`]:
+//! [`clock_reference_code`]). Corrections ([`corrections`]): Earth rotation, troposphere, Klobuchar; [`tides`]: the solid
+//! Earth tide displacement of the receiver (IERS 2010, Sun and Moon from [`astro`]); [`geodesy`]:
 //! WGS-84, ENU, azimuth/elevation.
 //!
 //! Positioning: [`solve`] takes prepared [`Line`]s (satellite position at transmit time,
@@ -64,6 +65,7 @@
 #![deny(missing_docs)]
 #![forbid(unsafe_code)]
 
+pub mod astro;
 mod biases;
 pub mod cmc;
 pub mod constants;
@@ -76,7 +78,9 @@ mod lsq;
 mod orbit;
 pub mod sim;
 pub mod sis_vce;
+pub mod tides;
 
+pub use astro::{moon_ecef_m, sun_ecef_m};
 pub use biases::{clock_reference_code, CodeBiases, BROADCAST_ISC_HALF_WINDOW_S};
 pub use engine::OrbitSource;
 pub use error::Error;
@@ -85,7 +89,7 @@ pub use lsq::{
     chi_square_quantile, protection_levels, solve, Delays, FaultTest, Line, NoDelays, Solution,
     SolveError, SolverConfig,
 };
-pub use orbit::antenna::{antex_frequency, body_axes, sun_ecef_m, SatelliteAntennas};
+pub use orbit::antenna::{antex_frequency, body_axes, SatelliteAntennas};
 pub use orbit::clocks::{PreciseClocks, MAX_BRIDGED_SAMPLES as CLOCK_MAX_BRIDGED_SAMPLES};
 pub use orbit::glonass::{glonass_state, MAX_STEP_S as GLONASS_MAX_STEP_S};
 pub use orbit::kepler::{eccentric_anomaly_rad, kepler_state};

@@ -165,6 +165,11 @@ pub struct EngineArgs {
     /// `--propagator exact`.
     #[arg(long, default_value_t = 0.0)]
     pub sigma_phase_m: f64,
+    /// Solid Earth tide (IERS 2010, docs/solve.md "Solid Earth tide"): `on` corrects the
+    /// ranges for the antenna's tidal displacement, so that the solution is the conventional
+    /// tide-free position of the truth coordinates; `off` gives the instantaneous one.
+    #[arg(long, default_value = "on", value_parser = ["on", "off"])]
+    pub solid_tide: String,
     /// Truth: the marker's ECEF position `X,Y,Z` (m, negative values as they are:
     /// `--truth -1288398.574,...`), within 1 km below and 10 km above the WGS-84 ellipsoid; the
     /// header antenna offset is added.
@@ -192,6 +197,7 @@ impl EngineArgs {
             p_sat: self.p_sat.clone(),
             propagator: self.propagator.clone(),
             sigma_phase_m: self.sigma_phase_m,
+            solid_tide: self.solid_tide.clone(),
             calibration: self.calibration.clone(),
             combination: self.combination.clone(),
             systems: self.systems.clone(),

@@ -15,6 +15,7 @@ use std::collections::BTreeMap;
 use obs::antex::AntexFile;
 use obs::{Constellation, Epoch, Sat};
 
+use crate::astro::sun_ecef_m;
 use crate::orbit::signals::{Band, Signals};
 
 /// One entry: validity (GPST ns, inclusive) and the offsets per ANTEX frequency code.
@@ -151,36 +152,6 @@ fn norm(a: [f64; 3]) -> f64 {
     (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()
 }
 
-/// Julian date of the GPS time origin, 1980-01-06 00:00.
-const JD_GPS_ORIGIN: f64 = 2_444_244.5;
-/// Julian date of J2000.0.
-const JD_J2000: f64 = 2_451_545.0;
-
-/// Low-precision Sun position (ECEF m) at `t` (Montenbruck & Gill, Satellite Orbits, §3.3.2:
-/// about 0.01° in direction), rotated to the Earth-fixed frame by the Greenwich mean sidereal
-/// angle. GPS time stands for TT and UT1 (their 51 s and 18 s shift the direction by < 0.1°,
-/// which moves a 0.4 m x offset by < 1 mm); precession and nutation are left out (0.3° by 2023).
-pub fn sun_ecef_m(t: Epoch) -> [f64; 3] {
-    let d = JD_GPS_ORIGIN + t.gpst_ns() as f64 / 86_400e9 - JD_J2000;
-    let tc = d / 36_525.0;
-    let deg = std::f64::consts::PI / 180.0;
-    let m = (357.5256 + 35_999.049 * tc) * deg;
-    let lambda = (282.94 * deg) + m + (6_892.0 * m.sin() + 72.0 * (2.0 * m).sin()) / 3_600.0 * deg;
-    let r = (149.619 - 2.499 * m.cos() - 0.021 * (2.0 * m).cos()) * 1e9;
-    let eps = 23.439_291_11 * deg;
-    let eci = [
-        r * lambda.cos(),
-        r * lambda.sin() * eps.cos(),
-        r * lambda.sin() * eps.sin(),
-    ];
-    let gmst = ((280.460_618_37 + 360.985_647_366_29 * d) % 360.0) * deg;
-    [
-        gmst.cos() * eci[0] + gmst.sin() * eci[1],
-        -gmst.sin() * eci[0] + gmst.cos() * eci[1],
-        eci[2],
-    ]
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -204,30 +175,6 @@ mod tests {
     fn angle_deg(a: [f64; 3], b: [f64; 3]) -> f64 {
         let d = (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]) / (norm(a) * norm(b));
         d.clamp(-1.0, 1.0).acos().to_degrees()
-    }
-
-    /// Tolerance of the Sun direction checks (deg): the formula's accuracy and the left-out
-    /// precession, with margin.
-    const SUN_TOL_DEG: f64 = 0.6;
-
-    #[test]
-    fn sun_is_at_the_equinox_and_solstice_where_it_should_be() {
-        // Equinox 2023-03-20 21:24 UTC: 14.6 h later the declination is +0.24° (0.39°/day); the
-        // equation of time is -7.2 min, so at 12:00 UTC the Sun has 7.2 min (1.8°) to go to the
-        // Greenwich meridian: it stands at 1.8° E.
-        let s = sun_ecef_m(epoch(2023, 3, 21, 12));
-        let lat = (s[2] / norm(s)).asin().to_degrees();
-        let lon = s[1].atan2(s[0]).to_degrees();
-        assert!((lat - 0.25).abs() < SUN_TOL_DEG, "lat {lat}");
-        assert!((lon - 1.8).abs() < SUN_TOL_DEG, "lon {lon}");
-        // June solstice: declination +23.44°.
-        let s = sun_ecef_m(epoch(2023, 6, 21, 12));
-        let lat = (s[2] / norm(s)).asin().to_degrees();
-        assert!((lat - 23.44).abs() < SUN_TOL_DEG, "lat {lat}");
-        // Distance: 1 AU within 2 % (perihelion early January).
-        let au = 149.598e9;
-        let r = norm(sun_ecef_m(epoch(2023, 1, 4, 0)));
-        assert!((r / au - 0.983).abs() < 0.002, "r {r}");
     }
 
     #[test]
