@@ -11,6 +11,16 @@ use obs::time::{Calendar, TimeSystem};
 use obs::Epoch;
 use pvt::geodesy::{enu_rotation, geodetic_to_ecef, Geodetic};
 
+/// Python that loads pysolid's compiled solid.for (`solid_point`) without the package's
+/// `__init__`, which imports scipy for its grid functions (the CI installs pysolid without
+/// dependencies, and numpy).
+const LOAD_SOLID: &str = "import glob, importlib.util, os\n\
+    pkg = os.path.dirname(importlib.util.find_spec('pysolid').origin)\n\
+    spec = importlib.util.spec_from_file_location('solid', glob.glob(os.path.join(pkg, 'solid*.so'))[0])\n\
+    solid = importlib.util.module_from_spec(spec)\n\
+    spec.loader.exec_module(solid)\n\
+    solid_point = solid.solid_point\n";
+
 /// A Python with `pysolid`: `$PVT_PYSOLID_PYTHON`, else the venv `.ci/run` makes
 /// (`target/venv-pysolid`), else `python3`. `None` (said loudly) when none imports it, outside
 /// CI or when `.ci/run` said in `PVT_PYSOLID_UNAVAILABLE` why it could not install it.
@@ -24,7 +34,7 @@ fn pysolid_python() -> Option<PathBuf> {
         .collect();
     for py in candidates {
         let ok = Command::new(&py)
-            .args(["-c", "import pysolid.solid"])
+            .args(["-c", &format!("{LOAD_SOLID}print(solid_point)")])
             .output()
             .is_ok_and(|o| o.status.success());
         if ok {
@@ -41,7 +51,7 @@ fn pysolid_python() -> Option<PathBuf> {
     );
     eprintln!(
         "SKIPPED the pysolid comparison: no Python with pysolid (python3 -m venv target/venv-pysolid \
-         && target/venv-pysolid/bin/pip install pysolid==0.3.4)"
+         && target/venv-pysolid/bin/pip install --no-deps pysolid==0.3.4 numpy)"
     );
     None
 }
@@ -64,7 +74,7 @@ fn the_solid_tide_matches_milberts_solid_for_to_one_and_a_half_millimetres() {
     };
     // pysolid: every 1800 s of each UTC day, east, north and up (m) at height 0.
     let script = format!(
-        "from pysolid.solid import solid_point\n\
+        "{LOAD_SOLID}\
          for lat, lon in {STATIONS:?}:\n    for y, m, d in {DAYS:?}:\n        \
          s, e, n, u = solid_point(lat, lon, y, m, d, 1800)\n        \
          for i in range(len(s)):\n            \
