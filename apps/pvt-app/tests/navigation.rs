@@ -501,8 +501,15 @@ fn issue_16_nist_and_tlse_stay_at_or_below_the_figures_before() {
             1.995,
         ),
     ];
+    // The figures before were measured without the solid Earth tide (issue 19): the same model
+    // here, so that the bound judges the ephemeris selection alone.
     for (obs, nav, h95_max, v95_max) in cases {
-        let (h95, v95, mh, mv, _, _) = solve(&rinex(obs), &rinex(nav), &[], &dir.join("o.csv"));
+        let (h95, v95, mh, mv, _, _) = solve(
+            &rinex(obs),
+            &rinex(nav),
+            &["--solid-tide", "off"],
+            &dir.join("o.csv"),
+        );
         assert!(
             h95 <= h95_max && v95 <= v95_max,
             "{obs}: H95/V95 {h95}/{v95}"

@@ -155,22 +155,7 @@ fn norm(a: [f64; 3]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use obs::time::{Calendar, TimeSystem};
-
-    fn epoch(y: i32, m: u32, d: u32, h: u32) -> Epoch {
-        Epoch::from_calendar(
-            Calendar {
-                year: y,
-                month: m,
-                day: d,
-                hour: h,
-                minute: 0,
-                nanos_of_minute: 0,
-            },
-            TimeSystem::Gpst,
-        )
-        .expect("test value")
-    }
+    use crate::astro::tests::epoch;
 
     fn angle_deg(a: [f64; 3], b: [f64; 3]) -> f64 {
         let d = (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]) / (norm(a) * norm(b));
