@@ -213,6 +213,8 @@ pub fn engine_config(
         Range::closed(0.0, 1.0),
     )?;
     config.sigma_phase_m = args.sigma_phase_m;
+    // The value parser admits only `on` and `off`.
+    config.solid_tide = args.solid_tide == "on";
     config.signal_override = signal_override;
     config.klobuchar = klobuchar;
     config.beidou_geo = args.beidou_geo;
