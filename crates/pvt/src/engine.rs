@@ -939,8 +939,8 @@ impl<'a> Engine<'a> {
 
     /// Processes one observation epoch (flags 0 and 1; other records give `None`): notes the
     /// plans the receiver tracks, takes a prior position, turns each satellite into a line of
-    /// sight ([`Engine::add_line`]), weights the lines ([`solver_lines`]), solves, and names
-    /// the outcome ([`epoch_status`]).
+    /// sight (`add_line`), weights the lines (`solver_lines`), solves, and names the outcome
+    /// (`epoch_status`).
     pub fn process(&mut self, epoch: &ObsEpoch) -> Option<EpochResult> {
         if !epoch.flag().is_observation() {
             return None;
