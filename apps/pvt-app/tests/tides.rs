@@ -166,7 +166,11 @@ fn nist_rows(extra: &[&str]) -> (Vec<Row>, String) {
             let num = |i: usize| f[i].parse::<f64>().expect("number");
             let (date, clock) = f[t].split_once('T').expect("ISO time");
             let d: Vec<i64> = date.split('-').map(|v| v.parse().expect("date")).collect();
-            let c: Vec<i64> = clock.split(':').map(|v| v.parse().expect("time")).collect();
+            // Seconds with their milliseconds (docs/output.md): whole seconds at 30 s.
+            let c: Vec<i64> = clock
+                .split(':')
+                .map(|v| v.parse::<f64>().expect("time").round() as i64)
+                .collect();
             let cal = Calendar {
                 year: d[0] as i32,
                 month: d[1] as u32,

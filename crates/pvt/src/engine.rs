@@ -1136,7 +1136,9 @@ impl<'a> Engine<'a> {
         let range_m = s.range_m
             + C_M_PER_S * state.clock_s
             + code_bias_m.unwrap_or(0.0)
-            + acc.tide.map_or(0.0, |d| d.range_correction_m(state.pos_ecef_m));
+            + acc
+                .tide
+                .map_or(0.0, |d| d.range_correction_m(state.pos_ecef_m));
         let usable =
             prior.is_some() && el >= mask_rad && weight_sigma.is_some() && s.sigma_m.is_finite();
         let report = LosReport {

@@ -120,8 +120,12 @@ pub struct SimConfig {
     pub interval_s: f64,
     /// Constellations: GPS and/or Galileo.
     pub systems: Vec<Constellation>,
-    /// Antenna position (ECEF, m); static.
+    /// Antenna position (ECEF, m): the conventional (tide-free) position, the truth.
     pub station_ecef_m: [f64; 3],
+    /// Whether the antenna moves with the solid Earth tide (`pvt::tides`, up to ±0.3 m), as a
+    /// real one does; the ranges are simulated to the displaced antenna (default on, as the
+    /// engine's correction).
+    pub solid_tide: bool,
     /// Observations only above this elevation (deg).
     pub elevation_mask_deg: f64,
     /// White carrier noise per frequency (m).
@@ -183,6 +187,7 @@ impl SimConfig {
             interval_s: 1.0,
             systems: vec![Constellation::Gps, Constellation::Galileo],
             station_ecef_m: DEFAULT_STATION_ECEF_M,
+            solid_tide: pvt::tides::DEFAULT_SOLID_TIDE,
             elevation_mask_deg: 0.0,
             carrier_sigma_m: DEFAULT_CARRIER_SIGMA_M,
             slips_per_hour: DEFAULT_SLIPS_PER_HOUR,
@@ -747,7 +752,13 @@ impl Simulator {
             signals: Some(self.plans[s.plan].signals()),
             allow_unhealthy: false,
         };
-        let rx = self.config.station_ecef_m;
+        let station = self.config.station_ecef_m;
+        let rx: [f64; 3] = if self.config.solid_tide {
+            let d = pvt::tides::solid_tide_ecef_m(station, t_rx);
+            std::array::from_fn(|k| station[k] + d[k])
+        } else {
+            station
+        };
         let mut tau = s.tau_s;
         let mut state = None;
         for _ in 0..6 {
@@ -1077,7 +1088,16 @@ mod tests {
         // ρ = |R(Ω̇e τ) x(t_rx - dt_r - τ) - rx| with τ = ρ/c, checked independently.
         let mut sim = short(5, 3.0);
         let e = sim.next().expect("an epoch");
-        let rx = DEFAULT_STATION_ECEF_M;
+        // The antenna the ranges are simulated to: displaced by the solid Earth tide.
+        let tide = pvt::tides::solid_tide_ecef_m(DEFAULT_STATION_ECEF_M, e.truth.time);
+        let rx: [f64; 3] = std::array::from_fn(|k| DEFAULT_STATION_ECEF_M[k] + tide[k]);
+        assert!(
+            tide.iter().map(|v| v * v).sum::<f64>() > 1e-6,
+            "a tide of {tide:?}"
+        );
+        let engine_tide =
+            pvt::tides::ReceiverTide::at(true, Some(DEFAULT_STATION_ECEF_M), e.truth.time)
+                .expect("a tide");
         for l in &e.truth.lines {
             let tau = l.geometric_range_m / C_M_PER_S;
             let t_tx = e
@@ -1094,6 +1114,15 @@ mod tests {
             let rot = earth_rotation(s.pos_ecef_m, tau, OMEGA_E_GPS_RAD_PER_S);
             let d = pvt::distance_m(rot, rx);
             assert!((d - l.geometric_range_m).abs() < 1e-3, "{} {d}", l.sat);
+            // The engine's tide correction takes the simulated range back to the conventional
+            // (tide-free) station: the sign conventions of simulator and engine agree.
+            let rigid = pvt::distance_m(rot, DEFAULT_STATION_ECEF_M);
+            let corrected = l.geometric_range_m + engine_tide.range_correction_m(rot);
+            assert!(
+                (corrected - rigid).abs() < 1e-3,
+                "{} {corrected} {rigid}",
+                l.sat
+            );
         }
     }
 
