@@ -6,6 +6,7 @@
 //! numerical crates below it (`pvt`, `smooth`, `stochastic`) do not.
 
 pub mod batch;
+pub mod monitor;
 pub mod output;
 pub mod rtcm_input;
 pub mod run;

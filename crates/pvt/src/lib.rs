@@ -73,6 +73,7 @@ mod error;
 mod fault_mode;
 pub mod geodesy;
 mod lsq;
+pub mod monitor;
 mod orbit;
 pub mod sim;
 pub mod sis_vce;

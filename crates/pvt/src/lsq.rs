@@ -574,7 +574,7 @@ fn weighted_transpose(h: &DMatrix<f64>, w: &DVector<f64>) -> DMatrix<f64> {
 }
 
 /// The satellite position rotated by the Earth's rotation during the signal's flight to `rx`.
-fn sagnac(sat: [f64; 3], rx: Vector3<f64>) -> Vector3<f64> {
+pub(crate) fn sagnac(sat: [f64; 3], rx: Vector3<f64>) -> Vector3<f64> {
     let tau = (Vector3::new(sat[0], sat[1], sat[2]) - rx).norm() / C_M_PER_S;
     let r = earth_rotation(sat, tau, OMEGA_E_GPS_RAD_PER_S);
     Vector3::new(r[0], r[1], r[2])
