@@ -12,7 +12,7 @@
 use obs::{Constellation, ObsEpoch};
 use pvt::cmc::{CmcArc, CmcArcs, CmcConfig};
 use pvt::EphemerisStore;
-use smooth::{ArcCheck, CheckConfig, RestartedCheck, Verdict, OVER_BOUND_RATIO, UNDER_BOUND_RATIO};
+use smooth::{CheckConfig, Verdict, OVER_BOUND_RATIO, UNDER_BOUND_RATIO};
 use stochastic::{AgeClass, ArcUse, CalibrationAccumulator, CalibrationConfig, Combination};
 
 const SMOOTHING_S: f64 = 300.0;
@@ -62,13 +62,9 @@ fn zimm_rinex2_calibration_follows_young_filters() {
     // The restarted-filter check of `calibrate --check` and `validate` (smooth::RestartedCheck).
     let mut config = CheckConfig::new(INTERVAL_S, SMOOTHING_S);
     config.min_arc_s = 0.0; // the accumulator chose the arcs
-    let mut check = RestartedCheck::new(config).expect("valid config");
-    for a in &used {
-        assert_eq!(
-            check.add_arc(&table, &a.key, &a.samples),
-            Ok(ArcCheck::Used)
-        );
-    }
+    let (check, no_model) =
+        pipeline::validate::check_arcs(&table, used.iter().copied(), config).expect("checks");
+    assert!(no_model.is_empty(), "{no_model:?}");
     let m = check.models().next().expect("the GPS model");
     let cells = m.cells();
     for c in &cells {

@@ -6,6 +6,7 @@
 //! numerical crates below it (`pvt`, `smooth`, `stochastic`) do not.
 
 pub mod batch;
+pub mod calibrate;
 pub mod monitor;
 pub mod output;
 pub mod rtcm_input;
@@ -15,3 +16,4 @@ pub mod source;
 pub mod spill;
 pub mod stats;
 pub mod truth;
+pub mod validate;
