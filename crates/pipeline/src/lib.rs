@@ -7,6 +7,7 @@
 
 pub mod batch;
 pub mod calibrate;
+pub mod compare;
 pub mod monitor;
 pub mod output;
 pub mod rtcm_input;
