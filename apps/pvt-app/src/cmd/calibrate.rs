@@ -8,10 +8,9 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
 use pvt::OrbitSource;
-use smooth::{CheckConfig, RestartedCheck};
+use smooth::CheckConfig;
 use stochastic::{
-    ArcUse, Calibration, CalibrationAccumulator, CalibrationConfig, CalibrationTable, Combination,
-    ModelKey,
+    ArcUse, CalibrationAccumulator, CalibrationConfig, CalibrationTable, Combination, ModelKey,
 };
 
 use super::validate::Window;
@@ -115,18 +114,6 @@ struct Outputs<'a> {
     table: &'a Path,
     check: Option<&'a Path>,
     plots: Option<&'a Path>,
-}
-
-/// What one calibration did.
-struct Outcome {
-    /// The report (per-file lines, the table, the check).
-    log: String,
-    calibration: Calibration,
-    check: Option<RestartedCheck>,
-    epochs: u64,
-    samples: u64,
-    interval_s: f64,
-    header: obs::ObsHeader,
 }
 
 /// Runs `calibrate`: one table pooled over the files (`--out`), or one per file (`--out-dir`).
@@ -298,12 +285,6 @@ fn calibrate_files(
     })
 }
 
-/// What a batch job reports.
-struct JobReport {
-    outcome: Outcome,
-    seconds: f64,
-}
-
 /// One table per observation file, on the job pool, with a summary table.
 fn run_batch(
     args: &Args,
@@ -367,105 +348,6 @@ fn run_batch(
     Ok(())
 }
 
-const SUMMARY_COLUMNS: [&str; 16] = [
-    "input",
-    "station",
-    "day",
-    "interval_s",
-    "epochs",
-    "samples",
-    "arcs_used",
-    "arcs_short",
-    "models",
-    "check_judged_cells",
-    "check_over_bound_cells",
-    "check_under_bound_cells",
-    "output",
-    "seconds",
-    "result",
-    "error",
-];
-
-/// The batch summary of `calibrate`: one row a file.
-fn summary_table(
-    jobs: &[batch::Job],
-    reports: &[anyhow::Result<JobReport>],
-    check: bool,
-) -> batch::Table {
-    let mut rows = Vec::with_capacity(jobs.len());
-    for (job, report) in jobs.iter().zip(reports) {
-        let mut row = vec![String::new(); SUMMARY_COLUMNS.len()];
-        let mut set = |col: &str, v: String| {
-            if let Some(i) = SUMMARY_COLUMNS.iter().position(|c| *c == col) {
-                row[i] = v;
-            }
-        };
-        set("input", job.name.clone());
-        let station = |marker: &str| {
-            if marker.trim().is_empty() {
-                job.name.chars().take(4).collect::<String>().to_uppercase()
-            } else {
-                marker.trim().to_uppercase()
-            }
-        };
-        match report {
-            Err(e) => {
-                set("station", station(""));
-                set("result", "failed".into());
-                set("error", format!("{e:#}"));
-            }
-            Ok(r) => {
-                let o = &r.outcome;
-                set("station", station(&o.header.marker_name));
-                if let Some(t) = o.header.time_of_first_obs {
-                    set("day", batch::day_of_year(t));
-                }
-                set("interval_s", format!("{}", o.interval_s));
-                set("epochs", o.epochs.to_string());
-                set("samples", o.samples.to_string());
-                set("arcs_used", o.calibration.arcs_used.to_string());
-                set("arcs_short", o.calibration.arcs_too_short.to_string());
-                let models: Vec<String> = o
-                    .calibration
-                    .table
-                    .models()
-                    .iter()
-                    .map(|m| format!("{}: {} bins", m.key(), m.bins().len()))
-                    .collect();
-                set("models", models.join("; "));
-                if let (true, Some(c)) = (check, &o.check) {
-                    let (ok, over, under) = c.verdict_counts();
-                    set("check_judged_cells", (ok + over + under).to_string());
-                    set("check_over_bound_cells", over.to_string());
-                    set("check_under_bound_cells", under.to_string());
-                }
-                set("output", format!("{}.json", job.name));
-                set("seconds", batch::cell(Some(r.seconds), 2));
-                set("result", "ok".into());
-            }
-        }
-        rows.push(row);
-    }
-    let mut screen = vec![
-        "input",
-        "station",
-        "day",
-        "interval_s",
-        "epochs",
-        "arcs_used",
-        "models",
-    ];
-    if check {
-        screen.extend(["check_judged_cells", "check_under_bound_cells"]);
-    }
-    screen.push("result");
-    batch::Table {
-        columns: SUMMARY_COLUMNS.to_vec(),
-        screen,
-        rows,
-    }
-}
-
 fn validate(args: &Args) -> anyhow::Result<()> {
     use crate::run::{check_range, Range, MAX_SMOOTHING_S};
     for (name, v, range) in [
@@ -514,7 +396,9 @@ const SECONDS_PER_DAY: f64 = 86_400.0;
 const MAX_NOISE_FLOOR_M: f64 = 10.0;
 
 pub(crate) use pipeline::calibrate::read_arcs;
-use pipeline::calibrate::{glonass_pooling_report, table_report};
+use pipeline::calibrate::{
+    glonass_pooling_report, summary_table, table_report, JobReport, Outcome,
+};
 
 /// Up to `n` indices spread evenly over `0..len`.
 fn spread(len: usize, n: usize) -> Vec<usize> {

@@ -3,6 +3,7 @@
 //! `stochastic`'s.
 
 mod arcs;
+mod summary;
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -11,6 +12,7 @@ use pvt::cmc::CmcArc;
 use stochastic::{Calibration, CalibrationConfig, ModelKey};
 
 pub use arcs::{read_arcs, FileArcs};
+pub use summary::{summary_table, JobReport, Outcome, SUMMARY_COLUMNS};
 
 /// Channels with at least this many arcs are judged by [`glonass_pooling_report`].
 const POOLING_MIN_ARCS: usize = 3;

@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 use anyhow::{bail, Context};
 use serde::Serialize;
 
-use crate::stats::{percentile, rms};
+use crate::stats::{misleading, percentile, rms, Region};
 
 /// The figures of one weighting mode.
 #[derive(Debug, Clone, Serialize)]
@@ -72,15 +72,10 @@ pub struct StanfordCounts {
 /// The axis counts [nominal, mi, hmi, unavailable] of one epoch's error and PL at AL.
 pub fn stanford_class(error_m: Option<f64>, pl_m: Option<f64>, al_m: f64) -> usize {
     match (error_m, pl_m) {
-        (Some(e), Some(pl)) if pl < al_m => {
-            if e <= pl {
-                0
-            } else if e < al_m {
-                1
-            } else {
-                2
-            }
-        }
+        (Some(e), Some(pl)) => Region::ALL
+            .iter()
+            .position(|r| *r == Region::of(pl, e, al_m))
+            .unwrap_or(3),
         _ => 3,
     }
 }
@@ -187,8 +182,14 @@ pub fn mode_report(out: &ModeRun, hal: f64, val: f64) -> ModeReport {
     let truth = out.truth;
     let h: Vec<f64> = with_truth.iter().map(|((h, _), _)| *h).collect();
     let v: Vec<f64> = with_truth.iter().map(|((_, v), _)| *v).collect();
-    let mis_h = with_truth.iter().filter(|((h, _), s)| *h > s.hpl_m).count();
-    let mis_v = with_truth.iter().filter(|((_, v), s)| *v > s.vpl_m).count();
+    let mis_h = with_truth
+        .iter()
+        .filter(|((h, _), s)| misleading(*h, s.hpl_m))
+        .count();
+    let mis_v = with_truth
+        .iter()
+        .filter(|((_, v), s)| misleading(*v, s.vpl_m))
+        .count();
     ModeReport {
         epochs: out.epochs.len(),
         solved: solved.len(),
@@ -350,13 +351,14 @@ mod tests {
         assert_eq!((m.epochs, m.solved), (4, 3));
         assert_eq!((m.misleading_h, m.misleading_v), (Some(1), Some(1)));
         assert_eq!(m.hpl_mean_m, Some(30.0));
-        // At 40/35 m the third solved epoch is misleading (20 < 25 < 40, 20 < 30 < 35).
+        // At 40/35 m the third solved epoch is misleading (20 < 25 < 40, 20 < 30 < 35); the
+        // unsolved epoch and, horizontally, the one with HPL 50 m are unavailable.
         let c = m
             .stanford
             .iter()
             .find(|c| c.hal_m == 40)
             .expect("40 m counts");
-        assert_eq!(c.h, [2, 1, 0, 1]);
+        assert_eq!(c.h, [1, 1, 0, 2]);
         assert_eq!(c.v, [2, 1, 0, 1]);
         // |e|/σ with σ_H = 1, σ_V = 2: h = 3, 1, 25; v = 2, 1, 15.
         let n = m.normalised_error.expect("normalised errors");

@@ -7,17 +7,12 @@ use anyhow::Context;
 use obs::Sat;
 use serde::Serialize;
 
+use crate::monitor::AGE_CLASSES;
 use crate::spill::{Packer, Spill, Unpacker};
 
-/// Elevation bins (deg) and filter-age classes of the normalised-error table.
+/// Elevation bins (deg) of the normalised-error table (its filter-age classes are the
+/// monitor's).
 pub const NORM_BIN_DEG: f64 = 15.0;
-const AGE_CLASSES: [(&str, u32, u32); 5] = [
-    ("k=1", 1, 1),
-    ("k=2-4", 2, 4),
-    ("k=5-10", 5, 10),
-    ("k=11-100", 11, 100),
-    ("k>100", 101, u32::MAX),
-];
 
 /// Normalised smoothed-range errors per (elevation bin, age class): (count, rms of e/σ) for the
 /// propagated σ and for the direct (elevation-only) σ.
