@@ -4,16 +4,13 @@
 //! filter age, where the direct (elevation-only) calibration cannot (docs/calibration.md).
 
 use std::collections::BTreeMap;
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
-use pvt::cmc::{CmcArc, CmcArcs, CmcConfig, CmcStats};
 use pvt::OrbitSource;
-use smooth::{CheckConfig, RestartedCheck};
+use smooth::CheckConfig;
 use stochastic::{
-    ArcUse, Calibration, CalibrationAccumulator, CalibrationConfig, CalibrationTable, Combination,
-    ModelKey,
+    ArcUse, CalibrationAccumulator, CalibrationConfig, CalibrationTable, Combination, ModelKey,
 };
 
 use super::validate::Window;
@@ -117,18 +114,6 @@ struct Outputs<'a> {
     table: &'a Path,
     check: Option<&'a Path>,
     plots: Option<&'a Path>,
-}
-
-/// What one calibration did.
-struct Outcome {
-    /// The report (per-file lines, the table, the check).
-    log: String,
-    calibration: Calibration,
-    check: Option<RestartedCheck>,
-    epochs: u64,
-    samples: u64,
-    interval_s: f64,
-    header: obs::ObsHeader,
 }
 
 /// Runs `calibrate`: one table pooled over the files (`--out`), or one per file (`--out-dir`).
@@ -300,12 +285,6 @@ fn calibrate_files(
     })
 }
 
-/// What a batch job reports.
-struct JobReport {
-    outcome: Outcome,
-    seconds: f64,
-}
-
 /// One table per observation file, on the job pool, with a summary table.
 fn run_batch(
     args: &Args,
@@ -369,105 +348,6 @@ fn run_batch(
     Ok(())
 }
 
-const SUMMARY_COLUMNS: [&str; 16] = [
-    "input",
-    "station",
-    "day",
-    "interval_s",
-    "epochs",
-    "samples",
-    "arcs_used",
-    "arcs_short",
-    "models",
-    "check_judged_cells",
-    "check_over_bound_cells",
-    "check_under_bound_cells",
-    "output",
-    "seconds",
-    "result",
-    "error",
-];
-
-/// The batch summary of `calibrate`: one row a file.
-fn summary_table(
-    jobs: &[batch::Job],
-    reports: &[anyhow::Result<JobReport>],
-    check: bool,
-) -> batch::Table {
-    let mut rows = Vec::with_capacity(jobs.len());
-    for (job, report) in jobs.iter().zip(reports) {
-        let mut row = vec![String::new(); SUMMARY_COLUMNS.len()];
-        let mut set = |col: &str, v: String| {
-            if let Some(i) = SUMMARY_COLUMNS.iter().position(|c| *c == col) {
-                row[i] = v;
-            }
-        };
-        set("input", job.name.clone());
-        let station = |marker: &str| {
-            if marker.trim().is_empty() {
-                job.name.chars().take(4).collect::<String>().to_uppercase()
-            } else {
-                marker.trim().to_uppercase()
-            }
-        };
-        match report {
-            Err(e) => {
-                set("station", station(""));
-                set("result", "failed".into());
-                set("error", format!("{e:#}"));
-            }
-            Ok(r) => {
-                let o = &r.outcome;
-                set("station", station(&o.header.marker_name));
-                if let Some(t) = o.header.time_of_first_obs {
-                    set("day", batch::day_of_year(t));
-                }
-                set("interval_s", format!("{}", o.interval_s));
-                set("epochs", o.epochs.to_string());
-                set("samples", o.samples.to_string());
-                set("arcs_used", o.calibration.arcs_used.to_string());
-                set("arcs_short", o.calibration.arcs_too_short.to_string());
-                let models: Vec<String> = o
-                    .calibration
-                    .table
-                    .models()
-                    .iter()
-                    .map(|m| format!("{}: {} bins", m.key(), m.bins().len()))
-                    .collect();
-                set("models", models.join("; "));
-                if let (true, Some(c)) = (check, &o.check) {
-                    let (ok, over, under) = c.verdict_counts();
-                    set("check_judged_cells", (ok + over + under).to_string());
-                    set("check_over_bound_cells", over.to_string());
-                    set("check_under_bound_cells", under.to_string());
-                }
-                set("output", format!("{}.json", job.name));
-                set("seconds", batch::cell(Some(r.seconds), 2));
-                set("result", "ok".into());
-            }
-        }
-        rows.push(row);
-    }
-    let mut screen = vec![
-        "input",
-        "station",
-        "day",
-        "interval_s",
-        "epochs",
-        "arcs_used",
-        "models",
-    ];
-    if check {
-        screen.extend(["check_judged_cells", "check_under_bound_cells"]);
-    }
-    screen.push("result");
-    batch::Table {
-        columns: SUMMARY_COLUMNS.to_vec(),
-        screen,
-        rows,
-    }
-}
-
 fn validate(args: &Args) -> anyhow::Result<()> {
     use crate::run::{check_range, Range, MAX_SMOOTHING_S};
     for (name, v, range) in [
@@ -515,272 +395,10 @@ const SECONDS_PER_DAY: f64 = 86_400.0;
 /// Largest noise floor accepted (m): a code bias of 10 m is a fault, not a floor.
 const MAX_NOISE_FLOOR_M: f64 = 10.0;
 
-/// The arcs of one observation file.
-pub(crate) struct FileArcs {
-    pub(crate) arcs: Vec<CmcArc>,
-    pub(crate) interval_s: f64,
-    pub(crate) summary: String,
-    epochs: u64,
-    samples: u64,
-    pub(crate) header: obs::ObsHeader,
-}
-
-/// The code-minus-carrier arcs of one observation file (epochs inside `window` only).
-pub(crate) fn read_arcs(
-    path: &Path,
-    orbits: &dyn OrbitSource,
-    systems: &[obs::Constellation],
-    combination: Combination,
-    window: Window,
-) -> anyhow::Result<FileArcs> {
-    let name = path.display();
-    // The epochs in time order, the interval learnt from the first ones (obs::interval).
-    let mut epochs = crate::run::Epochs::new(crate::run::EpochStream::open_inline(path)?);
-    let header = epochs.header().clone();
-    if let Some(note) = crate::run::skipped_codes_note(path, &header) {
-        eprintln!("pvt-app: {note}");
-    }
-    // Pooled files may differ in constellations (a GPS-only station next to a multi-GNSS one):
-    // a system without the signals in this file is left out of it, not an error.
-    let (present, absent): (Vec<obs::Constellation>, Vec<obs::Constellation>) = systems
-        .iter()
-        .partition(|&&sys| pvt::engine::plan_signals(&header, sys, combination, None).is_some());
-    if present.is_empty() {
-        bail!(
-            "{name}: no usable {combination} signals for {} in the observation header",
-            systems
-                .iter()
-                .map(|s| s.letter().to_string())
-                .collect::<Vec<_>>()
-                .join(", ")
-        );
-    }
-    let mut config = CmcConfig::new(present, combination);
-    config.interval_s = epochs.interval().interval_s;
-    let mut builder =
-        CmcArcs::new(&header, orbits, None, config).with_context(|| format!("{name}"))?;
-    let plans: Vec<String> = builder
-        .plans()
-        .map(|p| format!("{} {}", p.system.letter(), p.label))
-        .collect();
-    while let Some(epoch) = epochs.next() {
-        let epoch = epoch?;
-        if window.contains(epoch.epoch()) {
-            builder.push(&epoch);
-        }
-        epochs.give_back(epoch);
-    }
-    let skipped = epochs.skipped();
-    if epochs.observation_epochs() == 0 {
-        bail!("reading {name}: no observation epoch could be read ({skipped} record(s) skipped by the reader)");
-    }
-    let out = builder.finish();
-    if out.station_ecef_m.is_none() {
-        bail!(
-            "{name}: no station position for the elevations: the header has no APPROX \
-             POSITION XYZ and no epoch gave a raw-code solution (check --nav covers the day)"
-        );
-    }
-    let interval_s = epochs.interval().interval_s.with_context(|| {
-        format!("{name}: no INTERVAL in the header and a single epoch to measure it from")
-    })?;
-    if out.stats.samples == 0 {
-        bail!(
-            "{name}: no code-minus-carrier sample ({} epochs; {} records without the codes, \
-             {} without a usable orbit): check --nav and --systems",
-            out.stats.epochs,
-            out.stats.missing_code,
-            out.stats.no_orbit
-        );
-    }
-    let mut summary = file_summary(
-        path,
-        &plans,
-        interval_s,
-        &out.stats,
-        out.arcs.len(),
-        skipped,
-    );
-    for note in epochs
-        .interval()
-        .warning
-        .iter()
-        .chain(&epochs.disorder_note())
-    {
-        let _ = writeln!(summary, "  warning: {note}");
-    }
-    for sys in absent {
-        let _ = writeln!(
-            summary,
-            "  {}: no {combination} signals in this file, left out",
-            sys.letter()
-        );
-    }
-    Ok(FileArcs {
-        arcs: out.arcs,
-        interval_s,
-        summary,
-        epochs: out.stats.epochs,
-        samples: out.stats.samples,
-        header,
-    })
-}
-
-fn file_summary(
-    path: &Path,
-    plans: &[String],
-    interval_s: f64,
-    s: &CmcStats,
-    n_arcs: usize,
-    skipped: usize,
-) -> String {
-    let mut t = String::new();
-    let _ = writeln!(
-        t,
-        "pvt-app: {}: {} epochs at {interval_s} s, signals {}; {} code-minus-carrier samples in \
-         {n_arcs} arcs",
-        path.display(),
-        s.epochs,
-        plans.join(", "),
-        s.samples
-    );
-    let _ = writeln!(
-        t,
-        "  arc starts: {} first sight, {} loss of lock, {} gaps, {} geometry-free slips, {} \
-         Melbourne-Wübbena slips, {} code-carrier jumps; {} missing phase",
-        s.starts,
-        s.loss_of_lock,
-        s.gaps,
-        s.geometry_free_slips,
-        s.melbourne_wubbena_slips,
-        s.code_carrier_jumps,
-        s.missing_phase
-    );
-    if s.missing_code + s.no_orbit + s.epochs_without_position > 0 || skipped > 0 {
-        let _ = writeln!(
-            t,
-            "  left out: {} records without the codes, {} without a usable orbit, {} epochs \
-             before a position; {skipped} records skipped by the reader",
-            s.missing_code, s.no_orbit, s.epochs_without_position
-        );
-    }
-    t
-}
-
-/// Channels with at least this many arcs are judged by [`glonass_pooling_report`].
-const POOLING_MIN_ARCS: usize = 3;
-/// A judged channel's noise ratio to the pool within this band: pooling is consistent.
-const POOLING_RATIO_BAND: (f64, f64) = (0.80, 1.25);
-
-/// GLONASS's channels pooled under one model: each channel's code-minus-carrier noise against
-/// the pool's ([`pvt::cmc::glonass_channel_spread`]); empty without GLONASS arcs.
-fn glonass_pooling_report(arcs: &[CmcArc], config: &CalibrationConfig) -> String {
-    let min_samples = (config.min_arc_s / config.interval_s).ceil().max(2.0) as usize;
-    let (pooled_m, channels) = pvt::cmc::glonass_channel_spread(arcs, min_samples);
-    if channels.is_empty() {
-        return String::new();
-    }
-    let judged: Vec<_> = channels
-        .iter()
-        .filter(|c| c.arcs >= POOLING_MIN_ARCS)
-        .collect();
-    let off: Vec<String> = judged
-        .iter()
-        .filter(|c| !(POOLING_RATIO_BAND.0..=POOLING_RATIO_BAND.1).contains(&c.ratio))
-        .map(|c| format!("k={} ({:.2})", c.channel, c.ratio))
-        .collect();
-    let list: Vec<String> = channels
-        .iter()
-        .map(|c| format!("k={} {:.3} m/{} arcs", c.channel, c.rms_m, c.arcs))
-        .collect();
-    let verdict = if judged.is_empty() {
-        format!("no channel has {POOLING_MIN_ARCS} arcs: not judged")
-    } else if off.is_empty() {
-        format!(
-            "consistent: the {} channels with ≥ {POOLING_MIN_ARCS} arcs within [{:.2}, {:.2}] \
-             of the pool",
-            judged.len(),
-            POOLING_RATIO_BAND.0,
-            POOLING_RATIO_BAND.1
-        )
-    } else {
-        format!(
-            "warning: {} outside [{:.2}, {:.2}] of the pool: one model for every channel \
-             misstates them",
-            off.join(", "),
-            POOLING_RATIO_BAND.0,
-            POOLING_RATIO_BAND.1
-        )
-    };
-    format!(
-        "R channels pooled under one model (code-minus-carrier RMS about each arc's mean above \
-         {}°; pool {pooled_m:.3} m): {}; {verdict}\n",
-        pvt::cmc::SPREAD_MIN_ELEVATION_DEG,
-        list.join(", ")
-    )
-}
-
-fn fmt_opt(v: Option<f64>, width: usize, prec: usize) -> String {
-    match v {
-        Some(x) if x.is_finite() => format!("{x:>width$.prec$}"),
-        _ => format!("{:>width$}", "-"),
-    }
-}
-
-fn table_report(
-    c: &Calibration,
-    per_key: &BTreeMap<ModelKey, (u64, u64)>,
-    config: &CalibrationConfig,
-) -> String {
-    let mut t = String::new();
-    let _ = writeln!(
-        t,
-        "calibration: dt {} s, {}° bins from {}°, σ_NF {} m, T {} s (sigma_smoothed), arcs ≥ {} \
-         s: {} used, {} dropped as short",
-        config.interval_s,
-        config.bin_deg,
-        config.min_elevation_deg,
-        config.noise_floor_m,
-        config.smoothing_s,
-        config.min_arc_s,
-        c.arcs_used,
-        c.arcs_too_short
-    );
-    for m in c.table.models() {
-        let (used, short) = per_key.get(m.key()).copied().unwrap_or_default();
-        let _ = writeln!(t, "{} ({used} arcs used, {short} short):", m.key());
-        let _ = writeln!(
-            t,
-            "  elev_deg  n_samples  n_arcs  sigma_total_m  sigma_wn_m  sigma_gm_m  tau_s  \
-             sigma_smoothed_m  mean_cmc_m  flags"
-        );
-        for b in m.bins() {
-            let flags = b.flags.names().join(",");
-            let _ = writeln!(
-                t,
-                "  {:>8.1}  {:>9}  {:>6}  {}  {}  {}  {}  {}  {}  {}",
-                b.elevation_deg,
-                b.n_samples,
-                b.n_arcs,
-                fmt_opt(b.sigma_total_m, 13, 3),
-                fmt_opt(Some(b.params.sigma_wn_m()), 10, 3),
-                fmt_opt(Some(b.params.sigma_gm_m()), 10, 3),
-                fmt_opt(Some(b.params.tau_s()), 5, 0),
-                fmt_opt(b.sigma_smoothed_m, 16, 3),
-                fmt_opt(b.mean_cmc_m, 10, 3),
-                if flags.is_empty() { "-" } else { &flags }
-            );
-        }
-    }
-    for s in &c.skipped {
-        let _ = writeln!(
-            t,
-            "  left out: {} bin {:.1}° ({} samples): {:?}",
-            s.key, s.elevation_deg, s.n_samples, s.reason
-        );
-    }
-    t
-}
+pub(crate) use pipeline::calibrate::read_arcs;
+use pipeline::calibrate::{
+    glonass_pooling_report, summary_table, table_report, JobReport, Outcome,
+};
 
 /// Up to `n` indices spread evenly over `0..len`.
 fn spread(len: usize, n: usize) -> Vec<usize> {
