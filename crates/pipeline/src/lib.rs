@@ -7,9 +7,12 @@
 
 pub mod alarms;
 pub mod batch;
+pub mod calibrate;
+pub mod compare;
 pub mod convert;
 pub mod inspect;
 pub mod live;
+pub mod monitor;
 pub mod output;
 pub mod pos;
 pub mod rows;
@@ -22,3 +25,4 @@ pub mod spill;
 pub mod stats;
 pub mod summary;
 pub mod truth;
+pub mod validate;

@@ -75,6 +75,7 @@ mod error;
 mod fault_mode;
 pub mod geodesy;
 mod lsq;
+pub mod monitor;
 mod orbit;
 pub mod sis_vce;
 pub mod tides;

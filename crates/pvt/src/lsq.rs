@@ -567,7 +567,7 @@ pub fn sagnac_rotated_m(sat_ecef_m: [f64; 3], receiver_ecef_m: [f64; 3]) -> [f64
 }
 
 /// [`sagnac_rotated_m`] on the solver's vectors.
-fn sagnac(sat: [f64; 3], rx: Vector3<f64>) -> Vector3<f64> {
+pub(crate) fn sagnac(sat: [f64; 3], rx: Vector3<f64>) -> Vector3<f64> {
     let r = sagnac_rotated_m(sat, [rx[0], rx[1], rx[2]]);
     Vector3::new(r[0], r[1], r[2])
 }
