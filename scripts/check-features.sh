@@ -22,6 +22,11 @@ run cargo check -p gnss-constants -p smooth -p pvt -p sim -p rtcm --all-targets
 target_dir="$(cargo metadata --format-version 1 --no-deps | sed -n 's/.*"target_directory":"\([^"]*\)".*/\1/p')"
 verify_dir="${target_dir:-target}/package-verify"
 rm -rf "$verify_dir" "${target_dir:-target}/package"
+# Cargo also extracts the packed crates of its temporary registry into
+# $CARGO_HOME/registry/src/-HASH/, the hash of the registry's path, and never re-extracts one it
+# finds there: a clone at the same path as an earlier run verified smooth against that run's
+# stochastic. Those extractions (only cargo package makes `-HASH` folders) go first.
+rm -rf "${CARGO_HOME:-$HOME/.cargo}"/registry/src/-*/{gnss-constants,obs,stochastic,smooth,pvt,sim,rtcm}-[0-9]*
 CARGO_TARGET_DIR="$verify_dir" \
 run cargo package -p gnss-constants -p obs -p stochastic -p smooth -p pvt -p sim -p rtcm --allow-dirty -q
 # No public item without docs and no broken intra-doc link (issue 12).

@@ -6,7 +6,7 @@ pub const MIN_CLOCK_LINES: usize = 3;
 /// A line whose pre-clock residual is further than this many σ from the clock estimate is left
 /// out of that estimate (below the alarm K, so that a growing fault leaves the other lines'
 /// clocks before it alarms).
-const CLOCK_REJECT_K: f64 = 4.0;
+pub const CLOCK_REJECT_K: f64 = 4.0;
 /// Iterations of the reject-and-reweight loop (it stops earlier once the set is stable).
 const CLOCK_MAX_ITERATIONS: usize = 10;
 

@@ -16,7 +16,7 @@ mod moments;
 mod residual;
 mod sampling;
 
-pub use clock::{robust_clock, ClockEstimate, MIN_CLOCK_LINES};
+pub use clock::{robust_clock, ClockEstimate, CLOCK_REJECT_K, MIN_CLOCK_LINES};
 pub use correlation::{integrated_correlation, ArcSplitter, Correlation, ACF_CUTOFF, ACF_MAX_LAG};
 pub use moments::{sum_start, MomentSums, Moments, SHARE_THRESHOLD};
 pub use residual::{
