@@ -22,8 +22,15 @@ use obs::{ObsEpoch, ObsReader, ObsWriter};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-#[path = "fuzz/wrap.rs"]
-mod wrap;
+// The mutator and the compression wrapper are the record fuzzers' (`fuzz/mod.rs`); the
+// loop here differs (whole-file seeds, RINEX/CRINEX cut at random lines).
+#[allow(dead_code)]
+mod fuzz;
+
+use fuzz::{data_dir, wrap};
+
+/// Bytes the mutator inserts: RINEX 3 epoch and CRINEX markers among them.
+const SPECIAL: &[u8] = b" \n\r>&-+.0123456789ED\t\x00\xff";
 
 const SEEDS: &[&str] = &[
     "rinex/tlse001b.23o",
@@ -39,12 +46,6 @@ const SEEDS: &[&str] = &[
     "bad/junk_time_obs3.10o",
     "bad/wrong_obs2_count.10o",
 ];
-
-fn data_dir() -> PathBuf {
-    std::env::var_os("PVT_DATA_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data"))
-}
 
 /// Runs one input through decode → read → write. Returns the records read.
 fn run(input: Vec<u8>) -> usize {
@@ -95,110 +96,6 @@ fn cut_lines(bytes: &[u8], lines: usize) -> Vec<u8> {
         }
     }
     bytes.to_vec()
-}
-
-fn line_starts(b: &[u8]) -> Vec<usize> {
-    let mut v = vec![0];
-    v.extend(
-        b.iter()
-            .enumerate()
-            .filter(|(_, &c)| c == b'\n')
-            .map(|(i, _)| i + 1),
-    );
-    v.retain(|&i| i < b.len());
-    v
-}
-
-fn line_at(b: &[u8], starts: &[usize], k: usize) -> (usize, usize) {
-    let a = starts[k];
-    let e = starts.get(k + 1).copied().unwrap_or(b.len());
-    (a, e)
-}
-
-fn mutate(rng: &mut ChaCha8Rng, b: &mut Vec<u8>) {
-    if b.is_empty() {
-        b.push(b' ');
-    }
-    match rng.gen_range(0..10) {
-        0 => {
-            let i = rng.gen_range(0..b.len());
-            b[i] ^= 1 << rng.gen_range(0..8);
-        }
-        1 => {
-            let i = rng.gen_range(0..=b.len());
-            b.truncate(i);
-        }
-        2..=4 => {
-            let starts = line_starts(b);
-            if starts.is_empty() {
-                return;
-            }
-            let k = rng.gen_range(0..starts.len());
-            let (a, e) = line_at(b, &starts, k);
-            match rng.gen_range(0..3) {
-                0 => {
-                    b.drain(a..e);
-                }
-                1 => {
-                    let line = b[a..e].to_vec();
-                    b.splice(a..a, line);
-                }
-                _ => {
-                    let k2 = rng.gen_range(0..starts.len());
-                    let (a2, e2) = line_at(b, &starts, k2);
-                    if e <= a2 {
-                        let l1 = b[a..e].to_vec();
-                        let l2 = b[a2..e2].to_vec();
-                        b.splice(a2..e2, l1);
-                        b.splice(a..e, l2);
-                    }
-                }
-            }
-        }
-        5..=6 => {
-            // Change a digit (near a random place) into another digit or a blank.
-            let start = rng.gen_range(0..b.len());
-            if let Some(p) = (start..b.len()).find(|&i| b[i].is_ascii_digit()) {
-                b[p] = if rng.gen_bool(0.8) {
-                    b'0' + rng.gen_range(0..10)
-                } else {
-                    b' '
-                };
-            }
-        }
-        7 => {
-            const SPECIAL: &[u8] = b" \n\r>&-+.0123456789ED\t\x00\xff";
-            let i = rng.gen_range(0..=b.len());
-            let c = SPECIAL[rng.gen_range(0..SPECIAL.len())];
-            b.insert(i, c);
-        }
-        8 if rng.gen_bool(0.3) => {
-            // A valid multi-byte UTF-8 character (text slicing by bytes must not split it).
-            const WIDE: &[&str] = &["é", "°", "€", "你", "\u{1F600}"];
-            let i = rng.gen_range(0..=b.len());
-            let w = WIDE[rng.gen_range(0..WIDE.len())].as_bytes().to_vec();
-            b.splice(i..i, w);
-        }
-        8 => {
-            let i = rng.gen_range(0..=b.len());
-            let run: Vec<u8> = std::iter::repeat(b'9').take(rng.gen_range(1..40)).collect();
-            b.splice(i..i, run);
-        }
-        _ => {
-            // Windows line endings on a stretch.
-            let starts = line_starts(b);
-            let k = rng.gen_range(0..starts.len().max(1));
-            let from = starts.get(k).copied().unwrap_or(0);
-            let mut out = b[..from].to_vec();
-            for &c in &b[from..] {
-                if c == b'\n' {
-                    out.push(b'\r');
-                }
-                out.push(c);
-            }
-            *b = out;
-        }
-    }
 }
 
 fn main() {
@@ -255,7 +152,7 @@ fn main() {
         let base = &seeds[rng.gen_range(0..seeds.len())];
         let mut input = cut_lines(base, rng.gen_range(5..600));
         for _ in 0..rng.gen_range(1..=8) {
-            mutate(&mut rng, &mut input);
+            fuzz::mutate(&mut rng, &mut input, SPECIAL);
         }
         // One input in eight is then compressed (and maybe damaged): issue 16's readers.
         let mut intact = None;

@@ -38,6 +38,7 @@
 
 use std::io::BufRead;
 
+use crate::error::unsupported;
 use crate::time::{parse_seconds_ns, Calendar, Epoch, TimeSystem};
 use crate::{Error, ParseError, ParseErrorKind, Sat};
 
@@ -210,30 +211,24 @@ fn satellite_ids(line: &str) -> Option<(Sat, String, String)> {
 }
 
 /// Reads an ANTEX file (already decompressed; see [`crate::open_decompressed`]).
-pub fn read<R: BufRead>(mut reader: R) -> Result<AntexFile, Error> {
-    let mut buf = Vec::new();
-    let mut number = 0u64;
-    let mut next =
-        |reader: &mut R, number: &mut u64| crate::text::next_ascii_line(reader, &mut buf, number);
-    let first = next(&mut reader, &mut number)?
+pub fn read<R: BufRead>(reader: R) -> Result<AntexFile, Error> {
+    let mut lines = crate::text::Lines::new(reader);
+    let first = lines
+        .next()?
         .ok_or_else(|| ParseError::new(1, ParseErrorKind::MissingHeaderEnd))?;
     let version = cols(&first, 0, 8).trim().parse::<f64>().ok();
     let version = match (version, label_of(&first)) {
         (Some(v), "ANTEX VERSION / SYST") if (1.0..2.0).contains(&v) => v,
         _ => {
-            return Err(ParseError::new(
+            return Err(unsupported(
                 1,
-                ParseErrorKind::UnsupportedFormat(format!(
-                    "not an ANTEX 1.x file: {:?}",
-                    first.trim_end()
-                )),
-            )
-            .into())
+                format!("not an ANTEX 1.x file: {:?}", first.trim_end()),
+            ))
         }
     };
     loop {
-        let Some(line) = next(&mut reader, &mut number)? else {
-            return Err(ParseError::new(number, ParseErrorKind::MissingHeaderEnd).into());
+        let Some(line) = lines.next()? else {
+            return Err(ParseError::new(lines.number, ParseErrorKind::MissingHeaderEnd).into());
         };
         if label_of(&line) == "END OF HEADER" {
             break;
@@ -253,7 +248,7 @@ pub fn read<R: BufRead>(mut reader: R) -> Result<AntexFile, Error> {
     };
     let mut state = State::Outside;
     loop {
-        let line = match next(&mut reader, &mut number) {
+        let line = match lines.next() {
             Ok(Some(l)) => l,
             Ok(None) => break,
             Err(Error::Parse(p)) => {
@@ -267,9 +262,9 @@ pub fn read<R: BufRead>(mut reader: R) -> Result<AntexFile, Error> {
             (State::Satellite(at, _), "START OF ANTENNA") => {
                 atx.skipped
                     .push(bad(at, "no END OF ANTENNA before the next antenna".into()));
-                State::Satellite(number, Partial::default())
+                State::Satellite(lines.number, Partial::default())
             }
-            (_, "START OF ANTENNA") => State::Satellite(number, Partial::default()),
+            (_, "START OF ANTENNA") => State::Satellite(lines.number, Partial::default()),
             (State::Satellite(at, p), "END OF ANTENNA") => {
                 match p.finish() {
                     Ok(a) => atx.satellites.push(a),
@@ -285,7 +280,7 @@ pub fn read<R: BufRead>(mut reader: R) -> Result<AntexFile, Error> {
                     State::Skipping
                 }
                 Err(problem) => {
-                    atx.skipped.push(bad(number, problem));
+                    atx.skipped.push(bad(lines.number, problem));
                     State::Skipping
                 }
             },

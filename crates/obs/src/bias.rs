@@ -37,6 +37,7 @@
 use std::collections::BTreeMap;
 use std::io::BufRead;
 
+use crate::error::unsupported;
 use crate::time::{Calendar, Epoch, TimeSystem};
 use crate::{Error, ObsCode, ParseError, ParseErrorKind, Sat};
 
@@ -321,30 +322,23 @@ fn record(line: &str, system: TimeSystem) -> Result<(String, Target, BiasRecord)
 }
 
 /// Reads a Bias-SINEX 1.00 file (already decompressed; see [`crate::open_decompressed`]).
-pub fn read<R: BufRead>(mut reader: R) -> Result<BiasFile, Error> {
-    let mut buf = Vec::new();
-    let mut number = 0u64;
-    let mut next =
-        |reader: &mut R, number: &mut u64| crate::text::next_ascii_line(reader, &mut buf, number);
-    let first = next(&mut reader, &mut number)?
+pub fn read<R: BufRead>(reader: R) -> Result<BiasFile, Error> {
+    let mut lines = crate::text::Lines::new(reader);
+    let first = lines
+        .next()?
         .ok_or_else(|| ParseError::new(1, ParseErrorKind::MissingHeaderEnd))?;
     let t: Vec<&str> = first.split_whitespace().collect();
     if t.first() != Some(&"%=BIA") || t.len() < 3 {
-        return Err(ParseError::new(
+        return Err(unsupported(
             1,
-            ParseErrorKind::UnsupportedFormat(format!("not Bias-SINEX: {:?}", cols(&first, 0, 30))),
-        )
-        .into());
+            format!("not Bias-SINEX: {:?}", cols(&first, 0, 30)),
+        ));
     }
     if !t[1].starts_with("1.") {
-        return Err(ParseError::new(
+        return Err(unsupported(
             1,
-            ParseErrorKind::UnsupportedFormat(format!(
-                "Bias-SINEX version {} (1.00 is read)",
-                t[1]
-            )),
-        )
-        .into());
+            format!("Bias-SINEX version {} (1.00 is read)", t[1]),
+        ));
     }
     let mut bia = BiasFile {
         version: t[1].to_string(),
@@ -354,7 +348,7 @@ pub fn read<R: BufRead>(mut reader: R) -> Result<BiasFile, Error> {
     let mut block = String::new();
     let mut system = TimeSystem::Gpst;
     loop {
-        let line = match next(&mut reader, &mut number) {
+        let line = match lines.next() {
             Ok(Some(l)) => l,
             Ok(None) => break,
             Err(Error::Parse(p)) => {
@@ -363,7 +357,7 @@ pub fn read<R: BufRead>(mut reader: R) -> Result<BiasFile, Error> {
             }
             Err(e) => return Err(e),
         };
-        let here = number;
+        let here = lines.number;
         if line.starts_with("%=ENDBIA") {
             break;
         }

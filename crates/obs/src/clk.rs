@@ -37,6 +37,7 @@
 use std::collections::BTreeMap;
 use std::io::BufRead;
 
+use crate::error::{bad_header, unsupported};
 use crate::time::{parse_seconds_ns, Calendar, Epoch, TimeSystem};
 use crate::{Error, ParseError, ParseErrorKind, Sat};
 
@@ -136,17 +137,6 @@ fn label_of(line: &str) -> &str {
     at60
 }
 
-fn bad_header(line: u64, label: &str, problem: impl Into<String>) -> Error {
-    ParseError::new(
-        line,
-        ParseErrorKind::BadHeader {
-            label: label.to_string(),
-            problem: problem.into(),
-        },
-    )
-    .into()
-}
-
 fn value(text: &str) -> Result<f64, String> {
     let x = text
         .replace(['D', 'd'], "E")
@@ -227,35 +217,26 @@ fn report_stray(skipped: &mut Vec<ParseError>, stray: &mut Option<(u64, usize)>)
 }
 
 /// Reads a RINEX clock file (already decompressed; see [`crate::open_decompressed`]).
-pub fn read<R: BufRead>(mut reader: R) -> Result<ClockFile, Error> {
-    let mut buf = Vec::new();
-    let mut number = 0u64;
-    let mut next =
-        |reader: &mut R, number: &mut u64| crate::text::next_ascii_line(reader, &mut buf, number);
-    let first = next(&mut reader, &mut number)?
+pub fn read<R: BufRead>(reader: R) -> Result<ClockFile, Error> {
+    let mut lines = crate::text::Lines::new(reader);
+    let first = lines
+        .next()?
         .ok_or_else(|| ParseError::new(1, ParseErrorKind::MissingHeaderEnd))?;
     let version = cols(&first, 0, 9).trim().parse::<f64>().ok();
     let kind = cols(&first, 20, 1);
     let version = match (version, kind, label_of(&first)) {
         (Some(v), "C", "RINEX VERSION / TYPE") if (2.0..3.05).contains(&v) => v,
         (Some(v), "C", "RINEX VERSION / TYPE") => {
-            return Err(ParseError::new(
+            return Err(unsupported(
                 1,
-                ParseErrorKind::UnsupportedFormat(format!(
-                    "RINEX clock version {v:.2} (2.00 to 3.04 are read)"
-                )),
-            )
-            .into())
+                format!("RINEX clock version {v:.2} (2.00 to 3.04 are read)"),
+            ))
         }
         _ => {
-            return Err(ParseError::new(
+            return Err(unsupported(
                 1,
-                ParseErrorKind::UnsupportedFormat(format!(
-                    "not a RINEX clock file: {:?}",
-                    first.trim_end()
-                )),
-            )
-            .into())
+                format!("not a RINEX clock file: {:?}", first.trim_end()),
+            ))
         }
     };
     let mut clk = ClockFile {
@@ -269,15 +250,19 @@ pub fn read<R: BufRead>(mut reader: R) -> Result<ClockFile, Error> {
         skipped: Vec::new(),
     };
     loop {
-        let Some(line) = next(&mut reader, &mut number)? else {
-            return Err(ParseError::new(number, ParseErrorKind::MissingHeaderEnd).into());
+        let Some(line) = lines.next()? else {
+            return Err(ParseError::new(lines.number, ParseErrorKind::MissingHeaderEnd).into());
         };
         match label_of(&line) {
             "END OF HEADER" => break,
             "TIME SYSTEM ID" => {
                 let code = cols(&line, 0, 60).trim();
                 clk.time_system = TimeSystem::from_rinex_code(code).ok_or_else(|| {
-                    bad_header(number, "TIME SYSTEM ID", format!("time system {code:?}"))
+                    bad_header(
+                        lines.number,
+                        "TIME SYSTEM ID",
+                        format!("time system {code:?}"),
+                    )
                 })?;
             }
             "INTERVAL" => {
@@ -287,7 +272,7 @@ pub fn read<R: BufRead>(mut reader: R) -> Result<ClockFile, Error> {
                         .ok()
                         .filter(|x| x.is_finite() && *x > 0.0)
                         .ok_or_else(|| {
-                            bad_header(number, "INTERVAL", format!("interval {text:?}"))
+                            bad_header(lines.number, "INTERVAL", format!("interval {text:?}"))
                         })?,
                 );
             }
@@ -299,7 +284,7 @@ pub fn read<R: BufRead>(mut reader: R) -> Result<ClockFile, Error> {
     // A record announcing more than 2 values: its continuation line comes next.
     let mut continuation: Option<(u64, usize)> = None;
     loop {
-        let line = match next(&mut reader, &mut number) {
+        let line = match lines.next() {
             Ok(Some(l)) => l,
             Ok(None) => break,
             Err(Error::Parse(p)) => {
@@ -309,7 +294,7 @@ pub fn read<R: BufRead>(mut reader: R) -> Result<ClockFile, Error> {
             }
             Err(e) => return Err(e),
         };
-        let here = number;
+        let here = lines.number;
         if let Some((of, n)) = continuation.take() {
             let t: Vec<&str> = line.split_whitespace().collect();
             if t.len() == n - 2 && t.iter().all(|v| value(v).is_ok()) {

@@ -67,3 +67,20 @@ impl ParseError {
         ParseError { line, kind }
     }
 }
+
+/// A header record `label` at `line` that cannot be used, and why (the readers' one form).
+pub(crate) fn bad_header(line: u64, label: &str, problem: impl Into<String>) -> Error {
+    ParseError::new(
+        line,
+        ParseErrorKind::BadHeader {
+            label: label.to_string(),
+            problem: problem.into(),
+        },
+    )
+    .into()
+}
+
+/// A file (or version) this reader does not read, seen at `line`.
+pub(crate) fn unsupported(line: u64, what: String) -> Error {
+    ParseError::new(line, ParseErrorKind::UnsupportedFormat(what)).into()
+}

@@ -30,6 +30,7 @@
 use std::collections::BTreeMap;
 use std::io::BufRead;
 
+use crate::error::{bad_header, unsupported};
 use crate::time::{parse_seconds_ns, Calendar, Epoch, TimeSystem};
 use crate::{Error, ParseError, ParseErrorKind, Sat};
 
@@ -79,17 +80,6 @@ fn cols(line: &str, start: usize, width: usize) -> &str {
     let a = start.min(line.len());
     let b = (start + width).min(line.len());
     line.get(a..b).unwrap_or("")
-}
-
-fn bad_header(line: u64, label: &str, problem: impl Into<String>) -> Error {
-    ParseError::new(
-        line,
-        ParseErrorKind::BadHeader {
-            label: label.to_string(),
-            problem: problem.into(),
-        },
-    )
-    .into()
 }
 
 fn epoch_line(line: &str, system: TimeSystem) -> Result<Epoch, String> {
@@ -176,21 +166,18 @@ fn report_stray(sp3: &mut Sp3, stray: &mut Option<(u64, usize)>) {
 }
 
 /// Reads an SP3-c/d file (already decompressed; see [`crate::open_decompressed`]).
-pub fn read<R: BufRead>(mut reader: R) -> Result<Sp3, Error> {
-    let mut buf = Vec::new();
-    let mut number = 0u64;
+pub fn read<R: BufRead>(reader: R) -> Result<Sp3, Error> {
     // A failing stream is a `Stream` error naming the last line read.
-    let mut next =
-        |reader: &mut R, number: &mut u64| crate::text::next_ascii_line(reader, &mut buf, number);
-    let first = next(&mut reader, &mut number)?
+    let mut lines = crate::text::Lines::new(reader);
+    let first = lines
+        .next()?
         .ok_or_else(|| ParseError::new(1, ParseErrorKind::MissingHeaderEnd))?;
     let b = first.as_bytes();
     if b.len() < 3 || b[0] != b'#' || !matches!(b[1], b'a' | b'b' | b'c' | b'd') {
-        return Err(ParseError::new(
+        return Err(unsupported(
             1,
-            ParseErrorKind::UnsupportedFormat(format!("not SP3: {:?}", cols(&first, 0, 20))),
-        )
-        .into());
+            format!("not SP3: {:?}", cols(&first, 0, 20)),
+        ));
     }
     let mut sp3 = Sp3 {
         version: char::from(b[1]),
@@ -205,8 +192,8 @@ pub fn read<R: BufRead>(mut reader: R) -> Result<Sp3, Error> {
     let mut time_system_seen = false;
     // Header up to the first epoch line.
     let mut line = loop {
-        let Some(line) = next(&mut reader, &mut number)? else {
-            return Err(ParseError::new(number, ParseErrorKind::MissingHeaderEnd).into());
+        let Some(line) = lines.next()? else {
+            return Err(ParseError::new(lines.number, ParseErrorKind::MissingHeaderEnd).into());
         };
         if line.starts_with('*') {
             break line;
@@ -217,24 +204,24 @@ pub fn read<R: BufRead>(mut reader: R) -> Result<Sp3, Error> {
                 .parse::<f64>()
                 .ok()
                 .filter(|x| x.is_finite() && *x >= 0.0)
-                .ok_or_else(|| bad_header(number, "##", "unreadable epoch interval"))?;
+                .ok_or_else(|| bad_header(lines.number, "##", "unreadable epoch interval"))?;
         } else if line.starts_with("%c") && !time_system_seen {
             time_system_seen = true;
             let code = cols(&line, 9, 3).trim();
             sp3.time_system = match code {
                 "" | "ccc" => TimeSystem::Gpst,
                 c => TimeSystem::from_rinex_code(c)
-                    .ok_or_else(|| bad_header(number, "%c", format!("time system {c:?}")))?,
+                    .ok_or_else(|| bad_header(lines.number, "%c", format!("time system {c:?}")))?,
             };
         } else if line.starts_with("EOF") {
-            return Err(ParseError::new(number, ParseErrorKind::MissingHeaderEnd).into());
+            return Err(ParseError::new(lines.number, ParseErrorKind::MissingHeaderEnd).into());
         }
     };
     // Body.
     let mut current: Option<usize> = None;
     let mut stray: Option<(u64, usize)> = None;
     loop {
-        let here = number;
+        let here = lines.number;
         if line.starts_with('*') || line.starts_with('P') {
             report_stray(&mut sp3, &mut stray);
         }
@@ -288,7 +275,7 @@ pub fn read<R: BufRead>(mut reader: R) -> Result<Sp3, Error> {
             // Not an SP3 record: a run of such lines is reported once.
             stray = Some(stray.map_or((here, 1), |(first, n)| (first, n + 1)));
         }
-        match next(&mut reader, &mut number) {
+        match lines.next() {
             Ok(Some(l)) => line = l,
             Ok(None) => break,
             // A stream failing in the body (cut gzip): keep what was read, report the tail.

@@ -29,3 +29,27 @@ pub(crate) fn next_ascii_line<R: BufRead>(
             .collect(),
     ))
 }
+
+/// The lines of a text stream as [`next_ascii_line`] reads them, with the number of the last
+/// line read (1-based; 0 before the first).
+pub(crate) struct Lines<R> {
+    reader: R,
+    buf: Vec<u8>,
+    /// The number of the last line read.
+    pub(crate) number: u64,
+}
+
+impl<R: BufRead> Lines<R> {
+    pub(crate) fn new(reader: R) -> Lines<R> {
+        Lines {
+            reader,
+            buf: Vec::new(),
+            number: 0,
+        }
+    }
+
+    /// The next line, `None` at the end.
+    pub(crate) fn next(&mut self) -> Result<Option<String>, Error> {
+        next_ascii_line(&mut self.reader, &mut self.buf, &mut self.number)
+    }
+}

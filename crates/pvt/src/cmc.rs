@@ -37,9 +37,11 @@ use smooth::{LineOfSight, Observation, ResetReason, SlipConfig, SmootherConfig, 
 use stochastic::{CmcSample, Combination, ModelKey, ModelParams};
 
 use crate::constants::C_M_PER_S;
-use crate::engine::{plan_signals, EngineError, OrbitSource, SignalPlan};
+use crate::engine::{
+    extract, plan_signals, raw_code_fix, raw_code_line, EngineError, OrbitSource, SignalPlan,
+};
 use crate::geodesy::azimuth_elevation;
-use crate::lsq::{solve, Line, NoDelays, SolverConfig};
+use crate::lsq::{NoDelays, SolverConfig};
 use crate::orbit::store::Selection;
 
 /// Settings of the arc builder. [`CmcConfig::new`] gives the defaults.
@@ -254,7 +256,7 @@ impl<'a> CmcArcs<'a> {
             ) else {
                 continue;
             };
-            let Some(ob) = observation(plan, so.obs) else {
+            let Some(ob) = extract(plan, so.obs) else {
                 self.stats.missing_code += 1;
                 continue;
             };
@@ -307,7 +309,7 @@ impl<'a> CmcArcs<'a> {
             // GLONASS: the phases again in the satellite's own wavelengths (the codes, read
             // above, are the same).
             let ob = match track.channel {
-                Some(_) => observation(&track.plan, so.obs).unwrap_or(ob),
+                Some(_) => extract(&track.plan, so.obs).unwrap_or(ob),
                 None => ob,
             };
             let Ok(out) = track.filter.update(t_ns, &ob, el, &model) else {
@@ -378,34 +380,15 @@ impl<'a> CmcArcs<'a> {
             let Some(plan) = self.plans.get(&so.sat.system) else {
                 continue;
             };
-            let Some(ob) = observation(plan, so.obs) else {
+            let Some(ob) = extract(plan, so.obs) else {
                 continue;
-            };
-            let code_m = match (plan.frequency_pair(), ob.code2_m, plan.combination) {
-                (Some(pair), Some(c2), Combination::IonoFree) => pair.iono_free(ob.code1_m, c2),
-                _ => ob.code1_m,
             };
             let Ok(state) = self.orbits.state_at_transmit(so.sat, t, ob.code1_m, sel) else {
                 continue;
             };
-            if !state.healthy {
-                continue;
-            }
-            lines.push(Line {
-                clock_group: so.sat.system.index(),
-                sat_pos_ecef_m: state.pos_ecef_m,
-                range_m: code_m + C_M_PER_S * state.clock_s,
-                sigma_m: 10.0,
-            });
+            lines.extend(raw_code_line(plan, &ob, so.sat, &state));
         }
-        let cfg = SolverConfig {
-            p_false_alarm: None,
-            ..SolverConfig::default()
-        };
-        solve(&lines, 7, &NoDelays, None, &cfg, None)
-            .ok()
-            .map(|s| s.pos_ecef_m)
-            .filter(|p| p.iter().all(|v| v.is_finite()))
+        raw_code_fix(&lines, &NoDelays, &SolverConfig::default())
     }
 }
 
@@ -504,29 +487,6 @@ fn code_minus_carrier(
             Some(pair.iono_free(ob.code1_m, p2) - pair.iono_free(l1, l2))
         }
     }
-}
-
-/// Codes and phases (m) of one satellite for a plan; `None` when a code is missing.
-fn observation(plan: &SignalPlan, obs: &[obs::Obs]) -> Option<Observation> {
-    let v = |i: usize| obs.get(i).and_then(|o| o.value);
-    let (c1, c2) = plan.code_indices();
-    let (p1, p2) = plan.phase_indices();
-    let (lambda1_m, lambda2_m) = plan.wavelengths_m();
-    let code1_m = v(c1)?;
-    let code2_m = match c2 {
-        Some(i) => Some(v(i)?),
-        None => None,
-    };
-    let p1 = obs.get(p1);
-    let p2 = p2.and_then(|i| obs.get(i));
-    let lli = p1.is_some_and(|o| o.loss_of_lock()) || p2.is_some_and(|o| o.loss_of_lock());
-    Some(Observation {
-        code1_m,
-        code2_m,
-        phase1_m: p1.and_then(|o| o.value).map(|c| c * lambda1_m),
-        phase2_m: p2.and_then(|o| o.value).map(|c| c * lambda2_m),
-        lli,
-    })
 }
 
 fn count_reset(stats: &mut CmcStats, reason: ResetReason) {

@@ -230,16 +230,13 @@ impl SisSigma {
     /// constellation absorbs, rounded up: GPS 0.65 m, Galileo 0.15 m, BeiDou MEO 1.4 m, IGSO
     /// 4.7 m, GEO 6.0 m, GLONASS 2.6 m, QZSS 1.0 m; 1 m for the others.
     pub fn broadcast_default() -> SisSigma {
-        let mut s = SisSigma::new([1.0; 7]);
-        for (system, sigma_m) in [
+        let mut s = SisSigma::measured(&[
             (Constellation::Gps, 0.65),
             (Constellation::Galileo, 0.15),
             (Constellation::BeiDou, 1.4),
             (Constellation::Glonass, 2.6),
             (Constellation::Qzss, 1.0),
-        ] {
-            s.set(system, sigma_m);
-        }
+        ]);
         s.set_beidou(crate::BeiDouOrbit::Igso, 4.7);
         s.set_beidou(crate::BeiDouOrbit::Geo, 6.0);
         s
@@ -254,14 +251,19 @@ impl SisSigma {
     /// (Galileo and QZSS at a 5 cm floor, the products' stated orbit + clock accuracy); 1 m for
     /// the constellations not measured. Taken whole, not divided by √2: conservative.
     pub fn precise_default() -> SisSigma {
-        let mut s = SisSigma::new([1.0; 7]);
-        for (system, sigma_m) in [
+        SisSigma::measured(&[
             (Constellation::Gps, 0.16),
             (Constellation::Galileo, 0.05),
             (Constellation::BeiDou, 0.80),
             (Constellation::Glonass, 0.10),
             (Constellation::Qzss, 0.05),
-        ] {
+        ])
+    }
+
+    /// The σ of the listed constellations, 1 m for the others (the constellations not measured).
+    fn measured(values_m: &[(Constellation, f64)]) -> SisSigma {
+        let mut s = SisSigma::new([1.0; 7]);
+        for &(system, sigma_m) in values_m {
             s.set(system, sigma_m);
         }
         s
@@ -1259,32 +1261,54 @@ impl<'a> Engine<'a> {
             let Some(ob) = extract(plan, so.obs) else {
                 continue;
             };
-            let code_m = match (plan.combination, plan.pair, ob.code2_m) {
-                (Combination::IonoFree, Some(pair), Some(c2)) => pair.iono_free(ob.code1_m, c2),
-                _ => ob.code1_m,
-            };
             let Ok(state) = self.sat_state(so.sat, t, ob.code1_m, plan.signals) else {
                 continue;
             };
-            if !state.healthy {
-                continue;
-            }
-            lines.push(Line {
-                clock_group: so.sat.system.index(),
-                sat_pos_ecef_m: state.pos_ecef_m,
-                range_m: code_m + C_M_PER_S * state.clock_s,
-                sigma_m: 10.0,
-            });
+            lines.extend(raw_code_line(plan, &ob, so.sat, &state));
         }
-        let cfg = SolverConfig {
-            p_false_alarm: None,
-            ..self.config.solver
-        };
-        let delays = TropoOnly;
-        solve(&lines, 7, &delays, None, &cfg, None)
-            .ok()
-            .map(|s| s.pos_ecef_m)
+        raw_code_fix(&lines, &TropoOnly, &self.config.solver)
     }
+}
+
+/// The line of sight of a raw-code first fix: the plan's code (iono-free when the plan
+/// combines two), the satellite clock applied, σ 10 m (equal weights); none for an unhealthy
+/// satellite.
+pub(crate) fn raw_code_line(
+    plan: &SignalPlan,
+    ob: &Observation,
+    sat: Sat,
+    state: &SatState,
+) -> Option<Line> {
+    if !state.healthy {
+        return None;
+    }
+    let code_m = match (plan.combination, plan.pair, ob.code2_m) {
+        (Combination::IonoFree, Some(pair), Some(c2)) => pair.iono_free(ob.code1_m, c2),
+        _ => ob.code1_m,
+    };
+    Some(Line {
+        clock_group: sat.system.index(),
+        sat_pos_ecef_m: state.pos_ecef_m,
+        range_m: code_m + C_M_PER_S * state.clock_s,
+        sigma_m: 10.0,
+    })
+}
+
+/// The position of a raw-code first fix from [`raw_code_line`]s: `solver` without its
+/// integrity test, a clock per constellation; none when it fails or is not finite.
+pub(crate) fn raw_code_fix(
+    lines: &[Line],
+    delays: &dyn Delays,
+    solver: &SolverConfig,
+) -> Option<[f64; 3]> {
+    let cfg = SolverConfig {
+        p_false_alarm: None,
+        ..*solver
+    };
+    solve(lines, 7, delays, None, &cfg, None)
+        .ok()
+        .map(|s| s.pos_ecef_m)
+        .filter(|p| p.iter().all(|v| v.is_finite()))
 }
 
 /// What the lines of sight of one epoch gave: the solver's lines with their model σ, the
@@ -1399,8 +1423,8 @@ fn azimuth_elevation_in(rx: &[f64; 3], r: &[[f64; 3]; 3], sat: [f64; 3]) -> (f64
     (az, enu[2].atan2(horiz))
 }
 
-/// Code and phases (m) of one satellite for a plan; `None` when the first code is missing.
-fn extract(plan: &SignalPlan, obs: &[obs::Obs]) -> Option<Observation> {
+/// Codes and phases (m) of one satellite for a plan; `None` when a code of the plan is missing.
+pub(crate) fn extract(plan: &SignalPlan, obs: &[obs::Obs]) -> Option<Observation> {
     let v = |i: usize| obs.get(i).and_then(|o| o.value);
     let code1_m = v(plan.code1)?;
     let code2_m = plan.code2.and_then(v);

@@ -92,17 +92,24 @@ struct Kepler {
     data_source: u32,
 }
 
+/// Bit width and scale of the angular (cuc, cus, cic, cis) and radial (crs, crc) harmonic
+/// corrections: (angular bits, angular scale, radial bits, radial scale); BeiDou's are 18 bits
+/// at 2^-31 rad and 2^-6 m, the others' 16 bits at 2^-29 rad and 2^-5 m.
+fn harmonic_fields(small_harmonics: bool) -> (usize, f64, usize, f64) {
+    if small_harmonics {
+        (16, p2(-29), 16, p2(-5))
+    } else {
+        (18, p2(-31), 18, p2(-6))
+    }
+}
+
 fn orbit_block(
     b: &mut Bits<'_>,
     k: &mut Kepler,
     small_harmonics: bool,
 ) -> Result<(), MessageError> {
     // crs, Δn, M0, cuc, e, cus, √A, toe, cic, Ω0, cis, i0, crc, ω, Ω̇ — widths differ for BeiDou.
-    let (hb, hs, rb, rs) = if small_harmonics {
-        (16, p2(-29), 16, p2(-5))
-    } else {
-        (18, p2(-31), 18, p2(-6))
-    };
+    let (hb, hs, rb, rs) = harmonic_fields(small_harmonics);
     k.crs = b.s(rb)? as f64 * rs;
     k.delta_n = b.s(16)? as f64 * p2(-43) * SC2RAD;
     k.m0 = b.s(32)? as f64 * p2(-31) * SC2RAD;
@@ -118,11 +125,7 @@ fn orbit_block2(
     k: &mut Kepler,
     small_harmonics: bool,
 ) -> Result<(), MessageError> {
-    let (hb, hs, rb, rs) = if small_harmonics {
-        (16, p2(-29), 16, p2(-5))
-    } else {
-        (18, p2(-31), 18, p2(-6))
-    };
+    let (hb, hs, rb, rs) = harmonic_fields(small_harmonics);
     k.cic = b.s(hb)? as f64 * hs;
     k.omega0 = b.s(32)? as f64 * p2(-31) * SC2RAD;
     k.cis = b.s(hb)? as f64 * hs;

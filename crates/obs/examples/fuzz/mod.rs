@@ -1,7 +1,8 @@
 //! What the record-file fuzzers `fuzz_nav`, `fuzz_sp3` and `fuzz_clk` share: seeds split into header and
 //! body lines, the mutator, the loop that runs inputs under `catch_unwind` and saves findings,
 //! and `replay`. Each fuzzer gives its reader check (`run`), seeds, header rule and the bytes
-//! its mutator inserts. `wrap` builds the compressed inputs (also used by `fuzz_obs`).
+//! its mutator inserts. `wrap` builds the compressed inputs; `fuzz_obs` uses the mutator and
+//! `wrap` with its own loop.
 
 use std::io::Read;
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -118,7 +119,9 @@ impl Seed {
     }
 }
 
-fn mutate(rng: &mut ChaCha8Rng, b: &mut Vec<u8>, special: &[u8]) {
+/// One random change of `b`: bit flips, truncation, line deletion/duplication/swap, digit changes,
+/// inserted `special` bytes, long digit runs, multi-byte UTF-8, CRLF stretches.
+pub fn mutate(rng: &mut ChaCha8Rng, b: &mut Vec<u8>, special: &[u8]) {
     if b.is_empty() {
         b.push(b' ');
     }

@@ -35,6 +35,7 @@
 use std::collections::{BTreeMap, HashMap};
 use std::io::BufRead;
 
+use crate::error::{bad_header, unsupported};
 use crate::time::{parse_seconds_ns, Calendar, Epoch, TimeSystem};
 use crate::{Constellation, Error, ParseError, ParseErrorKind, Sat};
 
@@ -708,37 +709,19 @@ fn is_known_header_label(label: &str) -> bool {
     )
 }
 
-fn bad_header(line: u64, label: &str, problem: impl Into<String>) -> Error {
-    ParseError::new(
-        line,
-        ParseErrorKind::BadHeader {
-            label: label.to_string(),
-            problem: problem.into(),
-        },
-    )
-    .into()
-}
-
 fn parse_version_line(line: &str, number: u64) -> Result<NavHeader, Error> {
     const LABEL: &str = "RINEX VERSION / TYPE";
     if header_label(line).starts_with("CRINEX VERS") {
-        return Err(ParseError::new(
+        return Err(unsupported(
             number,
-            ParseErrorKind::UnsupportedFormat(
-                "a Hatanaka-compressed (CRINEX) observation file, not navigation".into(),
-            ),
-        )
-        .into());
+            "a Hatanaka-compressed (CRINEX) observation file, not navigation".into(),
+        ));
     }
     if header_label(line) != LABEL {
-        return Err(ParseError::new(
+        return Err(unsupported(
             number,
-            ParseErrorKind::UnsupportedFormat(format!(
-                "first line is not {LABEL:?}: {:?}",
-                line.trim_end()
-            )),
-        )
-        .into());
+            format!("first line is not {LABEL:?}: {:?}", line.trim_end()),
+        ));
     }
     let version: f64 = cols(line, 0, 9)
         .trim()
@@ -757,24 +740,18 @@ fn parse_version_line(line: &str, number: u64) -> Result<NavHeader, Error> {
             'H' => Some(Constellation::Sbas),
             'E' => Some(Constellation::Galileo),
             _ => {
-                return Err(ParseError::new(
+                return Err(unsupported(
                     number,
-                    ParseErrorKind::UnsupportedFormat(format!(
-                        "RINEX {version} file type {kind:?} is not navigation"
-                    )),
-                )
-                .into())
+                    format!("RINEX {version} file type {kind:?} is not navigation"),
+                ))
             }
         }
     } else {
         if kind != 'N' {
-            return Err(ParseError::new(
+            return Err(unsupported(
                 number,
-                ParseErrorKind::UnsupportedFormat(format!(
-                    "RINEX {version} file type {kind:?} is not navigation"
-                )),
-            )
-            .into());
+                format!("RINEX {version} file type {kind:?} is not navigation"),
+            ));
         }
         match cols(line, 40, 1).chars().next().unwrap_or('M') {
             'M' | ' ' => None,
@@ -782,11 +759,7 @@ fn parse_version_line(line: &str, number: u64) -> Result<NavHeader, Error> {
         }
     };
     if !(200..500).contains(&version_x100) {
-        return Err(ParseError::new(
-            number,
-            ParseErrorKind::UnsupportedFormat(format!("RINEX version {version}")),
-        )
-        .into());
+        return Err(unsupported(number, format!("RINEX version {version}")));
     }
     Ok(NavHeader {
         version_x100,
