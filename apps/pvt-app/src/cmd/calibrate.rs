@@ -3,72 +3,25 @@
 //! and `--check`: the paper's claim that the propagated σ follows the smoothed error at every
 //! filter age, where the direct (elevation-only) calibration cannot (docs/calibration.md).
 
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use anyhow::{bail, Context};
-use pvt::OrbitSource;
-use smooth::CheckConfig;
-use stochastic::{
-    ArcUse, CalibrationAccumulator, CalibrationConfig, CalibrationTable, Combination, ModelKey,
+use anyhow::Context;
+use pipeline::calibrate::{
+    calibrate_files, summary_table, CalibrateArgs, CheckArgs, JobReport, ModelArgs, Orbits,
+    Outcome, WindowArgs,
 };
+use stochastic::CalibrationTable;
 
-use super::validate::Window;
 use crate::batch;
 use crate::output::write_atomically;
 use crate::plot::{Axis, Chart, Frame, Series};
-use crate::run::{expand_inputs, parse_systems, FileKind, Navigation};
+use crate::run::{expand_inputs, FileKind};
 
-/// Options of `calibrate`.
+/// Options of `calibrate`: the pipeline's [`CalibrateArgs`] in three parts among the outputs.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Observation files (RINEX 2/3/4, CRINEX, gzip); several files (days, stations) pool into
-    /// one table. Repeat or list several.
-    #[arg(long, num_args = 1.., action = clap::ArgAction::Append, required = true)]
-    obs: Vec<PathBuf>,
-    /// Navigation files (RINEX 2/3/4, gzip), for the elevations; repeat or list several.
-    #[arg(long, num_args = 1.., action = clap::ArgAction::Append, required = true)]
-    nav: Vec<PathBuf>,
-    /// Precise orbits (SP3-c/d) for the elevations instead of the broadcast ones.
-    #[arg(long)]
-    sp3: Option<PathBuf>,
-    /// RINEX clock files replacing the SP3 clocks (needs --sp3; the elevations do not depend on
-    /// them, but a satellite without a clock has no state).
-    #[arg(long, num_args = 1.., action = clap::ArgAction::Append)]
-    clk: Vec<PathBuf>,
-    /// Elevation bin width (deg), within (0, 90].
-    #[arg(long, default_value_t = 5.0)]
-    bin_deg: f64,
-    /// Lowest elevation reported (deg, within [0, 90)): the lower edge of the first bin. Arcs are still used
-    /// down to the horizon, below it only as the later ends of sample pairs.
-    #[arg(long, default_value_t = 5.0)]
-    elevation_mask_deg: f64,
-    /// Noise floor σ_NF (m, within [0, 10]): chosen, not estimated (arc-mean removal hides it).
-    #[arg(long, default_value_t = 0.02)]
-    noise_floor_m: f64,
-    /// Hatch time constant T (s, within (0, 3600]) of the direct calibration `sigma_smoothed_m`
-    /// and of `--check`.
-    #[arg(long, default_value_t = 100.0)]
-    smoothing_s: f64,
-    /// Constellations, by RINEX letter.
-    #[arg(long, default_value = "G,E", value_delimiter = ',')]
-    systems: Vec<String>,
-    /// Code/phase combination.
-    #[arg(long, default_value = "iono-free", value_parser = ["iono-free", "divergence-free", "single"])]
-    combination: String,
-    /// Arcs shorter than this (s, within [0, 86400]) are dropped: their mean, which is removed,
-    /// is too uncertain.
-    #[arg(long, default_value_t = 900.0)]
-    min_arc_s: f64,
-    /// Largest lag of the de-correlation (s, within (0, 86400]); lags are 1, 2, 4, ... × the
-    /// epoch interval.
-    #[arg(long, default_value_t = 2000.0)]
-    max_lag_s: f64,
-    /// Upper bound of the Gauss-Markov τ in the fit (s, within (1, 100000]); ALGORITHM.md §4's
-    /// 10⁴ s by default. `--max-tau-s 1000` (about the shortest arc used) keeps the fit from a
-    /// τ the arcs cannot resolve (docs/calibration.md, ZIMM).
-    #[arg(long, default_value_t = 1e4)]
-    max_tau_s: f64,
+    #[command(flatten)]
+    model: ModelArgs,
     /// The calibration table to write (JSON, docs/calibration-table.md); written atomically.
     #[arg(long, required_unless_present = "out_dir", conflicts_with = "out_dir")]
     out: Option<PathBuf>,
@@ -84,29 +37,15 @@ pub struct Args {
     /// straight-line first guess, σ and τ against elevation (and the --check ratios).
     #[arg(long)]
     plots: Option<PathBuf>,
-    /// Check the calibrated model against the data: smoothed code-minus-carrier of filters
-    /// started at every epoch against the propagated σ, per constellation, signal pair,
-    /// elevation bin and filter age (the check of `validate`, on the calibration data). Exit
-    /// status 1 when a judged cell under-bounds.
-    #[arg(long)]
-    check: bool,
-    /// Epochs each filter of --check runs for.
-    #[arg(long, default_value_t = smooth::DEFAULT_CHECK_EPOCHS)]
-    check_epochs: u32,
-    /// Arcs a cell of --check needs to be judged (at least 2).
-    #[arg(long, default_value_t = smooth::MIN_JUDGED_ARCS)]
-    check_min_arcs: u64,
+    #[command(flatten)]
+    check: CheckArgs,
     /// Also write the --check cells as JSON to this file (the format of `validate --out`).
     #[arg(long, requires = "check", conflicts_with = "out_dir")]
     check_out: Option<PathBuf>,
     #[command(flatten)]
     pictures: crate::report::Args,
-    /// Only epochs at or after this time (ISO 8601, GPST).
-    #[arg(long)]
-    from: Option<String>,
-    /// Only epochs before this time (ISO 8601, GPST).
-    #[arg(long)]
-    to: Option<String>,
+    #[command(flatten)]
+    window: WindowArgs,
 }
 
 /// Where one calibration writes.
@@ -118,21 +57,23 @@ struct Outputs<'a> {
 
 /// Runs `calibrate`: one table pooled over the files (`--out`), or one per file (`--out-dir`).
 pub fn run(args: Args) -> anyhow::Result<()> {
-    validate(&args)?;
-    let systems = parse_systems(&args.systems)?;
-    let combination: Combination = args
-        .combination
-        .parse()
-        .map_err(|e| anyhow::anyhow!("--combination: {e}"))?;
-    let obs_files = expand_inputs(&args.obs, FileKind::Observation)?;
-    let store = Navigation::load(&expand_inputs(&args.nav, FileKind::Navigation)?, &systems)?.store;
-    let precise = crate::run::load_precise(args.sp3.as_deref(), &args.clk)?;
-    let orbits: &(dyn OrbitSource + Sync) = match &precise {
-        Some(p) => p,
-        None => &store,
+    let cal = CalibrateArgs {
+        model: args.model.clone(),
+        check: args.check.clone(),
+        window: args.window.clone(),
+    };
+    cal.check_ranges()?;
+    let m = &cal.model;
+    let (systems, combination) = (m.systems()?, m.combination()?);
+    let obs_files = expand_inputs(&m.obs, FileKind::Observation)?;
+    let orbits = Orbits::load(&m.nav, m.sp3.as_deref(), &m.clk, &systems)?;
+    let calibrate = |paths: &[PathBuf], outputs: &Outputs<'_>| -> anyhow::Result<Outcome> {
+        let outcome = calibrate_files(&cal, paths, orbits.source(), &systems, combination)?;
+        write_outputs(&args, paths, &outcome, outputs)?;
+        Ok(outcome)
     };
     if let Some(dir) = &args.out_dir {
-        return run_batch(&args, dir, &obs_files, orbits, &systems, combination);
+        return run_batch(&args, dir, &obs_files, calibrate);
     }
     let out = args
         .out
@@ -144,7 +85,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         check: args.check_out.as_deref(),
         plots: plot_dir.as_deref(),
     };
-    let outcome = calibrate_files(&args, &obs_files, orbits, &systems, combination, &outputs)?;
+    let outcome = calibrate(&obs_files, &outputs)?;
     eprint!("{}", outcome.log);
     eprintln!("pvt-app: wrote {}", out.display());
     if let Some(dir) = &args.pictures.report {
@@ -168,93 +109,23 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
 }
 
-/// One calibration pooled over `paths`: the table (and check, plots) written to `outputs`.
-fn calibrate_files(
+/// The table (and check, plots) of one calibration over `paths`, written to `outputs`.
+fn write_outputs(
     args: &Args,
     paths: &[PathBuf],
-    orbits: &dyn OrbitSource,
-    systems: &[obs::Constellation],
-    combination: Combination,
+    outcome: &Outcome,
     outputs: &Outputs<'_>,
-) -> anyhow::Result<Outcome> {
-    let mut log = String::new();
-    let mut arcs = Vec::new();
-    let mut interval_s: Option<f64> = None;
-    let (mut epochs, mut samples) = (0, 0);
-    let mut header = None;
-    let window = Window::parse(args.from.as_deref(), args.to.as_deref())?;
-    for path in paths {
-        let file = read_arcs(path, orbits, systems, combination, window)?;
-        let dt = file.interval_s;
-        match interval_s {
-            None => interval_s = Some(dt),
-            Some(first) if (first - dt).abs() > 1e-6 * first => bail!(
-                "{}: epoch interval {dt} s differs from the first file's {first} s; a table \
-                 holds one sampling (the white/Gauss-Markov split depends on it): calibrate \
-                 each interval separately",
-                path.display()
-            ),
-            Some(_) => {}
-        }
-        log.push_str(&file.summary);
-        epochs += file.epochs;
-        samples += file.samples;
-        header.get_or_insert(file.header);
-        arcs.extend(file.arcs);
-    }
-    let (Some(interval_s), Some(header)) = (interval_s, header) else {
-        bail!("no observation file given");
-    };
-
-    let mut config = CalibrationConfig::new(interval_s);
-    config.bin_deg = args.bin_deg;
-    config.min_elevation_deg = args.elevation_mask_deg;
-    config.max_lag_s = args.max_lag_s.max(interval_s);
-    config.max_tau_s = args.max_tau_s;
-    config.noise_floor_m = args.noise_floor_m;
-    config.min_arc_s = args.min_arc_s;
-    config.smoothing_s = args.smoothing_s;
-    let mut acc = CalibrationAccumulator::new(config).context("calibration settings")?;
-    let mut used = Vec::with_capacity(arcs.len());
-    let mut per_key: BTreeMap<ModelKey, (u64, u64)> = BTreeMap::new();
-    for arc in &arcs {
-        let u = acc
-            .add_arc_with_direct(&arc.key, &arc.samples)
-            .with_context(|| format!("{} arc", arc.sat))?;
-        let counts = per_key.entry(arc.key.clone()).or_default();
-        match u {
-            ArcUse::Used { .. } => {
-                counts.0 += 1;
-                used.push(arc);
-            }
-            _ => counts.1 += 1,
-        }
-    }
-    let calibration = acc.finish().context("calibration")?;
-    let json = serde_json::to_string_pretty(&calibration.table).context("encoding the table")?;
+) -> anyhow::Result<()> {
+    let json =
+        serde_json::to_string_pretty(&outcome.calibration.table).context("encoding the table")?;
     write_atomically(outputs.table, format!("{json}\n").as_bytes())?;
-    log.push_str(&table_report(&calibration, &per_key, &config));
-    log.push_str(&glonass_pooling_report(&arcs, &config));
-
-    let check = if args.check {
-        let mut c = CheckConfig::new(config.interval_s, config.smoothing_s);
-        c.max_epochs = args.check_epochs;
-        c.bin_deg = config.bin_deg;
-        c.min_elevation_deg = config.min_elevation_deg;
-        c.min_arc_s = config.min_arc_s;
-        c.min_arcs = args.check_min_arcs;
-        let c = super::validate::check_arcs(&calibration.table, used.iter().copied(), c)?;
-        log.push_str(&super::validate::report_text(&c));
-        if let Some(p) = outputs.check {
-            let json = super::validate::report_json(&c, Some(outputs.table));
-            let text = serde_json::to_string_pretty(&json).context("encoding the check")?;
-            write_atomically(p, format!("{text}\n").as_bytes())?;
-        }
-        Some(c)
-    } else {
-        None
-    };
+    if let (Some(c), Some(p)) = (&outcome.check, outputs.check) {
+        let json = super::validate::report_json(c, Some(outputs.table));
+        let text = serde_json::to_string_pretty(&json).context("encoding the check")?;
+        write_atomically(p, format!("{text}\n").as_bytes())?;
+    }
     if let Some(dir) = outputs.plots {
+        let header = &outcome.header;
         let station = if paths.len() > 1 {
             format!(
                 "{} files pooled, the first {}",
@@ -269,20 +140,12 @@ fn calibrate_files(
             header.time_of_first_obs,
             args.pictures.time_system()?,
         );
-        plots(dir, &calibration.table, &frame)?;
-        if let Some(c) = &check {
+        plots(dir, &outcome.calibration.table, &frame)?;
+        if let Some(c) = &outcome.check {
             super::validate::plots(dir, c, &frame)?;
         }
     }
-    Ok(Outcome {
-        log,
-        calibration,
-        check,
-        epochs,
-        samples,
-        interval_s,
-        header,
-    })
+    Ok(())
 }
 
 /// One table per observation file, on the job pool, with a summary table.
@@ -290,9 +153,7 @@ fn run_batch(
     args: &Args,
     dir: &Path,
     obs_files: &[PathBuf],
-    orbits: &(dyn OrbitSource + Sync),
-    systems: &[obs::Constellation],
-    combination: Combination,
+    calibrate: impl Fn(&[PathBuf], &Outputs<'_>) -> anyhow::Result<Outcome> + Sync,
 ) -> anyhow::Result<()> {
     let jobs = batch::jobs(obs_files)?;
     batch::prepare_out_dir(dir)?;
@@ -307,11 +168,10 @@ fn run_batch(
             let plot_dir = batch_plots.as_ref().map(|p| p.join(&job.name));
             let outputs = Outputs {
                 table: &table,
-                check: args.check.then_some(check.as_path()),
+                check: args.check.check.then_some(check.as_path()),
                 plots: plot_dir.as_deref(),
             };
-            let paths = [job.input.clone()];
-            let outcome = calibrate_files(args, &paths, orbits, systems, combination, &outputs)?;
+            let outcome = calibrate(&[job.input.clone()], &outputs)?;
             write_atomically(
                 &dir.join(format!("{}.txt", job.name)),
                 outcome.log.as_bytes(),
@@ -323,7 +183,7 @@ fn run_batch(
             })
         },
     )?;
-    let table = summary_table(&jobs, &reports, args.check);
+    let table = summary_table(&jobs, &reports, args.check.check);
     if let Some(report) = &args.pictures.report {
         crate::figures::batch_report(
             report,
@@ -347,58 +207,6 @@ fn run_batch(
     }
     Ok(())
 }
-
-fn validate(args: &Args) -> anyhow::Result<()> {
-    use crate::run::{check_range, Range, MAX_SMOOTHING_S};
-    for (name, v, range) in [
-        ("--bin-deg", args.bin_deg, Range::above(0.0, 90.0)),
-        (
-            "--smoothing-s",
-            args.smoothing_s,
-            Range::above(0.0, MAX_SMOOTHING_S),
-        ),
-        (
-            "--max-lag-s",
-            args.max_lag_s,
-            Range::above(0.0, SECONDS_PER_DAY),
-        ),
-        ("--max-tau-s", args.max_tau_s, Range::above(1.0, 1e5)),
-        (
-            "--noise-floor-m",
-            args.noise_floor_m,
-            Range::closed(0.0, MAX_NOISE_FLOOR_M),
-        ),
-        (
-            "--min-arc-s",
-            args.min_arc_s,
-            Range::closed(0.0, SECONDS_PER_DAY),
-        ),
-        (
-            "--elevation-mask-deg",
-            args.elevation_mask_deg,
-            Range::below(0.0, 90.0),
-        ),
-    ] {
-        check_range(name, v, range)?;
-    }
-    if args.check_epochs == 0 {
-        bail!("--check-epochs must be at least 1");
-    }
-    if args.check_min_arcs < 2 {
-        bail!("--check-min-arcs must be at least 2 (a standard error needs two arcs)");
-    }
-    Ok(())
-}
-
-/// A day (s): the longest arc or lag of a calibration.
-const SECONDS_PER_DAY: f64 = 86_400.0;
-/// Largest noise floor accepted (m): a code bias of 10 m is a fault, not a floor.
-const MAX_NOISE_FLOOR_M: f64 = 10.0;
-
-pub(crate) use pipeline::calibrate::read_arcs;
-use pipeline::calibrate::{
-    glonass_pooling_report, summary_table, table_report, JobReport, Outcome,
-};
 
 /// Up to `n` indices spread evenly over `0..len`.
 fn spread(len: usize, n: usize) -> Vec<usize> {

@@ -11,73 +11,19 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{bail, Context};
-use pvt::OrbitSource;
-use smooth::{
-    CheckCell, CheckConfig, RestartedCheck, DEFAULT_CHECK_EPOCHS, MIN_JUDGED_ARCS,
-    OVER_BOUND_RATIO, UNDER_BOUND_RATIO,
-};
-use stochastic::{AgeClass, CalibrationTable, Combination};
+use anyhow::Context;
+use pipeline::validate::ValidateArgs;
+use smooth::{CheckCell, RestartedCheck, OVER_BOUND_RATIO, UNDER_BOUND_RATIO};
+use stochastic::AgeClass;
 
 use crate::output::write_atomically;
 use crate::plot::{Axis, Chart, Frame, Series};
-use crate::run::{expand_inputs, parse_systems, FileKind, Navigation};
 
-/// Options of `validate`.
+/// Options of `validate`: the pipeline's [`ValidateArgs`] and the outputs.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// The calibration table to validate (JSON, docs/calibration-table.md).
-    #[arg(long)]
-    calibration: PathBuf,
-    /// Observation files (RINEX 2/3/4, CRINEX, gzip), pooled; they must share one interval.
-    #[arg(long, num_args = 1.., action = clap::ArgAction::Append, required = true)]
-    obs: Vec<PathBuf>,
-    /// Navigation files, for the elevations.
-    #[arg(long, num_args = 1.., action = clap::ArgAction::Append, required = true)]
-    nav: Vec<PathBuf>,
-    /// Precise orbits (SP3) for the elevations instead of the broadcast ones.
-    #[arg(long)]
-    sp3: Option<PathBuf>,
-    /// RINEX clock files replacing the SP3 clocks (needs --sp3).
-    #[arg(long, num_args = 1.., action = clap::ArgAction::Append)]
-    clk: Vec<PathBuf>,
-    /// Constellations, by RINEX letter (G, R, E, C, J).
-    #[arg(long, default_value = "G,E", value_delimiter = ',')]
-    systems: Vec<String>,
-    /// Code/phase combination.
-    #[arg(long, default_value = "iono-free", value_parser = ["iono-free", "divergence-free", "single"])]
-    combination: String,
-    /// Hatch time constant T (s, within (0, 3600]); default the table's `smoothing_s`.
-    #[arg(long)]
-    smoothing_s: Option<f64>,
-    /// Epochs each restarted filter runs for (at least 1).
-    #[arg(long, default_value_t = DEFAULT_CHECK_EPOCHS)]
-    check_epochs: u32,
-    /// Elevation bin width (deg), within (0, 90].
-    #[arg(long, default_value_t = 5.0)]
-    bin_deg: f64,
-    /// Lower edge of the first bin (deg), within [0, 90).
-    #[arg(long, default_value_t = 5.0)]
-    elevation_mask_deg: f64,
-    /// Arcs shorter than this (s, within [0, 86400]) are not used.
-    #[arg(long, default_value_t = 900.0)]
-    min_arc_s: f64,
-    /// Arcs a cell needs to be judged (at least 2).
-    #[arg(long, default_value_t = MIN_JUDGED_ARCS)]
-    min_arcs: u64,
-    /// Propagator form of the prediction: the engine's `simplified` (carrier noise neglected)
-    /// or `exact` (with --sigma-phase-m).
-    #[arg(long, default_value = "simplified", value_parser = ["simplified", "exact"])]
-    propagator: String,
-    /// White carrier noise σ_Φ of the combination (m, within [0, 1]) for the exact form.
-    #[arg(long, default_value_t = 0.0)]
-    sigma_phase_m: f64,
-    /// Only epochs at or after this time (ISO 8601, GPST, e.g. 2024-01-01T12:07:30).
-    #[arg(long)]
-    from: Option<String>,
-    /// Only epochs before this time (ISO 8601, GPST).
-    #[arg(long)]
-    to: Option<String>,
+    #[command(flatten)]
+    check: ValidateArgs,
     /// The cells as JSON: {"cells": [{"system", "signals", "elev_lo_deg", ...}]}.
     #[arg(long)]
     out: Option<PathBuf>,
@@ -86,123 +32,29 @@ pub struct Args {
     plots: Option<PathBuf>,
 }
 
-pub use pipeline::validate::{report_json, report_text, verdict_result, UnderBound, Window};
-
-/// The check of `table` on `arcs` ([`pipeline::validate::check_arcs`]), with a warning for the
-/// arcs the table has no model for.
-pub fn check_arcs<'a>(
-    table: &CalibrationTable,
-    arcs: impl IntoIterator<Item = &'a pvt::cmc::CmcArc>,
-    config: CheckConfig,
-) -> anyhow::Result<RestartedCheck> {
-    let (check, no_model) = pipeline::validate::check_arcs(table, arcs, config)?;
-    for key in no_model {
-        eprintln!("pvt-app: warning: the table has no model for {key}: its arcs are not checked");
-    }
-    Ok(check)
-}
+pub use pipeline::validate::{report_json, verdict_result, UnderBound};
 
 /// Runs `validate`.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    use crate::run::{check_range, Range, MAX_SMOOTHING_S};
-    for (name, v, range) in [
-        ("--bin-deg", args.bin_deg, Range::above(0.0, 90.0)),
-        (
-            "--elevation-mask-deg",
-            args.elevation_mask_deg,
-            Range::below(0.0, 90.0),
-        ),
-        ("--min-arc-s", args.min_arc_s, Range::closed(0.0, 86_400.0)),
-        (
-            "--sigma-phase-m",
-            args.sigma_phase_m,
-            Range::closed(0.0, 1.0),
-        ),
-    ] {
-        check_range(name, v, range)?;
-    }
-    if let Some(t) = args.smoothing_s {
-        check_range("--smoothing-s", t, Range::above(0.0, MAX_SMOOTHING_S))?;
-    }
-    if args.check_epochs == 0 {
-        bail!("--check-epochs must be at least 1");
-    }
-    if args.min_arcs < 2 {
-        bail!("--min-arcs must be at least 2 (a standard error needs two arcs)");
-    }
-    let form = crate::run::parse_form(&args.propagator)?;
-    let window = Window::parse(args.from.as_deref(), args.to.as_deref())?;
-    let systems = parse_systems(&args.systems)?;
-    let combination: Combination = args
-        .combination
-        .parse()
-        .map_err(|e| anyhow::anyhow!("--combination: {e}"))?;
-    let table = crate::run::load_table(Some(&args.calibration))?;
-    let obs_files = expand_inputs(&args.obs, FileKind::Observation)?;
-    let store = Navigation::load(&expand_inputs(&args.nav, FileKind::Navigation)?, &systems)?.store;
-    let precise = crate::run::load_precise(args.sp3.as_deref(), &args.clk)?;
-    let orbits: &dyn OrbitSource = match &precise {
-        Some(p) => p,
-        None => &store,
-    };
-
-    let mut arcs = Vec::new();
-    let mut interval_s: Option<f64> = None;
-    let mut first_header: Option<obs::ObsHeader> = None;
-    for path in &obs_files {
-        let file = super::calibrate::read_arcs(path, orbits, &systems, combination, window)?;
-        first_header.get_or_insert_with(|| file.header.clone());
-        match interval_s {
-            None => interval_s = Some(file.interval_s),
-            Some(first) if (first - file.interval_s).abs() > 1e-6 * first => bail!(
-                "{}: epoch interval {} s differs from the first file's {first} s: validate each \
-                 interval separately",
-                path.display(),
-                file.interval_s
-            ),
-            Some(_) => {}
-        }
-        eprint!("{}", file.summary);
-        arcs.extend(file.arcs);
-    }
-    let interval_s = interval_s.context("no observation file given")?;
-    if let Some(t) = table.interval_s() {
-        if (t - interval_s).abs() > 1e-6 * t {
-            eprintln!(
-                "pvt-app: warning: {} was calibrated at {t} s, the data are at {interval_s} s: the \
-                 white/Gauss-Markov split depends on the interval",
-                args.calibration.display()
-            );
-        }
-    }
-    let mut config = CheckConfig::new(interval_s, args.smoothing_s.unwrap_or(table.smoothing_s()));
-    config.max_epochs = args.check_epochs;
-    config.bin_deg = args.bin_deg;
-    config.min_elevation_deg = args.elevation_mask_deg;
-    config.min_arc_s = args.min_arc_s;
-    config.form = form;
-    config.sigma_phase_m = args.sigma_phase_m;
-    config.min_arcs = args.min_arcs;
-    let check = check_arcs(&table, &arcs, config)?;
-    eprint!("{}", report_text(&check));
+    let v = pipeline::validate::validate(&args.check, |s| eprint!("{s}"))?;
+    let check = &v.check;
+    eprint!("{}", pipeline::validate::report_text(check));
     if let Some(out) = &args.out {
-        let json = report_json(&check, Some(&args.calibration));
+        let json = report_json(check, Some(&args.check.calibration));
         let text = serde_json::to_string_pretty(&json).context("encoding the cells")?;
         write_atomically(out, format!("{text}\n").as_bytes())?;
         eprintln!("pvt-app: wrote {}", out.display());
     }
     if let Some(dir) = &args.plots {
-        let frame = match &first_header {
-            Some(h) => Frame::new(
-                h.marker_name.trim(),
-                h.time_of_first_obs,
-                obs::TimeSystem::Gpst,
-            ),
-            None => Frame::plain("GPST"),
-        };
-        plots(dir, &check, &frame)?;
+        let h = &v.header;
+        let frame = Frame::new(
+            h.marker_name.trim(),
+            h.time_of_first_obs,
+            obs::TimeSystem::Gpst,
+        );
+        plots(dir, check, &frame)?;
     }
-    verdict_result(&check)
+    verdict_result(check)
 }
 
 /// Per model `DIR/<system>_<signals>_<combination>_check.svg`: the propagated ratio of the judged

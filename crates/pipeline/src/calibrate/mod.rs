@@ -3,6 +3,8 @@
 //! `stochastic`'s.
 
 mod arcs;
+mod args;
+mod files;
 mod summary;
 
 use std::collections::BTreeMap;
@@ -12,6 +14,12 @@ use pvt::cmc::CmcArc;
 use stochastic::{Calibration, CalibrationConfig, ModelKey};
 
 pub use arcs::{read_arcs, FileArcs};
+pub(crate) use args::{check_counts, parse_combination};
+pub use args::{
+    CalibrateArgs, CheckArgs, ModelArgs, WindowArgs, MAX_FIT_TAU_S, MAX_NOISE_FLOOR_M,
+    SECONDS_PER_DAY,
+};
+pub use files::{calibrate, calibrate_files, pool_arcs, Orbits, PooledArcs};
 pub use summary::{summary_table, JobReport, Outcome, SUMMARY_COLUMNS};
 
 /// Channels with at least this many arcs are judged by [`glonass_pooling_report`].

@@ -2,6 +2,7 @@
 //! code-minus-carrier arcs (`smooth::RestartedCheck`, docs/calibration.md), its epoch window,
 //! its verdict and its report as text and JSON.
 
+mod args;
 mod report;
 
 use std::collections::BTreeSet;
@@ -10,6 +11,7 @@ use anyhow::{bail, Context};
 use smooth::{ArcCheck, CheckConfig, RestartedCheck, UNDER_BOUND_RATIO};
 use stochastic::CalibrationTable;
 
+pub use args::{validate, ValidateArgs, Validation, MAX_SIGMA_PHASE_M};
 pub use report::{report_json, report_text};
 
 /// A judged cell under-bounds: the exit status is 1 (not 2: the input was fine).
@@ -91,6 +93,19 @@ pub fn check_arcs<'a>(
         }
     }
     Ok((check, no_model))
+}
+
+/// [`check_arcs`], with a warning on stderr for the arcs the table has no model for.
+pub fn check_arcs_noting<'a>(
+    table: &CalibrationTable,
+    arcs: impl IntoIterator<Item = &'a pvt::cmc::CmcArc>,
+    config: CheckConfig,
+) -> anyhow::Result<RestartedCheck> {
+    let (check, no_model) = check_arcs(table, arcs, config)?;
+    for key in no_model {
+        eprintln!("pvt-app: warning: the table has no model for {key}: its arcs are not checked");
+    }
+    Ok(check)
 }
 
 /// Ok, or [`UnderBound`] when a judged cell or a judged age class (bins pooled) under-bounds.
