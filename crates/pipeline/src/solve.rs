@@ -296,104 +296,72 @@ const STATISTICS: std::ops::Range<usize> = 6..19;
 
 /// The batch summary: one row a job, failed ones with their error.
 pub fn summary_table(jobs: &[batch::Job], reports: &[anyhow::Result<JobReport>]) -> batch::Table {
-    let mut rows = Vec::with_capacity(jobs.len());
-    for (job, report) in jobs.iter().zip(reports) {
-        let mut row = vec![String::new(); SUMMARY_COLUMNS.len()];
-        let mut set = |col: &str, v: String| {
-            if let Some(i) = SUMMARY_COLUMNS.iter().position(|c| *c == col) {
-                row[i] = v;
-            }
-        };
-        set("input", job.name.clone());
-        match report {
-            Err(e) => {
-                set("result", "failed".into());
-                set("error", format!("{e:#}"));
-                // The station from the file name (RINEX 3 long names and RINEX 2 both start
-                // with the 4-character marker).
-                set(
-                    "station",
-                    job.name.chars().take(4).collect::<String>().to_uppercase(),
-                );
-            }
-            Ok(r) => {
-                let o = &r.outcome;
-                let h = &o.meta.header;
-                let marker = h.marker_name.trim();
-                set(
-                    "station",
-                    if marker.is_empty() {
-                        job.name.chars().take(4).collect::<String>().to_uppercase()
-                    } else {
-                        marker.to_uppercase()
-                    },
-                );
-                if let Some(t) = h.time_of_first_obs {
-                    set("day", batch::day_of_year(t));
-                }
-                let n = o.compact.len();
-                let solved: Vec<(f64, f64, usize, bool)> =
-                    o.compact.iter().filter_map(|c| c.solution).collect();
-                set("epochs", n.to_string());
-                set("solved", solved.len().to_string());
-                set(
-                    "solved_pct",
-                    batch::cell(Some(100.0 * solved.len() as f64 / n.max(1) as f64), 1),
-                );
-                if !solved.is_empty() {
-                    let k = solved.len() as f64;
-                    let mean = |f: fn(&(f64, f64, usize, bool)) -> f64| {
-                        Some(solved.iter().map(f).sum::<f64>() / k)
-                    };
-                    let max = |f: fn(&(f64, f64, usize, bool)) -> f64| {
-                        Some(solved.iter().map(f).fold(0.0, f64::max))
-                    };
-                    set("sats_mean", batch::cell(mean(|x| x.2 as f64), 1));
-                    set(
-                        "sats_by_system",
-                        used_by_system_text(&used_by_system_means(&o.compact), "; "),
-                    );
-                    set("hpl_mean_m", batch::cell(mean(|x| x.0), 2));
-                    set("hpl_max_m", batch::cell(max(|x| x.0), 2));
-                    set("vpl_mean_m", batch::cell(mean(|x| x.1), 2));
-                    set("vpl_max_m", batch::cell(max(|x| x.1), 2));
-                    set(
-                        "exclusions",
-                        solved.iter().filter(|x| x.3).count().to_string(),
-                    );
-                }
-                if o.meta.truth_ecef_m.is_some() {
-                    let (errors, pls) = errors_and_pls(&o.compact);
-                    if let Some(a) = crate::stats::accuracy(&errors, &pls) {
-                        set("h_rms_m", batch::cell(Some(a.h_rms_m), 3));
-                        set("v_rms_m", batch::cell(Some(a.v_rms_m), 3));
-                        set("h95_m", batch::cell(Some(a.h95_m), 3));
-                        set("v95_m", batch::cell(Some(a.v95_m), 3));
-                        set("misleading_h", a.misleading_h.to_string());
-                        set("misleading_v", a.misleading_v.to_string());
-                    }
-                }
-                set("skipped_records", o.meta.skipped.to_string());
-                set(
-                    "output",
-                    r.output
-                        .file_name()
-                        .map(|f| f.to_string_lossy().into_owned())
-                        .unwrap_or_default(),
-                );
-                set("seconds", batch::cell(Some(r.seconds), 2));
-                set("result", "ok".into());
-                set("notes", o.notes.join("; "));
-                // A statistic with nothing to be computed from (no solved epoch, no truth).
-                for cell in &mut row[STATISTICS] {
-                    if cell.is_empty() {
-                        *cell = batch::NOT_AVAILABLE.into();
-                    }
-                }
+    fn info(r: &JobReport) -> batch::JobInfo<'_> {
+        batch::JobInfo {
+            header: &r.outcome.meta.header,
+            seconds: r.seconds,
+        }
+    }
+    let rows = batch::summary_rows(jobs, reports, &SUMMARY_COLUMNS, info, |_, r, row| {
+        let o = &r.outcome;
+        let n = o.compact.len();
+        let solved: Vec<(f64, f64, usize, bool)> =
+            o.compact.iter().filter_map(|c| c.solution).collect();
+        row.set("epochs", n.to_string());
+        row.set("solved", solved.len().to_string());
+        row.set(
+            "solved_pct",
+            batch::cell(Some(100.0 * solved.len() as f64 / n.max(1) as f64), 1),
+        );
+        if !solved.is_empty() {
+            let k = solved.len() as f64;
+            let mean = |f: fn(&(f64, f64, usize, bool)) -> f64| {
+                Some(solved.iter().map(f).sum::<f64>() / k)
+            };
+            let max = |f: fn(&(f64, f64, usize, bool)) -> f64| {
+                Some(solved.iter().map(f).fold(0.0, f64::max))
+            };
+            row.set("sats_mean", batch::cell(mean(|x| x.2 as f64), 1));
+            row.set(
+                "sats_by_system",
+                used_by_system_text(&used_by_system_means(&o.compact), "; "),
+            );
+            row.set("hpl_mean_m", batch::cell(mean(|x| x.0), 2));
+            row.set("hpl_max_m", batch::cell(max(|x| x.0), 2));
+            row.set("vpl_mean_m", batch::cell(mean(|x| x.1), 2));
+            row.set("vpl_max_m", batch::cell(max(|x| x.1), 2));
+            row.set(
+                "exclusions",
+                solved.iter().filter(|x| x.3).count().to_string(),
+            );
+        }
+        if o.meta.truth_ecef_m.is_some() {
+            let (errors, pls) = errors_and_pls(&o.compact);
+            if let Some(a) = crate::stats::accuracy(&errors, &pls) {
+                row.set("h_rms_m", batch::cell(Some(a.h_rms_m), 3));
+                row.set("v_rms_m", batch::cell(Some(a.v_rms_m), 3));
+                row.set("h95_m", batch::cell(Some(a.h95_m), 3));
+                row.set("v95_m", batch::cell(Some(a.v95_m), 3));
+                row.set("misleading_h", a.misleading_h.to_string());
+                row.set("misleading_v", a.misleading_v.to_string());
             }
         }
-        rows.push(row);
-    }
+        row.set("skipped_records", o.meta.skipped.to_string());
+        row.set(
+            "output",
+            r.output
+                .file_name()
+                .map(|f| f.to_string_lossy().into_owned())
+                .unwrap_or_default(),
+        );
+        row.set("notes", o.notes.join("; "));
+        // A statistic with nothing to be computed from (no solved epoch, no truth).
+        for cell in row.cells_mut(STATISTICS) {
+            if cell.is_empty() {
+                *cell = batch::NOT_AVAILABLE.into();
+            }
+        }
+    });
     batch::Table {
         columns: SUMMARY_COLUMNS.to_vec(),
         screen: vec![

@@ -57,60 +57,35 @@ pub fn summary_table(
     reports: &[anyhow::Result<JobReport>],
     check: bool,
 ) -> batch::Table {
-    let mut rows = Vec::with_capacity(jobs.len());
-    for (job, report) in jobs.iter().zip(reports) {
-        let mut row = vec![String::new(); SUMMARY_COLUMNS.len()];
-        let mut set = |col: &str, v: String| {
-            if let Some(i) = SUMMARY_COLUMNS.iter().position(|c| *c == col) {
-                row[i] = v;
-            }
-        };
-        set("input", job.name.clone());
-        let station = |marker: &str| {
-            if marker.trim().is_empty() {
-                job.name.chars().take(4).collect::<String>().to_uppercase()
-            } else {
-                marker.trim().to_uppercase()
-            }
-        };
-        match report {
-            Err(e) => {
-                set("station", station(""));
-                set("result", "failed".into());
-                set("error", format!("{e:#}"));
-            }
-            Ok(r) => {
-                let o = &r.outcome;
-                set("station", station(&o.header.marker_name));
-                if let Some(t) = o.header.time_of_first_obs {
-                    set("day", batch::day_of_year(t));
-                }
-                set("interval_s", format!("{}", o.interval_s));
-                set("epochs", o.epochs.to_string());
-                set("samples", o.samples.to_string());
-                set("arcs_used", o.calibration.arcs_used.to_string());
-                set("arcs_short", o.calibration.arcs_too_short.to_string());
-                let models: Vec<String> = o
-                    .calibration
-                    .table
-                    .models()
-                    .iter()
-                    .map(|m| format!("{}: {} bins", m.key(), m.bins().len()))
-                    .collect();
-                set("models", models.join("; "));
-                if let (true, Some(c)) = (check, &o.check) {
-                    let (ok, over, under) = c.verdict_counts();
-                    set("check_judged_cells", (ok + over + under).to_string());
-                    set("check_over_bound_cells", over.to_string());
-                    set("check_under_bound_cells", under.to_string());
-                }
-                set("output", format!("{}.json", job.name));
-                set("seconds", batch::cell(Some(r.seconds), 2));
-                set("result", "ok".into());
-            }
+    fn info(r: &JobReport) -> batch::JobInfo<'_> {
+        batch::JobInfo {
+            header: &r.outcome.header,
+            seconds: r.seconds,
         }
-        rows.push(row);
     }
+    let rows = batch::summary_rows(jobs, reports, &SUMMARY_COLUMNS, info, |job, r, row| {
+        let o = &r.outcome;
+        row.set("interval_s", format!("{}", o.interval_s));
+        row.set("epochs", o.epochs.to_string());
+        row.set("samples", o.samples.to_string());
+        row.set("arcs_used", o.calibration.arcs_used.to_string());
+        row.set("arcs_short", o.calibration.arcs_too_short.to_string());
+        let models: Vec<String> = o
+            .calibration
+            .table
+            .models()
+            .iter()
+            .map(|m| format!("{}: {} bins", m.key(), m.bins().len()))
+            .collect();
+        row.set("models", models.join("; "));
+        if let (true, Some(c)) = (check, &o.check) {
+            let (ok, over, under) = c.verdict_counts();
+            row.set("check_judged_cells", (ok + over + under).to_string());
+            row.set("check_over_bound_cells", over.to_string());
+            row.set("check_under_bound_cells", under.to_string());
+        }
+        row.set("output", format!("{}.json", job.name));
+    });
     let mut screen = vec![
         "input",
         "station",

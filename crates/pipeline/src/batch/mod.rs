@@ -2,11 +2,14 @@
 //! `--jobs` threads (longest job first), one progress bar for the whole batch, one output per input named
 //! after it, and a summary table (CSV and on screen) where a failed job is a row with its error.
 
-use std::fmt::Write as _;
 use std::io::{IsTerminal, Write as _};
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
+
+mod table;
+
+pub use table::{cell, day_of_year, summary_rows, JobInfo, Row, Table, NOT_AVAILABLE};
 
 /// The error of a batch that ran to the end with failed jobs (exit status 2, as any error:
 /// the summary has been written and lists each failure).
@@ -216,125 +219,6 @@ fn expected_epochs(path: &Path) -> u64 {
     }
 }
 
-/// A summary table: the CSV file has every column, the screen the `screen` ones.
-pub struct Table {
-    /// Column names.
-    pub columns: Vec<&'static str>,
-    /// Columns shown on screen (the rest only in the CSV).
-    pub screen: Vec<&'static str>,
-    /// One row a job, a cell a column.
-    pub rows: Vec<Vec<String>>,
-}
-
-/// Columns that change from one run of the same inputs to the next (wall time): kept out of
-/// `summary.csv`, which is byte-identical across runs, and written to `timings.csv`.
-const VOLATILE: [&str; 1] = ["seconds"];
-
-/// The cell of a statistic that has nothing to be computed from (no solved epoch, no truth).
-pub const NOT_AVAILABLE: &str = "n/a";
-
-impl Table {
-    /// The CSV text (cells with commas or quotes quoted) of every column but the volatile ones.
-    pub fn csv(&self) -> String {
-        self.csv_of(|c| !VOLATILE.contains(&c))
-    }
-
-    /// `input` and the volatile columns (wall time), `None` when the table has none.
-    pub fn timings_csv(&self) -> Option<String> {
-        self.columns
-            .iter()
-            .any(|c| VOLATILE.contains(c))
-            .then(|| self.csv_of(|c| c == "input" || VOLATILE.contains(&c)))
-    }
-
-    fn csv_of(&self, keep: impl Fn(&str) -> bool) -> String {
-        let kept: Vec<usize> = (0..self.columns.len())
-            .filter(|&i| keep(self.columns[i]))
-            .collect();
-        let quote = |c: &str| {
-            if c.contains([',', '"', '\n']) {
-                format!("\"{}\"", c.replace('"', "\"\"").replace('\n', " "))
-            } else {
-                c.to_string()
-            }
-        };
-        let names: Vec<&str> = kept.iter().map(|&i| self.columns[i]).collect();
-        let mut s = names.join(",");
-        s.push('\n');
-        for row in &self.rows {
-            let cells: Vec<String> = kept
-                .iter()
-                .map(|&i| quote(row.get(i).map_or("", String::as_str)))
-                .collect();
-            s.push_str(&cells.join(","));
-            s.push('\n');
-        }
-        s
-    }
-
-    /// The screen columns, aligned; long cells are cut.
-    pub fn text(&self) -> String {
-        const MAX: usize = 48;
-        let idx: Vec<usize> = self
-            .screen
-            .iter()
-            .filter_map(|c| self.columns.iter().position(|x| x == c))
-            .collect();
-        let cut = |c: &str| {
-            if c.chars().count() > MAX {
-                format!("{}…", c.chars().take(MAX - 1).collect::<String>())
-            } else {
-                c.to_string()
-            }
-        };
-        let cells: Vec<Vec<String>> =
-            std::iter::once(idx.iter().map(|&i| self.columns[i].to_string()).collect())
-                .chain(self.rows.iter().map(|r| {
-                    idx.iter()
-                        .map(|&i| cut(r.get(i).map_or("", |c| c)))
-                        .collect()
-                }))
-                .collect();
-        let widths: Vec<usize> = (0..idx.len())
-            .map(|k| {
-                cells
-                    .iter()
-                    .map(|r| r[k].chars().count())
-                    .max()
-                    .unwrap_or(0)
-            })
-            .collect();
-        let mut s = String::new();
-        for row in &cells {
-            let line: Vec<String> = row
-                .iter()
-                .zip(&widths)
-                .map(|(c, w)| format!("{c:<w$}"))
-                .collect();
-            let _ = writeln!(s, "{}", line.join("  ").trim_end());
-        }
-        s
-    }
-}
-
-/// A number cell: fixed decimals, empty when absent or not finite.
-pub fn cell(x: Option<f64>, decimals: usize) -> String {
-    match x {
-        Some(v) if v.is_finite() => format!("{v:.decimals$}"),
-        _ => String::new(),
-    }
-}
-
-/// `YYYY-DDD` of an epoch (the IGS way of naming a station-day).
-pub fn day_of_year(t: obs::Epoch) -> String {
-    let c = t.calendar();
-    let leap = |y: i32| (y % 4 == 0 && y % 100 != 0) || y % 400 == 0;
-    const BEFORE: [u32; 12] = [0, 31, 59, 90, 120, 151, 181, 212, 243, 273, 304, 334];
-    let month = c.month.clamp(1, 12) as usize;
-    let doy = BEFORE[month - 1] + c.day + u32::from(month > 2 && leap(c.year));
-    format!("{:04}-{doy:03}", c.year)
-}
-
 /// Ends a batch: `summary.csv` (and `timings.csv`, the wall time of each job) in `dir`, the
 /// table and each failure on screen, a closing count (`done` names what the good jobs made),
 /// and [`JobsFailed`] when any job failed.
@@ -442,49 +326,5 @@ mod tests {
         ])
         .is_err());
         assert!(jobs(&[PathBuf::from("a/X.rnx"), PathBuf::from("b/x.rnx")]).is_err());
-    }
-
-    #[test]
-    fn summary_csv_leaves_the_wall_times_to_timings_csv() {
-        let t = Table {
-            columns: vec!["input", "seconds", "result"],
-            screen: vec!["input"],
-            rows: vec![vec!["a".into(), "1.25".into(), "ok".into()]],
-        };
-        assert_eq!(t.csv(), "input,result\na,ok\n");
-        assert_eq!(t.timings_csv().as_deref(), Some("input,seconds\na,1.25\n"));
-    }
-
-    #[test]
-    fn days_of_year() {
-        let t = |y, m, d| {
-            obs::Epoch::from_calendar(
-                obs::time::Calendar {
-                    year: y,
-                    month: m,
-                    day: d,
-                    hour: 0,
-                    minute: 0,
-                    nanos_of_minute: 0,
-                },
-                obs::TimeSystem::Gpst,
-            )
-            .expect("valid")
-        };
-        assert_eq!(day_of_year(t(2023, 1, 1)), "2023-001");
-        assert_eq!(day_of_year(t(2024, 7, 8)), "2024-190");
-        assert_eq!(day_of_year(t(2022, 6, 8)), "2022-159");
-        assert_eq!(day_of_year(t(2024, 12, 31)), "2024-366");
-    }
-
-    #[test]
-    fn csv_quotes_and_text_aligns() {
-        let t = Table {
-            columns: vec!["a", "b", "c"],
-            screen: vec!["a", "c"],
-            rows: vec![vec!["1".into(), "x,y".into(), "long".into()]],
-        };
-        assert_eq!(t.csv(), "a,b,c\n1,\"x,y\",long\n");
-        assert_eq!(t.text(), "a  c\n1  long\n");
     }
 }
