@@ -15,6 +15,7 @@ pub mod live;
 pub mod monitor;
 pub mod output;
 pub mod pos;
+pub mod propagate;
 pub mod rows;
 pub mod rtcm_input;
 pub mod run;
