@@ -1,8 +1,9 @@
 //! `inspect`'s counts of an observation file, as data: epochs, spacing and gaps, per
 //! constellation satellites, records, values, missing shares, arc gaps and loss-of-lock flags
-//! per code; and their JSON object.
+//! per code; and their JSON object and text summary.
 
 use std::collections::{BTreeMap, BTreeSet};
+use std::fmt::Write as _;
 
 use anyhow::Context;
 use obs::{Constellation, Epoch, ObsCode, ObsEpoch, ObsHeader, ObsKind};
@@ -246,5 +247,139 @@ pub fn missing_share(st: &SystemStats) -> f64 {
         0.0
     } else {
         1.0 - st.observations as f64 / st.slots as f64
+    }
+}
+
+/// The share of the satellite records without a value of code `index`.
+pub fn code_missing_share(st: &SystemStats, index: usize) -> f64 {
+    let present = st.per_code.get(index).copied().unwrap_or(0);
+    if st.satellite_epochs == 0 {
+        0.0
+    } else {
+        1.0 - present as f64 / st.satellite_epochs as f64
+    }
+}
+
+/// Records reported and skipped that the text lists (the rest: `--json`).
+const LISTED_SKIPPED: u64 = 20;
+/// Width at which the text's line of codes wraps.
+const CODE_LINE_WIDTH: usize = 100;
+
+/// The summary as text (`inspect`).
+pub fn text(
+    path: &std::path::Path,
+    header: &ObsHeader,
+    s: &Summary,
+    reader: &obs::ObsReader<obs::TextReader>,
+) -> String {
+    let mut out = String::new();
+    let _ = writeln!(out, "{}", path.display());
+    let _ = writeln!(
+        out,
+        "  RINEX {:.2} observations, marker {:?}, receiver {:?}, antenna {:?}",
+        header.version, header.marker_name, header.receiver.kind, header.antenna.kind
+    );
+    let span = match (s.first, s.last) {
+        (Some(a), Some(b)) => format!(
+            "{} to {} {} ({:.0} s)",
+            a.iso8601(),
+            b.iso8601(),
+            header.time_system,
+            b.seconds_since(a)
+        ),
+        _ => "no observation epochs".to_string(),
+    };
+    let _ = writeln!(out, "  {span}");
+    if let Some(text) = crate::run::skipped_codes_text(header) {
+        let _ = writeln!(out, "  {text}");
+    }
+    let interval = interval_s(header, s).map_or("unknown".to_string(), |i| format!("{i} s"));
+    let _ = writeln!(
+        out,
+        "  {} epochs at {interval}, {} gaps between epochs, {} events, {} cycle-slip records",
+        s.epochs, s.epoch_gaps, s.events, s.cycle_slip_records
+    );
+    if let Some(w) = obs::interval::nominal_interval(header.interval_s, s.spacing_ns).warning {
+        let _ = writeln!(out, "  warning: {w}");
+    }
+    let _ = writeln!(
+        out,
+        "  {} satellite records, {} observation values",
+        s.satellite_epochs, s.observations
+    );
+    for (letter, st) in &s.systems {
+        let Some(sys) = Constellation::from_letter(*letter) else {
+            continue;
+        };
+        let _ = writeln!(
+            out,
+            "  {letter}: {} satellites, {} records, {} values, {:.1}% missing, {} arc gaps, {} loss-of-lock flags",
+            st.sats.len(),
+            st.satellite_epochs,
+            st.observations,
+            100.0 * missing_share(st),
+            st.gaps,
+            st.loss_of_lock.values().sum::<u64>()
+        );
+        let mut line = String::from("     ");
+        for (i, c) in header.codes(sys).iter().enumerate() {
+            let share = 100.0 * code_missing_share(st, i);
+            let lol = st.loss_of_lock.get(&i).copied().unwrap_or(0);
+            let item = if lol > 0 {
+                format!(" {c} {share:.0}% missing, {lol} LLI;")
+            } else {
+                format!(" {c} {share:.0}% missing;")
+            };
+            if line.len() + item.len() > CODE_LINE_WIDTH {
+                let _ = writeln!(out, "{line}");
+                line = String::from("     ");
+            }
+            line.push_str(&item);
+        }
+        if !line.trim().is_empty() {
+            let _ = writeln!(out, "{line}");
+        }
+    }
+    let n_skipped = reader.skipped_count();
+    if n_skipped == 0 {
+        let _ = writeln!(out, "  no record skipped");
+    } else {
+        let _ = writeln!(out, "  {n_skipped} records reported and skipped:");
+        for k in reader.skipped().iter().take(LISTED_SKIPPED as usize) {
+            let _ = writeln!(out, "    line {}: {}", k.line, k.reason);
+        }
+        if n_skipped > LISTED_SKIPPED {
+            let _ = writeln!(
+                out,
+                "    ... and {} more (see --json)",
+                n_skipped - LISTED_SKIPPED
+            );
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn missing_shares_count_slots_and_records() {
+        let mut st = SystemStats {
+            satellite_epochs: 8,
+            slots: 24,
+            observations: 18,
+            per_code: vec![8, 6, 4],
+            ..SystemStats::default()
+        };
+        assert!((missing_share(&st) - 0.25).abs() < 1e-12);
+        assert_eq!(code_missing_share(&st, 0), 0.0);
+        assert!((code_missing_share(&st, 1) - 0.25).abs() < 1e-12);
+        assert!((code_missing_share(&st, 2) - 0.5).abs() < 1e-12);
+        // A code never seen: missing in every record.
+        assert_eq!(code_missing_share(&st, 3), 1.0);
+        st.satellite_epochs = 0;
+        st.slots = 0;
+        assert_eq!((missing_share(&st), code_missing_share(&st, 1)), (0.0, 0.0));
     }
 }

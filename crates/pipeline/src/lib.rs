@@ -19,6 +19,7 @@ pub mod propagate;
 pub mod rows;
 pub mod rtcm_input;
 pub mod run;
+pub mod satpos;
 pub mod sis_report;
 pub mod solve;
 pub mod source;
