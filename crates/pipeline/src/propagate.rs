@@ -257,20 +257,10 @@ impl Propagation {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use clap::Parser;
+    use crate::calibrate::testing::{assert_refused, parse};
 
-    #[derive(clap::Parser)]
-    struct Cli {
-        #[command(flatten)]
-        args: PropagateArgs,
-    }
-
-    fn run(extra: &[&str]) -> anyhow::Result<Propagation> {
-        let base = ["propagate"];
-        let args = Cli::try_parse_from(base.iter().chain(extra))
-            .expect("parses")
-            .args;
-        Propagation::new(&args)
+    fn run(argv: &[&str]) -> anyhow::Result<Propagation> {
+        Propagation::new(&parse(argv))
     }
 
     #[test]
@@ -338,21 +328,14 @@ mod tests {
             "--tau-s=5",
             "--epochs=5",
         ];
-        for (bad, named) in [
-            ("--tau-s=0", "--tau-s"),
-            ("--dt-s=3601", "--dt-s"),
-            ("--reset-at=5", "--reset-at"),
-            ("--monte-carlo=0", "--monte-carlo"),
-        ] {
-            let key = bad.split('=').next().expect("key");
-            let mut args: Vec<&str> = base
-                .iter()
-                .copied()
-                .filter(|a| !a.starts_with(key))
-                .collect();
-            args.push(bad);
-            let e = run(&args).err().expect(bad);
-            assert!(e.to_string().starts_with(named), "{bad}: {e}");
-        }
+        let bad = [
+            ("--tau-s", "0"),
+            ("--dt-s", "3601"),
+            ("--reset-at", "5"),
+            ("--monte-carlo", "0"),
+        ];
+        assert_refused(&base, &bad, |a: &PropagateArgs| {
+            Propagation::new(a).map(|_| ())
+        });
     }
 }

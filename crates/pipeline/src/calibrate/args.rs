@@ -221,41 +221,34 @@ pub(crate) fn parse_combination(s: &str) -> anyhow::Result<Combination> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use clap::Parser;
+    use crate::calibrate::testing::{assert_refused, parse};
 
-    #[derive(clap::Parser)]
-    struct Cli {
-        #[command(flatten)]
-        args: CalibrateArgs,
-    }
-
-    fn parse(extra: &[&str]) -> CalibrateArgs {
-        let base = ["calibrate", "--obs", "a.rnx", "--nav", "b.rnx"];
-        Cli::try_parse_from(base.iter().chain(extra))
-            .expect("parses")
-            .args
-    }
+    const BASE: [&str; 2] = ["--obs=a.rnx", "--nav=b.rnx"];
 
     #[test]
     fn ranges_are_refused_with_the_option_named() {
-        assert!(parse(&[]).check_ranges().is_ok());
-        for (opt, bad) in [
+        let bad = [
             ("--bin-deg", "0"),
             ("--max-tau-s", "1"),
             ("--noise-floor-m", "10.5"),
             ("--elevation-mask-deg", "90"),
             ("--check-epochs", "0"),
             ("--check-min-arcs", "1"),
-        ] {
-            let e = parse(&[opt, bad]).check_ranges().expect_err(opt);
-            assert!(e.to_string().starts_with(opt), "{opt}: {e}");
-        }
-        assert!(parse(&["--max-tau-s", "100000"]).check_ranges().is_ok());
+        ];
+        assert_refused(&BASE, &bad, CalibrateArgs::check_ranges);
+        let edge: CalibrateArgs = parse(&["--obs=a", "--nav=b", "--max-tau-s=100000"]);
+        assert!(edge.check_ranges().is_ok());
     }
 
     #[test]
     fn the_lag_reaches_at_least_one_interval_and_the_check_follows_the_model() {
-        let a = parse(&["--max-lag-s", "10", "--bin-deg", "2", "--check-epochs", "7"]);
+        let a: CalibrateArgs = parse(&[
+            "--obs=a",
+            "--nav=b",
+            "--max-lag-s=10",
+            "--bin-deg=2",
+            "--check-epochs=7",
+        ]);
         let c = a.model.config(30.0);
         assert_eq!(c.max_lag_s, 30.0);
         assert_eq!(a.model.config(1.0).max_lag_s, 10.0);

@@ -137,3 +137,41 @@ pub fn table_report(
     }
     t
 }
+
+/// Test support: options parsed as from a command line, and their refusals checked.
+#[cfg(test)]
+pub(crate) mod testing {
+    use clap::{Args, FromArgMatches};
+
+    /// `T` from `argv` (options only).
+    pub(crate) fn parse<T: Args + FromArgMatches>(argv: &[&str]) -> T {
+        let cmd = T::augment_args(clap::Command::new("test"));
+        let m = cmd
+            .try_get_matches_from(std::iter::once("test").chain(argv.iter().copied()))
+            .expect("parses");
+        T::from_arg_matches(&m).expect("parses")
+    }
+
+    /// `base` (`--option=value` items) parses and passes `check`; with each `(option, value)`
+    /// of `bad` in place of the base's, `check` refuses it with a message starting with the
+    /// option.
+    pub(crate) fn assert_refused<T: Args + FromArgMatches>(
+        base: &[&str],
+        bad: &[(&str, &str)],
+        check: impl Fn(&T) -> anyhow::Result<()>,
+    ) {
+        check(&parse::<T>(base)).expect("the base is valid");
+        for (opt, value) in bad {
+            let prefix = format!("{opt}=");
+            let mut argv: Vec<String> = base
+                .iter()
+                .filter(|a| !a.starts_with(&prefix))
+                .map(|a| a.to_string())
+                .collect();
+            argv.push(format!("{opt}={value}"));
+            let argv: Vec<&str> = argv.iter().map(String::as_str).collect();
+            let e = check(&parse::<T>(&argv)).expect_err(opt);
+            assert!(e.to_string().starts_with(opt), "{opt}: {e}");
+        }
+    }
+}

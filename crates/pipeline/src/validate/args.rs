@@ -171,54 +171,29 @@ pub fn validate(args: &ValidateArgs, on_file: impl FnMut(&str)) -> anyhow::Resul
 #[cfg(test)]
 mod tests {
     use super::*;
-    use clap::Parser;
+    use crate::calibrate::testing::{assert_refused, parse};
 
-    #[derive(clap::Parser)]
-    struct Cli {
-        #[command(flatten)]
-        args: ValidateArgs,
-    }
-
-    fn parse(extra: &[&str]) -> ValidateArgs {
-        let base = [
-            "validate",
-            "--calibration",
-            "t.json",
-            "--obs",
-            "a",
-            "--nav",
-            "b",
-        ];
-        Cli::try_parse_from(base.iter().chain(extra))
-            .expect("parses")
-            .args
-    }
+    const BASE: [&str; 3] = ["--calibration=t.json", "--obs=a", "--nav=b"];
 
     #[test]
     fn ranges_are_refused_with_the_option_named() {
-        assert!(parse(&[]).check_ranges().is_ok());
-        for (opt, bad) in [
+        let bad = [
             ("--bin-deg", "91"),
             ("--min-arc-s", "86401"),
             ("--sigma-phase-m", "1.5"),
             ("--smoothing-s", "0"),
             ("--check-epochs", "0"),
             ("--min-arcs", "1"),
-        ] {
-            let e = parse(&[opt, bad]).check_ranges().expect_err(opt);
-            assert!(e.to_string().starts_with(opt), "{opt}: {e}");
-        }
+        ];
+        assert_refused(&BASE, &bad, ValidateArgs::check_ranges);
     }
 
     #[test]
     fn the_table_smoothing_applies_unless_given() {
-        let c = parse(&["--propagator", "exact"])
-            .config(1.0, 60.0)
-            .expect("valid");
+        let with = |extra: &str| -> ValidateArgs { parse(&[BASE[0], BASE[1], BASE[2], extra]) };
+        let c = with("--propagator=exact").config(1.0, 60.0).expect("valid");
         assert_eq!((c.smoothing_s, c.form), (60.0, smooth::Form::Exact));
-        let c = parse(&["--smoothing-s", "30"])
-            .config(1.0, 60.0)
-            .expect("valid");
+        let c = with("--smoothing-s=30").config(1.0, 60.0).expect("valid");
         assert_eq!((c.smoothing_s, c.form), (30.0, smooth::Form::Simplified));
     }
 }
