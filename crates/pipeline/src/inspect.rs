@@ -191,7 +191,7 @@ pub fn json(
         "epochs": s.epochs,
         "first_epoch": s.first.map(Epoch::iso8601),
         "last_epoch": s.last.map(Epoch::iso8601),
-        "interval_s": interval_s(header, &s),
+        "interval_s": interval_s(header, s),
         "epoch_gaps": s.epoch_gaps,
         "satellite_epochs": s.satellite_epochs,
         "observations": s.observations,

@@ -113,7 +113,7 @@ pub fn positions(
         let state: Option<SatState> = precise
             .and_then(|p| p.state(sat, t).ok())
             .map(|mut s| {
-                s.healthy = broadcast.map_or(true, |b| b.healthy);
+                s.healthy = broadcast.is_none_or(|b| b.healthy);
                 s
             })
             .or(broadcast);

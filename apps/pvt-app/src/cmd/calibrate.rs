@@ -171,7 +171,7 @@ fn run_batch(
                 check: args.check.check.then_some(check.as_path()),
                 plots: plot_dir.as_deref(),
             };
-            let outcome = calibrate(&[job.input.clone()], &outputs)?;
+            let outcome = calibrate(std::slice::from_ref(&job.input), &outputs)?;
             write_atomically(
                 &dir.join(format!("{}.txt", job.name)),
                 outcome.log.as_bytes(),
