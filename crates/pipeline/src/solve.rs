@@ -14,6 +14,9 @@ use crate::rows::{csv_header, csv_line, json_line, OutputRow};
 use crate::run::{MissingReport, Row, RunArgs, RunMeta};
 use crate::summary::{errors_and_pls, used_by_system_means, used_by_system_text, Compact};
 
+mod single;
+pub use single::*;
+
 /// Parses a weighting name.
 pub fn parse_weighting(text: &str) -> anyhow::Result<Weighting> {
     Ok(match text {

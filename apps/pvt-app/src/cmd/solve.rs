@@ -7,8 +7,10 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context};
 use obs::TimeSystem;
 use pipeline::output::Sink;
-use pipeline::solve::{solve_into, summary_table, JobReport, Layout, Output, RowLayout};
-use pipeline::summary::{errors_and_pls, RunSummary};
+use pipeline::solve::{
+    solve_file, solve_into, summary_table, JobReport, Layout, Output, RowLayout,
+};
+use pipeline::summary::errors_and_pls;
 use pvt::engine::Weighting;
 
 pub use pipeline::solve::parse_weighting;
@@ -16,19 +18,16 @@ pub use pipeline::solve::parse_weighting;
 use crate::batch;
 use crate::cmd::solve_plots;
 use crate::run::{
-    expand_inputs, run_stream, run_streaming, EpochStream, FileKind, Inputs, Progress, Row,
-    RunArgs, RunMeta,
+    expand_inputs, run_stream, EpochStream, FileKind, Inputs, Progress, Row, RunArgs, RunMeta,
 };
 
-/// Options of `solve`.
+/// Options of `solve`: the solution's ([`pipeline::solve::SolveArgs`]) with the output,
+/// batch, plot and report ones of the CLI in its presentation slot.
+pub type Args = pipeline::solve::SolveArgs<Shown>;
+
+/// The presentation options of `solve` (files, exports, batch jobs, plots, report).
 #[derive(clap::Args, Debug)]
-pub struct Args {
-    #[command(flatten)]
-    pub run: RunArgs,
-    /// Weighting: propagated (every line of sight from its first epoch with its propagated σ),
-    /// elevation (direct calibration, converged filters only), equal.
-    #[arg(long, default_value = "propagated", value_parser = ["propagated", "elevation", "equal"])]
-    weighting: String,
+pub struct Shown {
     /// Output layout: csv, pos (RTKLIB, ECEF), json (one object a line), or a map/receiver
     /// export: kml, geojson, gpx, nmea (GGA/RMC/GST) (docs/reports.md).
     #[arg(long, default_value = "csv", value_parser = ["csv", "pos", "json", "kml", "geojson", "gpx", "nmea"])]
@@ -56,36 +55,16 @@ pub struct Args {
     alert_limits: String,
     #[command(flatten)]
     pictures: crate::report::Args,
-    /// Estimate the signal-in-space σ per constellation (BeiDou per orbit type) from the run's
-    /// post-fit residuals (variance components, docs/algorithms/sis-vce.md; propagated
-    /// weighting, one observation file): `report` shows it (the run is unchanged), `apply`
-    /// estimates in a first pass and weights the run with each estimated group's upper 95 %
-    /// bound.
-    #[arg(long, value_parser = ["report", "apply"])]
-    estimate_sis: Option<String>,
-    /// Write the σ_SIS estimate as JSON to this file (needs --estimate-sis).
-    #[arg(long, requires = "estimate_sis")]
-    sis_out: Option<PathBuf>,
 }
 
 /// Runs `solve`: one file (rows to `--out` or stdout), or a batch with `--out-dir`.
 pub fn run_cmd(args: Args) -> anyhow::Result<()> {
-    let weighting = parse_weighting(&args.weighting)?;
-    let limits = crate::cmd::compare::parse_alert_limits(&args.alert_limits)?;
-    let system = args.pictures.time_system()?;
+    let shown = &args.shown;
+    let limits = crate::cmd::compare::parse_alert_limits(&shown.alert_limits)?;
+    let system = shown.pictures.time_system()?;
     let inputs = expand_inputs(&args.run.obs, FileKind::Observation)?;
-    if args.estimate_sis.is_some() {
-        if args.out_dir.is_some() {
-            bail!("--estimate-sis: one observation file (or --continuous session), not --out-dir");
-        }
-        if weighting != Weighting::Propagated {
-            bail!(
-                "--estimate-sis: needs --weighting propagated (the estimate splits the weights' \
-                 variance into the propagated part and σ_SIS)"
-            );
-        }
-    }
-    if args.out_dir.is_some() {
+    let weighting = args.checked_weighting(shown.out_dir.is_some())?;
+    if shown.out_dir.is_some() {
         if args.run.continuous {
             bail!(
                 "--continuous: the --obs files are one session with one output; --out-dir is \
@@ -94,100 +73,71 @@ pub fn run_cmd(args: Args) -> anyhow::Result<()> {
         }
         return run_batch(&args, weighting, &inputs, limits, system);
     }
-    if inputs.len() != 1 && !args.run.continuous {
-        bail!(
-            "--obs: {} observation files: give --out-dir DIR for one output each and a summary, \
-             or --continuous when they are consecutive parts of one session",
-            inputs.len()
-        );
-    }
-    let mut run = args.run.clone();
-    run.obs = inputs;
-    let navs = run
-        .nav
-        .iter()
-        .map(|p| p.display().to_string())
-        .collect::<Vec<_>>()
-        .join(", ");
-    // Every input is known before the output is opened: it may replace none of them.
-    crate::run::protect_inputs(&run)?;
-    let exports = match &args.out {
-        Some(out) => export_paths(&args, out)?,
-        None if args.export.is_empty() => Vec::new(),
+    let run = args.single_run(inputs)?;
+    let exports = match &shown.out {
+        Some(out) => export_paths(shown, out)?,
+        None if shown.export.is_empty() => Vec::new(),
         None => bail!(
             "--export {}: needs --out FILE or --out-dir DIR (the exports are written beside the \
              output, same stem)",
-            args.export.join(",")
+            shown.export.join(",")
         ),
     };
     if let Some(p) = &args.sis_out {
         crate::output::check_writable(p)?;
     }
-    // σ_SIS from the residuals: `apply` estimates in a first pass and reweights.
-    let mut sis_text = String::new();
-    let mut sis_json = serde_json::Map::new();
-    if args.estimate_sis.as_deref() == Some("apply") {
-        let (text, json, items) = pipeline::solve::sis_first_pass(&run, weighting)?;
-        sis_text += &text;
-        sis_json.insert("mode".into(), "apply".into());
-        sis_json.insert("first_pass".into(), json);
-        run.sis_sigma.extend(items);
-    }
-    let table = crate::run::engine_config(&run, weighting, None)?.sis;
-    let mut estimator = pvt::sis_vce::SisEstimator::new(table);
-    let estimating = args.estimate_sis.is_some();
-    let outputs = open_outputs(&args, &run, args.out.as_deref(), exports)?;
+    let mut exports = Some(exports);
+    let mut open = |run: &RunArgs| {
+        open_outputs(
+            shown,
+            run,
+            shown.out.as_deref(),
+            exports.take().unwrap_or_default(),
+        )
+    };
+    let combination = run.combination.clone();
     let mut announce = |meta: &RunMeta| {
         for (sys, label) in &meta.signals {
-            eprintln!("pvt-app: {sys}: {} {label}", run.combination);
+            eprintln!("pvt-app: {sys}: {combination} {label}");
         }
     };
-    let outcome = solve_into(&run, &navs, outputs, &mut announce, &mut |on_row| {
-        run_streaming(&run, weighting, true, &mut |meta, row| {
-            if estimating {
-                estimator.add_epoch(&row.result);
+    let solution = solve_file(
+        &args,
+        run,
+        &mut open,
+        &mut announce,
+        &mut |_, _| Ok(()),
+        true,
+    )?;
+    let sis_text = match &solution.sis {
+        Some(sis) => {
+            if let Some(p) = &args.sis_out {
+                let text =
+                    serde_json::to_string_pretty(&sis.json).context("σ_SIS estimate JSON")?;
+                crate::output::write_atomically(p, format!("{text}\n").as_bytes())?;
             }
-            on_row(meta, row)
-        })
-    })?;
-    if estimating {
-        let estimate = estimator.estimate();
-        let (title, key) = if args.estimate_sis.as_deref() == Some("apply") {
-            (
-                "σ_SIS estimate, second pass (applied weights)",
-                "second_pass",
-            )
-        } else {
-            sis_json.insert("mode".into(), "report".into());
-            (
-                "σ_SIS estimate (table weights; the run is unchanged)",
-                "estimate",
-            )
-        };
-        sis_text += &crate::sis_report::text(title, &estimate);
-        sis_json.insert(key.into(), crate::sis_report::json_value(&estimate, None));
-        if let Some(p) = &args.sis_out {
-            let text = serde_json::to_string_pretty(&serde_json::Value::Object(sis_json))
-                .context("σ_SIS estimate JSON")?;
-            crate::output::write_atomically(p, format!("{text}\n").as_bytes())?;
+            sis.text.as_str()
         }
-    }
+        None => "",
+    };
+    let outcome = &solution.outcome;
     for note in &outcome.notes {
         eprintln!("pvt-app: {note}");
     }
     let frame = crate::figures::run_frame(&outcome.meta, outcome.t0, system);
-    if let Some(dir) = args.pictures.plot_dir(args.plots.as_deref()) {
+    let plot_dir = shown.pictures.plot_dir(shown.plots.as_deref());
+    if let Some(dir) = &plot_dir {
         solve_plots::plots(
-            &dir,
+            dir,
             &outcome.compact,
             outcome.meta.truth_ecef_m.is_some(),
             &frame,
             limits,
         )?;
     }
-    let text = RunSummary::of(&outcome.compact, &outcome.meta).text() + &sis_text;
+    let text = solution.summary.text() + sis_text;
     eprint!("{text}");
-    if let Some(dir) = &args.pictures.report {
+    if let Some(dir) = &shown.pictures.report {
         let (errors, pls) = errors_and_pls(&outcome.compact);
         let (h, v) = solve_plots::stanford_pair(&errors, &pls, limits.0, limits.1);
         let with_truth = outcome.meta.truth_ecef_m.is_some();
@@ -195,10 +145,10 @@ pub fn run_cmd(args: Args) -> anyhow::Result<()> {
             dir,
             &frame,
             &outcome.meta,
-            &run,
+            &solution.run,
             &text,
             with_truth.then_some((&h, &v)),
-            args.pictures.plot_dir(args.plots.as_deref()).as_deref(),
+            plot_dir.as_deref(),
         )?;
     }
     Ok(())
@@ -222,7 +172,7 @@ impl Layout for Export {
 /// The `--export` files beside `output` (its stem, the format's extension), each checked
 /// like an output (never an input); refused when one would be the main output itself.
 fn export_paths(
-    args: &Args,
+    args: &Shown,
     output: &Path,
 ) -> anyhow::Result<Vec<(crate::export::Exporter, PathBuf)>> {
     let mut paths = Vec::new();
@@ -245,7 +195,7 @@ fn export_paths(
 /// Opens the main output (`out`, stdout if `None`) in `--format` and the export files; on a
 /// failure none is left behind.
 fn open_outputs(
-    args: &Args,
+    args: &Shown,
     run: &RunArgs,
     out: Option<&Path>,
     exports: Vec<(crate::export::Exporter, PathBuf)>,
@@ -285,8 +235,9 @@ fn run_batch(
     limits: (f64, f64),
     system: TimeSystem,
 ) -> anyhow::Result<()> {
-    let plot_dir = args.pictures.plot_dir(args.plots.as_deref());
+    let plot_dir = args.shown.pictures.plot_dir(args.shown.plots.as_deref());
     let out_dir = args
+        .shown
         .out_dir
         .as_deref()
         .context("batch mode needs --out-dir")?;
@@ -298,7 +249,7 @@ fn run_batch(
     // The first jobs start decoding while the navigation files are read.
     let first: Vec<usize> = batch::schedule(&jobs)
         .into_iter()
-        .take(batch::thread_count(args.jobs, jobs.len()))
+        .take(batch::thread_count(args.shown.jobs, jobs.len()))
         .collect();
     let prefetched: Vec<std::sync::Mutex<Option<anyhow::Result<EpochStream>>>> = (0..jobs.len())
         .map(|i| {
@@ -313,11 +264,11 @@ fn run_batch(
     // With a job per core the jobs are the parallelism and each decodes in its own thread;
     // with fewer (--jobs 1) each job decodes on a thread beside its computation.
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let inline = batch::thread_count(args.jobs, jobs.len()) >= cores;
+    let inline = batch::thread_count(args.shown.jobs, jobs.len()) >= cores;
     let nav_label = format!("the {} navigation file(s)", navs.len());
     let reports = batch::run_jobs(
         &jobs,
-        args.jobs,
+        args.shown.jobs,
         |i, job, bar| -> anyhow::Result<JobReport> {
             let started = std::time::Instant::now();
             let early = prefetched[i].lock().ok().and_then(|mut s| s.take());
@@ -336,9 +287,13 @@ fn run_batch(
                     run.truth_csv = None;
                 }
             }
-            let output = out_dir.join(format!("{}.{}", job.name, output_extension(&args.format)));
-            let exports = export_paths(args, &output)?;
-            let outputs = open_outputs(args, &run, Some(&output), exports)?;
+            let output = out_dir.join(format!(
+                "{}.{}",
+                job.name,
+                output_extension(&args.shown.format)
+            ));
+            let exports = export_paths(&args.shown, &output)?;
+            let outputs = open_outputs(&args.shown, &run, Some(&output), exports)?;
             let mut stream = Some(stream);
             let job_run = run.clone();
             let mut outcome =
@@ -377,7 +332,7 @@ fn run_batch(
         solve_plots::batch_plot(dir, &jobs, &reports, limits, system)?;
     }
     let table = summary_table(&jobs, &reports);
-    if let Some(dir) = &args.pictures.report {
+    if let Some(dir) = &args.shown.pictures.report {
         let (h, v) = solve_plots::pooled_stanford(&reports, limits);
         crate::figures::batch_report(
             dir,
