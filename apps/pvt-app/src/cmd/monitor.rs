@@ -22,7 +22,7 @@ use crate::plot::{Axis, Chart, Frame, Series, SkyPlot, Stanford};
 use crate::run::RunArgs;
 
 pub use pipeline::monitor::{
-    monitor_run, nominal_interval_s, summarise, LosMonitor, MonitorRun, Spilled, Summary,
+    monitor_run, nominal_interval_s, summarise, MonitorRun, Spilled, Summary,
 };
 pub use pvt::monitor::DEFAULT_K_ALARM;
 

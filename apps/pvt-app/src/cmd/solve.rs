@@ -13,8 +13,6 @@ use pipeline::solve::{
 use pipeline::summary::errors_and_pls;
 use pvt::engine::Weighting;
 
-pub use pipeline::solve::parse_weighting;
-
 use crate::batch;
 use crate::cmd::solve_plots;
 use crate::run::{

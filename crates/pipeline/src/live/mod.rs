@@ -29,10 +29,11 @@ use pvt::{MissingReason, SatState, Selection};
 use rtcm::rinex::{fill_epoch, header as rinex_header, SignalSet};
 use rtcm::{Event, ObsRecord};
 
-mod args;
+mod command;
 mod reader;
 
-pub use args::*;
+pub use crate::run::EngineArgs;
+pub use command::*;
 pub use reader::*;
 
 use crate::rtcm_input::{report_lines, Scan};
