@@ -8,7 +8,7 @@
 use std::process::ExitCode;
 
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
-use pipeline::{batch, output, rtcm_input, run, spill, stats, truth};
+use pipeline::{batch, output, run, spill, stats, truth};
 // `::report`: the crate, not the module `report` this line names.
 use ::report::{export, figures, html as report, plot};
 
@@ -154,14 +154,20 @@ where
 /// ([`report::record_settings`]).
 fn parse(argv: Vec<std::ffi::OsString>) -> Result<Cli, Parsed> {
     let command = Cli::command();
-    let (argv, from_file) = config::expand(argv, &command).map_err(Parsed::Config)?;
+    let (argv, from_file) =
+        config::expand(argv, &command, &mut |note| eprintln!("pvt-app: {note}"))
+            .map_err(Parsed::Config)?;
     let matches = command
         .clone()
         .try_get_matches_from(argv)
         .map_err(Parsed::Clap)?;
     if let Some((name, sub)) = matches.subcommand() {
         if let Some(sub_command) = command.find_subcommand(name) {
-            report::record_settings(settings_of(sub_command, sub, &from_file));
+            report::record_settings(pipeline::config_file::settings(
+                sub_command,
+                sub,
+                &from_file,
+            ));
         }
     }
     Cli::from_arg_matches(&matches).map_err(Parsed::Clap)
@@ -173,65 +179,6 @@ enum Parsed {
     Clap(clap::Error),
     /// A bad `--config` file (one line, exit 2).
     Config(anyhow::Error),
-}
-
-/// `config --print COMMAND [OPTIONS]`: the effective configuration of that command line.
-fn config_command(a: config::Args) -> anyhow::Result<()> {
-    if !a.print || a.command.is_empty() {
-        anyhow::bail!("config: give --print COMMAND [OPTIONS], e.g. `pvt-app config --print solve --obs A --nav B`");
-    }
-    let argv: Vec<std::ffi::OsString> = std::iter::once("pvt-app".to_string())
-        .chain(a.command)
-        .map(Into::into)
-        .collect();
-    let command = Cli::command();
-    let (argv, _) = config::expand(argv, &command)?;
-    let matches = command
-        .clone()
-        .try_get_matches_from(argv)
-        .map_err(|e| anyhow::anyhow!("{}", usage_error_line(&e.to_string())))?;
-    let Some((name, sub)) = matches.subcommand() else {
-        anyhow::bail!("config --print: name a command");
-    };
-    let sub_command = command
-        .find_subcommand(name)
-        .ok_or_else(|| anyhow::anyhow!("config --print: unknown command {name}"))?;
-    use std::io::Write as _;
-    write!(
-        std::io::stdout().lock(),
-        "{}",
-        config::print(name, sub_command, sub)
-    )?;
-    Ok(())
-}
-
-/// Every option of a subcommand with its value (as given or the default) and its source.
-fn settings_of(
-    command: &clap::Command,
-    matches: &clap::ArgMatches,
-    from_file: &[String],
-) -> Vec<report::Setting> {
-    let mut out = Vec::new();
-    for arg in command.get_arguments() {
-        let id = arg.get_id().as_str();
-        let Some(long) = arg.get_long() else { continue };
-        if matches!(id, "help" | "version") {
-            continue;
-        }
-        let values: Vec<String> = matches
-            .get_raw(id)
-            .map(|v| v.map(|x| x.to_string_lossy().into_owned()).collect())
-            .unwrap_or_default();
-        let source = match matches.value_source(id) {
-            Some(_) if from_file.iter().any(|f| *f == format!("--{long}")) => "config file",
-            Some(clap::parser::ValueSource::CommandLine) => "command line",
-            Some(clap::parser::ValueSource::DefaultValue) => "default",
-            Some(_) => "environment",
-            None => "not set",
-        };
-        out.push((format!("--{long}"), values.join(" "), source));
-    }
-    out
 }
 
 fn dispatch(cli: Cli) -> anyhow::Result<()> {
@@ -246,7 +193,7 @@ fn dispatch(cli: Cli) -> anyhow::Result<()> {
         Command::Monitor(a) => cmd::monitor::run(a),
         Command::Simulate(a) => cmd::simulate::run(a),
         Command::Demo(a) => cmd::demo::run(a),
-        Command::Config(a) => config_command(a),
+        Command::Config(a) => config::run(a, Cli::command()),
         Command::Convert(a) => cmd::convert::run(a),
         Command::Live(a) => cmd::live::run(a),
     }

@@ -21,6 +21,9 @@ use rtcm::{DecoderOptions, Event, RtcmReader};
 use crate::output::AtomicFile;
 use crate::rtcm_input::{report_lines, Scan};
 
+mod args;
+pub use args::*;
+
 /// The key under which a repeated ephemeris is the same record: satellite, toe, issue of data
 /// and message (a Galileo I/NAV and F/NAV record of one toe and IODnav differ in their clocks).
 pub fn ephemeris_key(e: &Ephemeris) -> (obs::Sat, i64, u32, Option<obs::nav::NavMessage>) {
