@@ -2,7 +2,7 @@
 //! options ([`SimulateArgs`]) read into a [`sim::SimConfig`] and checked ([`SimulateArgs::config`]),
 //! the five files written by [`sim::scenario::write_scenario`] under temporary names and
 //! renamed when all are complete ([`simulate`]). Deterministic: the same options give
-//! byte-identical files. Also the steps of `demo` ([`demo_steps`]).
+//! byte-identical files. Also the steps of `demo` ([`DemoArgs::steps`]).
 
 use std::path::{Path, PathBuf};
 
@@ -307,11 +307,7 @@ mod tests {
     use super::*;
 
     fn parse<T: clap::Args>(argv: &[&str]) -> T {
-        let command = T::augment_args(clap::Command::new("x"));
-        let matches = command
-            .try_get_matches_from(std::iter::once("x").chain(argv.iter().copied()))
-            .expect("parsed");
-        T::from_arg_matches(&matches).expect("parsed")
+        crate::run::parse_options(argv).expect("parsed")
     }
 
     #[test]

@@ -4,9 +4,9 @@
 
 use std::path::PathBuf;
 
-use clap::{Args as _, FromArgMatches as _};
 use pipeline::rows::csv_line;
-use pipeline::solve::{solve_file, solve_to_vec, NoOptions, RowLayout, SolveArgs};
+use pipeline::run::parse_options;
+use pipeline::solve::{solve_file, solve_to_vec, RowLayout, SolveArgs};
 
 fn data() -> PathBuf {
     std::env::var_os("PVT_DATA_DIR")
@@ -19,18 +19,14 @@ fn args(extra: &[&str]) -> SolveArgs {
     let obs = d.join("rinex/TLSE00FRA_R_20240011200_15M_01S_MO.crx.gz");
     let nav = d.join("rinex/BRDC00IGS_R_20240010000_01D_MN.rnx.gz");
     let truth = d.join("truth/station_coordinates_at_obs_epoch.csv");
-    let mut argv: Vec<String> = vec!["solve".into(), "--obs".into()];
+    let mut argv: Vec<String> = vec!["--obs".into()];
     argv.push(obs.display().to_string());
     argv.push("--nav".into());
     argv.push(nav.display().to_string());
     argv.push("--truth-csv".into());
     argv.push(truth.display().to_string());
     argv.extend(extra.iter().map(|s| s.to_string()));
-    let command = SolveArgs::<NoOptions>::augment_args(clap::Command::new("solve"));
-    let matches = command
-        .try_get_matches_from(argv)
-        .expect("the options parse");
-    SolveArgs::from_arg_matches(&matches).expect("the options parse")
+    parse_options(&argv).expect("the options parse")
 }
 
 #[test]

@@ -115,20 +115,12 @@ fn to_rtcm(args: &ConvertArgs) -> anyhow::Result<Vec<String>> {
 
 #[cfg(test)]
 mod tests {
-    use clap::{Args as _, FromArgMatches as _};
-
     use super::*;
 
     fn refused(argv: &[&str]) -> String {
-        let command = ConvertArgs::augment_args(clap::Command::new("convert"));
-        let matches = command
-            .try_get_matches_from(
-                ["convert", "in.rtcm3", "--out", "/nonexistent/d"]
-                    .iter()
-                    .chain(argv),
-            )
-            .expect("parsed");
-        let args = ConvertArgs::from_arg_matches(&matches).expect("parsed");
+        let mut all = vec!["in.rtcm3", "--out", "/nonexistent/d"];
+        all.extend_from_slice(argv);
+        let args: ConvertArgs = crate::run::parse_options(&all).expect("parsed");
         convert(&args).expect_err("refused").to_string()
     }
 

@@ -8,6 +8,7 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use anyhow::bail;
+use obs::Sat;
 use rtcm::DecoderOptions;
 
 use super::{read_stream, run_engine, LiveHooks, LiveOutcome, LiveSetup, Msg, Shared};
@@ -227,7 +228,13 @@ impl LiveHooks for Alarmed<'_> {
     }
 
     fn row(&mut self, row: &Row, meta: &RunMeta) -> anyhow::Result<()> {
-        let los = self.los.as_mut().map(|m| los_check(m.epoch(row)));
+        let los = self.los.as_mut().map(|m| {
+            los_check(
+                m.epoch(row)
+                    .iter()
+                    .map(|x| (x.sat, x.alarm, x.normalised())),
+            )
+        });
         let alarms = Alarms::of(row, self.limits, los);
         let output = OutputRow::of(row, meta.truth_ecef_m.is_some());
         self.out.row(&output, &alarms)
@@ -238,22 +245,26 @@ impl LiveHooks for Alarmed<'_> {
     }
 }
 
-/// The range-domain test of one epoch's lines of sight as the `los_*` columns: how many were
-/// tested, those that alarm, the largest finite |r/σ|.
-pub fn los_check(residuals: &[pvt::monitor::Residual]) -> LosCheck {
-    LosCheck {
-        monitored: residuals.len(),
-        alarms: residuals
-            .iter()
-            .filter(|x| x.alarm)
-            .map(|x| x.sat)
-            .collect(),
-        max_abs_normalised: residuals
-            .iter()
-            .map(|x| x.normalised().abs())
-            .filter(|v| v.is_finite())
-            .reduce(f64::max),
+/// The range-domain test of one epoch's lines of sight as the `los_*` columns, from each
+/// line's (satellite, alarm, r/σ): how many were tested, those that alarm, the largest finite
+/// |r/σ|.
+pub fn los_check(lines: impl IntoIterator<Item = (Sat, bool, f64)>) -> LosCheck {
+    let mut check = LosCheck {
+        monitored: 0,
+        alarms: Vec::new(),
+        max_abs_normalised: None,
+    };
+    for (sat, alarm, normalised) in lines {
+        check.monitored += 1;
+        if alarm {
+            check.alarms.push(sat);
+        }
+        let v = normalised.abs();
+        if v.is_finite() {
+            check.max_abs_normalised = Some(check.max_abs_normalised.map_or(v, |m: f64| m.max(v)));
+        }
     }
+    check
 }
 
 /// `monitor`'s range-domain test at the known position, when there is one. A stream carries
@@ -281,47 +292,25 @@ fn los_monitor(
 
 #[cfg(test)]
 mod tests {
-    use clap::{Args as _, FromArgMatches as _};
-    use obs::{Constellation, Sat};
-    use pvt::monitor::Residual;
+    use obs::Constellation;
 
     use super::*;
 
-    fn residual(prn: u8, residual_m: f64, sigma_m: f64, alarm: bool) -> Residual {
-        Residual {
-            time: obs::Epoch::from_ns(0, obs::TimeSystem::Gpst),
-            sat: Sat {
-                system: Constellation::Gps,
-                prn,
-            },
-            elevation_rad: 0.5,
-            azimuth_rad: 1.0,
-            k: 10,
-            residual_m,
-            residual_nobias_m: residual_m,
-            sigma_m,
-            sigma_smoothed_m: sigma_m,
-            sigma_sis_m: 0.0,
-            sigma_tropo_m: 0.0,
-            sigma_iono_m: 0.0,
-            sigma_clock_m: 0.0,
-            clock_lines: 5,
-            slow_share: 0.0,
-            correlation_samples: 1.0,
-            alarm,
-        }
-    }
-
     #[test]
     fn the_los_columns_count_the_tested_lines_their_alarms_and_the_largest_finite_ratio() {
+        let g = |prn| Sat {
+            system: Constellation::Gps,
+            prn,
+        };
         let lines = [
-            residual(1, -6.5, 1.0, true),
-            residual(2, 2.0, 0.5, false),
+            (g(1), true, -6.5),
+            (g(2), false, 4.0),
             // σ = 0: no finite ratio, left out of the maximum (never inf in an output).
-            residual(3, 1.0, 0.0, false),
+            (g(3), false, f64::INFINITY),
+            (g(4), false, f64::NAN),
         ];
-        let check = los_check(&lines);
-        assert_eq!(check.monitored, 3);
+        let check = los_check(lines);
+        assert_eq!(check.monitored, 4);
         assert_eq!(
             check.alarms,
             vec![Sat {
@@ -330,17 +319,13 @@ mod tests {
             }]
         );
         assert_eq!(check.max_abs_normalised, Some(6.5));
-        let none = los_check(&[]);
+        let none = los_check([]);
         assert_eq!((none.monitored, none.max_abs_normalised), (0, None));
         assert!(none.alarms.is_empty());
     }
 
     fn parse(argv: &[&str]) -> LiveArgs {
-        let command = LiveArgs::<NoOptions>::augment_args(clap::Command::new("live"));
-        let matches = command
-            .try_get_matches_from(std::iter::once("live").chain(argv.iter().copied()))
-            .expect("parsed");
-        LiveArgs::from_arg_matches(&matches).expect("parsed")
+        crate::run::parse_options(argv).expect("parsed")
     }
 
     #[test]

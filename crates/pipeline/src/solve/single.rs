@@ -215,15 +215,11 @@ pub fn solve_to_vec<P: clap::Args>(
 
 #[cfg(test)]
 mod tests {
-    use clap::{Args as _, FromArgMatches as _};
 
     use super::*;
 
     fn parse(argv: &[&str]) -> Result<SolveArgs, clap::Error> {
-        let command = SolveArgs::<NoOptions>::augment_args(clap::Command::new("solve"));
-        let matches =
-            command.try_get_matches_from(std::iter::once("solve").chain(argv.iter().copied()))?;
-        SolveArgs::from_arg_matches(&matches)
+        crate::run::parse_options(argv)
     }
 
     #[test]
