@@ -6,6 +6,7 @@
 //! numerical crates below it (`pvt`, `smooth`, `stochastic`) do not.
 
 pub mod alarms;
+pub mod argv;
 pub mod batch;
 pub mod calibrate;
 pub mod compare;
