@@ -12,17 +12,16 @@ use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
-use anyhow::{bail, Context};
+use anyhow::Context;
 use obs::{Constellation, Sat, TimeSystem};
-use pvt::monitor::{Residual, FAR_Z, MIN_CLOCK_LINES};
+use pvt::monitor::{Residual, Settings, FAR_Z};
 use stochastic::ModelParams;
 
 use crate::output::{write_atomically, AtomicFile};
 use crate::plot::{Axis, Chart, Frame, Series, SkyPlot, Stanford};
-use crate::run::RunArgs;
 
 pub use pipeline::monitor::{
-    monitor_run, nominal_interval_s, summarise, LosMonitor, MonitorRun, Spilled, Summary,
+    monitor_run, LosMonitor, MonitorArgs, MonitorRun, Monitored, Spilled, Summary,
 };
 pub use pvt::monitor::DEFAULT_K_ALARM;
 
@@ -30,10 +29,7 @@ pub use pvt::monitor::DEFAULT_K_ALARM;
 #[derive(clap::Args, Debug)]
 pub struct Args {
     #[command(flatten)]
-    run: RunArgs,
-    /// Alarm threshold K, within (0, 20]: a line of sight alarms when |residual| > K·σ.
-    #[arg(long, default_value_t = DEFAULT_K_ALARM)]
-    k_alarm: f64,
+    monitor: MonitorArgs,
     /// Output folder for residuals.csv and summary.json (nothing is written without it).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -194,14 +190,10 @@ fn table(summary: &Summary, k_alarm: f64) -> String {
 
 /// Runs `monitor`.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    if args.run.truth.is_none() && args.run.truth_csv.is_none() {
-        bail!("monitor needs the station position: give --truth X,Y,Z or --truth-csv FILE");
-    }
-    crate::run::check_range(
-        "--k-alarm",
-        args.k_alarm,
-        crate::run::Range::above(0.0, crate::run::MAX_PL_FACTOR),
-    )?;
+    let margs = &args.monitor;
+    let k_alarm = margs.k_alarm;
+    let run_args = &margs.run;
+    margs.validate()?;
     crate::run::check_range(
         "--range-alert-limit-m",
         args.range_alert_limit_m,
@@ -223,54 +215,39 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
         None => None,
     };
-    let MonitorRun {
-        meta,
-        settings,
-        mut spilled,
-        skips,
-        epochs,
-    } = monitor_run(&args.run, args.k_alarm, &mut |r| {
+    let monitored = monitor_run(run_args, k_alarm, &mut |r| {
         if let Some(f) = &mut csv {
             write_csv_row(f, r).context("writing residuals.csv")?;
         }
         Ok(())
     })?;
-    for note in &meta.notes {
+    for note in monitored.notes(&run_args.combination) {
         eprintln!("pvt-app: {note}");
     }
-    let Some(truth) = meta.truth_ecef_m else {
-        bail!("monitor needs the station position: give --truth X,Y,Z or --truth-csv FILE");
-    };
-    let dt_s = nominal_interval_s(&meta);
-    for (sys, label) in &meta.signals {
-        eprintln!("pvt-app: {sys}: {} {label}", args.run.combination);
-    }
-    eprintln!(
-        "pvt-app: monitor: {} residuals over {} epochs; lines without a residual: {} below the \
-         mask, {} without a clock from {MIN_CLOCK_LINES} other lines, {} invalid",
-        spilled.count, epochs, skips.below_mask, skips.no_clock, skips.invalid
-    );
-    let models = match &settings {
-        Some((s, _)) if spilled.count > 0 => &s.models,
-        _ => bail!(
-            "{}: no line of sight could be monitored ({} below the mask, {} without a clock \
-             from at least {MIN_CLOCK_LINES} other lines)",
-            args.run.obs_path()?.display(),
-            skips.below_mask,
-            skips.no_clock
-        ),
-    };
-    let summary = summarise(&mut spilled, models, dt_s)?;
+    let Monitored {
+        run:
+            MonitorRun {
+                meta,
+                mut spilled,
+                skips,
+                epochs,
+                ..
+            },
+        settings: Settings { models, .. },
+        summary,
+        interval_s: dt_s,
+        truth_ecef_m: truth,
+    } = monitored.summarise(margs)?;
     if let (Some(dir), Some(f)) = (&args.out, csv.take()) {
         f.commit()?;
         let json = serde_json::json!({
             "format": "pvt-monitor/1",
-            "observation_file": args.run.obs_path()?.display().to_string(),
+            "observation_file": run_args.obs_path()?.display().to_string(),
             "marker": meta.header.marker_name.trim(),
             "truth_arp_ecef_m": truth,
             "signals": meta.signals.iter().map(|(s, l)| format!("{}: {l}", s.letter())).collect::<Vec<_>>(),
-            "combination": args.run.combination,
-            "k_alarm": args.k_alarm,
+            "combination": run_args.combination,
+            "k_alarm": k_alarm,
             "interval_s": dt_s,
             "epochs": epochs,
             "residuals": spilled.count,
@@ -286,19 +263,19 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     let frame = crate::figures::run_frame(&meta, spilled.t0, system);
     if let Some(dir) = &plot_dir {
-        let limits = (args.k_alarm, args.range_alert_limit_m);
-        plots(dir, &mut spilled, models, dt_s, limits, &frame)?;
+        let limits = (k_alarm, args.range_alert_limit_m);
+        plots(dir, &mut spilled, &models, dt_s, limits, &frame)?;
     }
-    let text = table(&summary, args.k_alarm);
+    let text = table(&summary, k_alarm);
     // A closed stdout (`monitor ... | head`) ends quietly (main maps the broken pipe to exit 0).
     write!(std::io::stdout().lock(), "{text}")?;
     if let Some(dir) = &args.pictures.report {
         crate::figures::markdown_report(
             dir,
-            &format!("pvt-app monitor: {}", args.run.obs_path()?.display()),
+            &format!("pvt-app monitor: {}", run_args.obs_path()?.display()),
             &frame,
             &text,
-            crate::figures::run_files(&args.run),
+            crate::figures::run_files(run_args),
             plot_dir.as_deref(),
         )?;
     }

@@ -2,6 +2,7 @@
 //! statistics are `pvt::monitor`'s; this module streams the epochs, builds the settings from the
 //! options and the calibration table, spills the residuals and gathers the summary as data.
 
+mod options;
 mod spilled;
 mod summary;
 
@@ -19,6 +20,7 @@ use crate::run::{
     RunMeta,
 };
 
+pub use options::{monitor, MonitorArgs, MonitorData, Monitored};
 pub use spilled::Spilled;
 pub use summary::{summarise, BinSummary, Summary, SystemSummary, AGE_CLASSES, ELEVATION_BIN_DEG};
 
