@@ -22,7 +22,11 @@ impl Table {
             self.cells = vec![Vec::new(); cells.len()];
         }
         if cells.len() != self.names.len() {
-            anyhow::bail!("a row of {} columns in a table of {}", cells.len(), self.names.len());
+            anyhow::bail!(
+                "a row of {} columns in a table of {}",
+                cells.len(),
+                self.names.len()
+            );
         }
         for (column, (_, cell)) in self.cells.iter_mut().zip(cells) {
             column.push(cell);
@@ -59,7 +63,10 @@ impl Table {
                     (v.into_pyarray(py).into_any(), mask)
                 }
                 "bool" => {
-                    let v: Vec<bool> = cells.iter().map(|c| matches!(c, Cell::Flag(true))).collect();
+                    let v: Vec<bool> = cells
+                        .iter()
+                        .map(|c| matches!(c, Cell::Flag(true)))
+                        .collect();
                     (v.into_pyarray(py).into_any(), mask)
                 }
                 _ => {

@@ -1,70 +1,156 @@
 //! The engine's commands over an argument list parsed by the CLI's own option declarations
-//! ([`pipeline::argv::parse`]), their rows gathered as columns ([`Table`]) and their summaries
-//! as JSON text (the Python half makes a dict of it).
+//! ([`pipeline::argv::parse`] of `pipeline`'s `SolveArgs`, `CalibrateArgs`, `ValidateArgs`,
+//! `MonitorArgs`), their rows gathered as columns ([`Table`]) and their summaries as JSON text
+//! (the Python half makes dicts of it). Nothing is written but what the caller asks for.
 
 use anyhow::Context;
+use pipeline::calibrate::CalibrateArgs;
+use pipeline::monitor::MonitorArgs;
+use pipeline::residual_rows::ResidualRow;
 use pipeline::rows::OutputRow;
-use pipeline::run::{run_streaming, RunArgs};
-use pipeline::solve::{parse_weighting, solve_into};
-use pipeline::summary::RunSummary;
+use pipeline::solve::{solve_rows, SolveArgs};
+use pipeline::validate::ValidateArgs;
 use pyo3::prelude::*;
 use pyo3::types::PyList;
+use serde_json::{json, Value};
 
 use crate::columns::Table;
 use crate::py_error;
 
-/// The options of `solve` that change its rows (not its files: format, out, plots).
-#[derive(clap::Args, Debug)]
-struct SolveOptions {
-    #[command(flatten)]
-    run: RunArgs,
-    /// Weighting: propagated, elevation, equal.
-    #[arg(long, default_value = "propagated", value_parser = ["propagated", "elevation", "equal"])]
-    weighting: String,
+/// Runs `work` without the GIL and turns its error into `PvtError`.
+fn detached<T: Send>(
+    py: Python<'_>,
+    work: impl FnOnce() -> anyhow::Result<T> + Send,
+) -> PyResult<T> {
+    py.detach(work).map_err(py_error)
 }
 
-/// `solve` over `argv` (the CLI's options after `solve`): the rows of its CSV as columns and
-/// the run's summary as JSON.
+/// JSON text of a value.
+fn text(value: &Value) -> anyhow::Result<String> {
+    serde_json::to_string(value).context("encoding the summary")
+}
+
+/// `solve` over `argv` (the CLI's options after `solve` that change the solution): the rows
+/// of its CSV as columns and the run's summary as JSON.
 #[pyfunction]
 pub fn solve<'py>(py: Python<'py>, argv: Vec<String>) -> PyResult<(Bound<'py, PyList>, String)> {
-    let (table, summary) = py.detach(|| solve_table(&argv)).map_err(py_error)?;
+    let (table, summary) = detached(py, || solve_table(&argv))?;
     Ok((table.into_py(py)?, summary))
 }
 
 fn solve_table(argv: &[String]) -> anyhow::Result<(Table, String)> {
-    let options: SolveOptions = pipeline::argv::parse("solve", argv)?;
-    let weighting = parse_weighting(&options.weighting)?;
-    let mut run = options.run;
-    run.obs = pipeline::run::expand_inputs(&run.obs, pipeline::run::FileKind::Observation)?;
-    run.obs_path()?;
-    let navs = run
-        .nav
-        .iter()
-        .map(|p| p.display().to_string())
-        .collect::<Vec<_>>()
-        .join(", ");
+    let args: SolveArgs = pipeline::argv::parse("solve", argv)?;
     let mut table = Table::default();
-    let outcome = solve_into(&run, &navs, Vec::new(), &mut |_| {}, &mut |on_row| {
-        run_streaming(&run, weighting, false, &mut |meta, row| {
-            table.push(&OutputRow::of(&row, meta.truth_ecef_m.is_some()))?;
-            on_row(meta, row)
-        })
-    })?;
-    if outcome.compact.is_empty() {
-        table = Table::with_names(OutputRow::columns(outcome.meta.truth_ecef_m.is_some()));
+    let solution = solve_rows(&args, &mut |row| table.push(&row))?;
+    if solution.outcome.compact.is_empty() {
+        let with_truth = solution.outcome.meta.truth_ecef_m.is_some();
+        table = Table::with_names(OutputRow::columns(with_truth));
     }
-    let summary = RunSummary::of(&outcome.compact, &outcome.meta);
-    let mut json = serde_json::to_value(&summary).context("the run's summary")?;
-    if let Some(map) = json.as_object_mut() {
-        map.insert("notes".into(), outcome.notes.clone().into());
-        let signals: serde_json::Map<String, serde_json::Value> = outcome
-            .meta
-            .signals
-            .iter()
-            .map(|(sys, label)| (sys.to_string(), label.clone().into()))
-            .collect();
+    if let Some(path) = &args.sis_out {
+        let sis = solution
+            .sis
+            .as_ref()
+            .context("--sis-out: no σ_SIS estimate")?;
+        let json = serde_json::to_string_pretty(&sis.json).context("σ_SIS estimate JSON")?;
+        pipeline::output::write_atomically(path, format!("{json}\n").as_bytes())?;
+    }
+    let mut summary = serde_json::to_value(&solution.summary).context("the run's summary")?;
+    let signals: serde_json::Map<String, Value> = (solution.outcome.meta.signals.iter())
+        .map(|(sys, label)| (sys.to_string(), label.clone().into()))
+        .collect();
+    let mut shown = solution.summary.text();
+    if let Some(sis) = &solution.sis {
+        shown += &sis.text;
+    }
+    if let Some(map) = summary.as_object_mut() {
+        map.insert("notes".into(), solution.outcome.notes.clone().into());
         map.insert("signals".into(), signals.into());
-        map.insert("text".into(), summary.text().into());
+        map.insert(
+            "sis".into(),
+            solution.sis.as_ref().map(|s| s.json.clone()).into(),
+        );
+        map.insert("text".into(), shown.into());
     }
-    Ok((table, json.to_string()))
+    Ok((table, text(&summary)?))
+}
+
+/// `calibrate` over `argv`: the calibration table as the CLI writes it (pretty JSON) and the
+/// run's report (log text, `--check` cells as `validate --out` writes them, counts) as JSON.
+#[pyfunction]
+pub fn calibrate(py: Python<'_>, argv: Vec<String>) -> PyResult<(String, String)> {
+    detached(py, || {
+        let args: CalibrateArgs = pipeline::argv::parse("calibrate", &argv)?;
+        let outcome = pipeline::calibrate::calibrate(&args)?;
+        let table = serde_json::to_string_pretty(&outcome.calibration.table)
+            .context("encoding the table")?;
+        let check = outcome
+            .check
+            .as_ref()
+            .map(|c| pipeline::validate::report_json(c, None));
+        let under_bound = outcome.check.as_ref().and_then(under_bound);
+        let report = json!({
+            "log": outcome.log,
+            "check": check,
+            "under_bound": under_bound,
+            "epochs": outcome.epochs,
+            "samples": outcome.samples,
+            "interval_s": outcome.interval_s,
+            "marker": outcome.header.marker_name.trim(),
+        });
+        Ok((format!("{table}\n"), text(&report)?))
+    })
+}
+
+/// The CLI's message when judged cells under-bound (its exit 1), `None` when none does.
+fn under_bound(check: &smooth::RestartedCheck) -> Option<String> {
+    pipeline::validate::verdict_result(check)
+        .err()
+        .map(|e| format!("{e:#}"))
+}
+
+/// `validate` over `argv`: the check as `validate --out` writes it (JSON), with its text
+/// report, the lines the CLI prints per file and its under-bounding verdict (its exit 1).
+#[pyfunction]
+pub fn validate(py: Python<'_>, argv: Vec<String>) -> PyResult<String> {
+    detached(py, || {
+        let args: ValidateArgs = pipeline::argv::parse("validate", &argv)?;
+        let mut log = String::new();
+        let done = pipeline::validate::validate(&args, |s| log.push_str(s))?;
+        let mut report = pipeline::validate::report_json(&done.check, Some(&args.calibration));
+        if let Some(map) = report.as_object_mut() {
+            map.insert(
+                "text".into(),
+                pipeline::validate::report_text(&done.check).into(),
+            );
+            map.insert("under_bound".into(), under_bound(&done.check).into());
+            map.insert("log".into(), log.into());
+        }
+        text(&report)
+    })
+}
+
+/// `monitor` over `argv`: the rows of residuals.csv as columns and the summary (as in
+/// summary.json: `summary`, skipped lines, epochs, interval, station, notes) as JSON.
+#[pyfunction]
+pub fn monitor<'py>(py: Python<'py>, argv: Vec<String>) -> PyResult<(Bound<'py, PyList>, String)> {
+    let (table, summary) = detached(py, || {
+        let args: MonitorArgs = pipeline::argv::parse("monitor", &argv)?;
+        let data = pipeline::monitor::monitor(&args)?;
+        let mut table = Table::default();
+        for r in &data.residuals {
+            table.push(&ResidualRow(r))?;
+        }
+        let summary = json!({
+            "k_alarm": args.k_alarm,
+            "interval_s": data.interval_s,
+            "epochs": data.epochs,
+            "residuals": data.residuals.len(),
+            "truth_arp_ecef_m": data.truth_ecef_m,
+            "skipped_lines": data.skips,
+            "notes": data.notes,
+            "summary": data.summary,
+        });
+        Ok((table, text(&summary)?))
+    })?;
+    Ok((table.into_py(py)?, summary))
 }

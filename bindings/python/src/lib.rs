@@ -35,6 +35,9 @@ pub(crate) fn py_error(e: anyhow::Error) -> PyErr {
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("PvtError", m.py().get_type::<PvtError>())?;
     m.add_function(wrap_pyfunction!(commands::solve, m)?)?;
+    m.add_function(wrap_pyfunction!(commands::calibrate, m)?)?;
+    m.add_function(wrap_pyfunction!(commands::validate, m)?)?;
+    m.add_function(wrap_pyfunction!(commands::monitor, m)?)?;
     m.add_class::<read::ObsReader>()?;
     Ok(())
 }

@@ -81,7 +81,10 @@ impl Categories {
 
 impl ObsReader {
     /// Decodes up to `max_epochs` epochs (all with `None`) into column buffers.
-    fn fill(&mut self, max_epochs: Option<usize>) -> anyhow::Result<Option<(Chunk, Categories, Categories)>> {
+    fn fill(
+        &mut self,
+        max_epochs: Option<usize>,
+    ) -> anyhow::Result<Option<(Chunk, Categories, Categories)>> {
         let slot = self
             .stream
             .get_mut()
@@ -168,7 +171,11 @@ impl ObsReader {
     /// codes into `satellites` and `codes`), `value` (float64), `lli`/`snr` (int8) with their
     /// blank masks `lli_blank`/`snr_blank`; None at the end of the file.
     #[pyo3(signature = (max_epochs=None))]
-    fn read<'py>(&mut self, py: Python<'py>, max_epochs: Option<usize>) -> PyResult<Option<Bound<'py, PyDict>>> {
+    fn read<'py>(
+        &mut self,
+        py: Python<'py>,
+        max_epochs: Option<usize>,
+    ) -> PyResult<Option<Bound<'py, PyDict>>> {
         let filled = py.detach(|| self.fill(max_epochs)).map_err(py_error)?;
         let Some((c, sats, codes)) = filled else {
             return Ok(None);

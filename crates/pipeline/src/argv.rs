@@ -50,7 +50,16 @@ mod tests {
         assert_eq!(a.systems, ["G", "E"]);
         let a: RunArgs = parse(
             "solve",
-            &argv(&["--obs", "a", "--nav", "b", "--systems", "G", "--systems", "R,E"]),
+            &argv(&[
+                "--obs",
+                "a",
+                "--nav",
+                "b",
+                "--systems",
+                "G",
+                "--systems",
+                "R,E",
+            ]),
         )
         .unwrap();
         assert_eq!(a.systems, ["G", "R", "E"]);
@@ -58,16 +67,30 @@ mod tests {
 
     #[test]
     fn a_bad_value_is_one_line_naming_the_option() {
-        let e = parse::<RunArgs>("solve", &argv(&["--obs", "a", "--nav", "b", "--smoothing-s", "x"]))
-            .unwrap_err()
-            .to_string();
-        assert!(e.starts_with("invalid value 'x' for '--smoothing-s <SMOOTHING_S>'"), "{e}");
+        let e = parse::<RunArgs>(
+            "solve",
+            &argv(&["--obs", "a", "--nav", "b", "--smoothing-s", "x"]),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.starts_with("invalid value 'x' for '--smoothing-s <SMOOTHING_S>'"),
+            "{e}"
+        );
         assert!(e.ends_with("(see --help)") && !e.contains('\n'), "{e}");
-        let e = parse::<RunArgs>("solve", &argv(&["--obs", "a", "--nav", "b", "--combination", "x"]))
+        let e = parse::<RunArgs>(
+            "solve",
+            &argv(&["--obs", "a", "--nav", "b", "--combination", "x"]),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("[possible values: iono-free, divergence-free, single]"),
+            "{e}"
+        );
+        let e = parse::<RunArgs>("solve", &argv(&["--nav", "b"]))
             .unwrap_err()
             .to_string();
-        assert!(e.contains("[possible values: iono-free, divergence-free, single]"), "{e}");
-        let e = parse::<RunArgs>("solve", &argv(&["--nav", "b"])).unwrap_err().to_string();
         assert!(e.contains("--obs"), "{e}");
     }
 }

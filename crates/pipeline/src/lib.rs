@@ -16,6 +16,7 @@ pub mod live;
 pub mod monitor;
 pub mod output;
 pub mod pos;
+pub mod residual_rows;
 pub mod rows;
 pub mod rtcm_input;
 pub mod run;

@@ -29,6 +29,9 @@ __all__ = [
     "read_obs",
     "iter_obs",
     "solve",
+    "calibrate",
+    "validate",
+    "monitor",
     "options_argv",
 ]
 
@@ -105,6 +108,71 @@ def solve(
     """
     argv = options_argv(obs=_paths(obs), nav=_paths(nav), **options)
     columns, summary = _native.solve(argv)
+    return _frame(columns), json.loads(summary)
+
+
+def calibrate(
+    obs: Union[PathLike, Sequence[PathLike]],
+    nav: Union[PathLike, Sequence[PathLike]],
+    **options: Any,
+) -> tuple[dict, str, dict]:
+    """The elevation-dependent error model from raw code-minus-carrier, pooled over the
+    observation files (``pvt-app calibrate --obs OBS --nav NAV --out TABLE ...``).
+
+    ``options`` are the CLI's (``bin_deg``, ``elevation_mask_deg``, ``noise_floor_m``,
+    ``smoothing_s``, ``systems``, ``combination``, ``min_arc_s``, ``max_lag_s``,
+    ``max_tau_s``, ``sp3``, ``clk``, ``check``, ``check_epochs``, ``check_min_arcs``,
+    ``from_``/``to`` as ``**{"from": ...}``...); nothing is written.
+
+    Returns the calibration table as a dict, the same table as the JSON text the CLI writes
+    (``--out``; ``validate`` and ``solve(calibration=...)`` read it from a file), and the run's
+    report as a dict: ``log`` (the text the CLI prints), ``check`` (with ``check=True``: the
+    cells as ``--check-out`` writes them, else None), ``under_bound`` (the CLI's message when a
+    judged cell under-bounds, its exit 1; else None), ``epochs``, ``samples``, ``interval_s``,
+    ``marker``.
+    """
+    argv = options_argv(obs=_paths(obs), nav=_paths(nav), **options)
+    table, report = _native.calibrate(argv)
+    return json.loads(table), table, json.loads(report)
+
+
+def validate(
+    obs: Union[PathLike, Sequence[PathLike]],
+    nav: Union[PathLike, Sequence[PathLike]],
+    calibration: PathLike,
+    **options: Any,
+) -> tuple[pd.DataFrame, dict]:
+    """A calibration table checked on other data with filters restarted at every epoch
+    (``pvt-app validate --calibration TABLE --obs OBS --nav NAV ...``).
+
+    Returns the cells (one row per model, elevation bin and filter age: empirical σ over
+    propagated σ, its standard error, arcs, verdict) as a DataFrame and the whole report as a
+    dict, as ``validate --out`` writes it, plus ``text`` (the report the CLI prints), ``log``
+    (its per-file lines) and ``under_bound`` (the CLI's message when a judged cell
+    under-bounds, its exit 1; else None). An under-bounding model is a result, not an error.
+    """
+    argv = options_argv(calibration=calibration, obs=_paths(obs), nav=_paths(nav), **options)
+    report = json.loads(_native.validate(argv))
+    return pd.DataFrame(report.get("cells", [])), report
+
+
+def monitor(
+    obs: PathLike,
+    nav: Union[PathLike, Sequence[PathLike]],
+    **options: Any,
+) -> tuple[pd.DataFrame, dict]:
+    """Range-domain integrity monitoring at a known station (``pvt-app monitor``): every line
+    of sight at every epoch, its residual at the known position, σ, r/σ and alarm.
+
+    Needs ``truth="X,Y,Z"`` or ``truth_csv=...``; other options as :func:`solve` and
+    ``k_alarm``. Returns the rows of the CLI's residuals.csv as a DataFrame (``time_gpst``
+    datetime64[ns], ``sat``, ``elevation_deg``, ``azimuth_deg``, ``k``, ``residual_m``,
+    ``sigma_m``, ``normalised``, ``alarm`` bool, the σ parts, ``clock_lines``) and a dict:
+    ``summary`` (as in the CLI's summary.json), ``skipped_lines``, ``epochs``, ``residuals``,
+    ``interval_s``, ``truth_arp_ecef_m``, ``k_alarm``, ``notes``.
+    """
+    argv = options_argv(obs=_paths(obs), nav=_paths(nav), **options)
+    columns, summary = _native.monitor(argv)
     return _frame(columns), json.loads(summary)
 
 

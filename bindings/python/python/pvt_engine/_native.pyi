@@ -21,6 +21,18 @@ def solve(argv: list[str]) -> tuple[list[Column], str]:
     """``pvt-app solve`` over ``argv`` (the CLI's options after ``solve``): the columns of its
     CSV and the run's summary as JSON text. Raises PvtError."""
 
+def calibrate(argv: list[str]) -> tuple[str, str]:
+    """``pvt-app calibrate`` over ``argv``: the table as the CLI writes it (JSON text) and the
+    run's report as JSON. Raises PvtError."""
+
+def validate(argv: list[str]) -> str:
+    """``pvt-app validate`` over ``argv``: the check as ``validate --out`` writes it, with
+    ``text``, ``log`` and ``under_bound``, as JSON. Raises PvtError."""
+
+def monitor(argv: list[str]) -> tuple[list[Column], str]:
+    """``pvt-app monitor`` over ``argv``: the columns of residuals.csv and the summary as JSON.
+    Raises PvtError."""
+
 class ObsReader:
     """An observation file (RINEX 2/3/4, CRINEX, gzip) opened for reading chunk by chunk."""
 
