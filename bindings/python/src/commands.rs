@@ -40,6 +40,7 @@ pub fn solve<'py>(py: Python<'py>, argv: Vec<String>) -> PyResult<(Bound<'py, Py
 
 fn solve_table(argv: &[String]) -> anyhow::Result<(Table, String)> {
     let args: SolveArgs = pipeline::argv::parse("solve", argv)?;
+    let started = std::time::Instant::now();
     let mut table = Table::default();
     let solution = solve_rows(&args, &mut |row| table.push(&row))?;
     if solution.outcome.compact.is_empty() {
@@ -70,6 +71,24 @@ fn solve_table(argv: &[String]) -> anyhow::Result<(Table, String)> {
             solution.sis.as_ref().map(|s| s.json.clone()).into(),
         );
         map.insert("text".into(), shown.into());
+    }
+    // The file's row of `solve --out-dir`'s summary.csv, cell for cell as the CLI writes it.
+    let jobs = pipeline::batch::jobs(&solution.run.obs[..1.min(solution.run.obs.len())])?;
+    let report = pipeline::solve::JobReport {
+        outcome: solution.outcome,
+        output: std::path::PathBuf::new(),
+        seconds: started.elapsed().as_secs_f64(),
+    };
+    let batch = pipeline::solve::summary_table(&jobs, &[Ok(report)]);
+    let row: serde_json::Map<String, Value> = match batch.rows.first() {
+        Some(cells) => (batch.columns.iter())
+            .zip(cells)
+            .map(|(c, v)| (c.to_string(), v.clone().into()))
+            .collect(),
+        None => serde_json::Map::new(),
+    };
+    if let Some(map) = summary.as_object_mut() {
+        map.insert("row".into(), row.into());
     }
     Ok((table, text(&summary)?))
 }

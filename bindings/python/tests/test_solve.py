@@ -3,6 +3,7 @@ written digit, the summary, and the CLI's own messages for bad options."""
 
 from __future__ import annotations
 
+import csv
 import math
 import threading
 import time
@@ -132,3 +133,18 @@ def test_options_argv():
     assert pvt_engine.options_argv(obs=["a"], k_h=6.5, beidou_geo=True, sp3=None,
                                    continuous=False, systems=["G", "E"]) == [
         "--obs=a", "--k-h=6.5", "--beidou-geo", "--systems=G", "--systems=E"]
+
+
+def test_the_summary_row_is_the_cli_batch_summary_row(data, cli, tmp_path):
+    obs, nav = data / NIST, data / BRDC
+    cli.run("solve", "--obs", obs, "--nav", nav, "--out-dir", tmp_path / "out",
+            "--truth-csv", data / TRUTH)
+    with open(tmp_path / "out" / "summary.csv", newline="") as f:
+        (expected,) = list(csv.DictReader(f))
+    _, summary = pvt_engine.solve(obs, nav, truth_csv=data / TRUTH)
+    row = summary["row"]
+    assert expected.pop("output") == "NIST00USA_R_20230010000_01D_30S_MO.csv"
+    assert row.pop("output") == ""
+    assert row.pop("seconds")
+    assert row == expected
+    assert row["h_rms_m"] not in ("", "n/a")
