@@ -65,32 +65,27 @@ mod tests {
         assert_eq!(a.systems, ["G", "R", "E"]);
     }
 
+    /// The message of a refused command line.
+    fn refusal(items: &[&str]) -> String {
+        parse::<RunArgs>("solve", &argv(items))
+            .unwrap_err()
+            .to_string()
+    }
+
     #[test]
     fn a_bad_value_is_one_line_naming_the_option() {
-        let e = parse::<RunArgs>(
-            "solve",
-            &argv(&["--obs", "a", "--nav", "b", "--smoothing-s", "x"]),
-        )
-        .unwrap_err()
-        .to_string();
+        let e = refusal(&["--obs", "a", "--nav", "b", "--smoothing-s", "x"]);
         assert!(
             e.starts_with("invalid value 'x' for '--smoothing-s <SMOOTHING_S>'"),
             "{e}"
         );
         assert!(e.ends_with("(see --help)") && !e.contains('\n'), "{e}");
-        let e = parse::<RunArgs>(
-            "solve",
-            &argv(&["--obs", "a", "--nav", "b", "--combination", "x"]),
-        )
-        .unwrap_err()
-        .to_string();
+        let e = refusal(&["--obs", "a", "--nav", "b", "--combination", "x"]);
         assert!(
             e.contains("[possible values: iono-free, divergence-free, single]"),
             "{e}"
         );
-        let e = parse::<RunArgs>("solve", &argv(&["--nav", "b"]))
-            .unwrap_err()
-            .to_string();
+        let e = refusal(&["--nav", "b"]);
         assert!(e.contains("--obs"), "{e}");
     }
 }
