@@ -19,7 +19,7 @@ FILES = [
 
 def georinex_long(path) -> pd.DataFrame:
     """georinex's dataset as one row per present value, with its indicators."""
-    gr = pytest.importorskip("georinex")
+    import georinex as gr  # pip install georinex (as .ci/run does)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         ds = gr.load(path, useindicators=True)
@@ -79,3 +79,38 @@ def test_chunks_make_the_whole(data):
 def test_a_damaged_file_raises_with_its_line(data):
     with pytest.raises(pvt_engine.PvtError, match=r"badtime\.10o: line 3: header record"):
         pvt_engine.read_obs(data / "bad" / "badtime.10o")
+
+
+def count_rinex3(text: str) -> tuple[int, int]:
+    """Epochs and present values of a RINEX 3 observation text, counted field by field (16
+    characters a field: 14 for the value, then LLI and SSI), independently of any reader."""
+    lines = text.splitlines()
+    body = next(i for i, l in enumerate(lines) if l[60:73] == "END OF HEADER") + 1
+    epochs = values = 0
+    i = body
+    while i < len(lines):
+        record = lines[i]
+        assert record.startswith(">"), (i, record)
+        flag, n = int(record[31]), int(record[32:35])
+        i += 1
+        if flag > 1:
+            i += n  # event records: header lines, no observations
+            continue
+        epochs += 1
+        for line in lines[i : i + n]:
+            fields = line[3:]
+            values += sum(
+                1 for k in range(0, len(fields), 16) if fields[k : k + 14].strip()
+            )
+        i += n
+    return epochs, values
+
+
+def test_nist_day_count_as_an_independent_count(data):
+    import hatanaka  # pip install hatanaka (as .ci/run does)
+    path = data / "rinex/NIST00USA_R_20230010000_01D_30S_MO.crx.gz"
+    text = hatanaka.decompress(path.read_bytes()).decode()
+    epochs, values = count_rinex3(text)
+    frame = pvt_engine.read_obs(path)
+    assert (frame["time"].nunique(), len(frame)) == (epochs, values)
+    assert epochs == 2880
