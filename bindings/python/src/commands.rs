@@ -31,18 +31,54 @@ fn text(value: &Value) -> anyhow::Result<String> {
 }
 
 /// `solve` over `argv` (the CLI's options after `solve` that change the solution): the rows
-/// of its CSV as columns and the run's summary as JSON.
+/// of its CSV as columns and the run's summary as JSON. `truth_optional`: a `--truth-csv`
+/// without a row for the file's station-day solves without the truth and says so in the notes,
+/// as a job of `solve --out-dir` does (else it is refused, as `solve` refuses it).
 #[pyfunction]
-pub fn solve<'py>(py: Python<'py>, argv: Vec<String>) -> PyResult<(Bound<'py, PyList>, String)> {
-    let (table, summary) = detached(py, || solve_table(&argv))?;
+#[pyo3(signature = (argv, truth_optional=false))]
+pub fn solve<'py>(
+    py: Python<'py>,
+    argv: Vec<String>,
+    truth_optional: bool,
+) -> PyResult<(Bound<'py, PyList>, String)> {
+    let (table, summary) = detached(py, || solve_table(&argv, truth_optional))?;
     Ok((table.into_py(py)?, summary))
 }
 
-fn solve_table(argv: &[String]) -> anyhow::Result<(Table, String)> {
-    let args: SolveArgs = pipeline::argv::parse("solve", argv)?;
+/// Drops `--truth-csv` when it has no row for the station-day of the (first) observation file,
+/// with the batch's note.
+fn truth_of_job(args: &mut SolveArgs) -> anyhow::Result<Option<String>> {
+    let Some(csv) = &args.run.truth_csv else {
+        return Ok(None);
+    };
+    let rows = pipeline::truth::read_station_csv(csv)?;
+    let inputs = pipeline::run::expand_inputs(&args.run.obs, pipeline::run::FileKind::Observation)?;
+    let Some(first) = inputs.first() else {
+        return Ok(None);
+    };
+    let stream = pipeline::run::EpochStream::open_inline(first)?;
+    match pipeline::truth::row_for(&rows, stream.header()) {
+        Ok(_) => Ok(None),
+        Err(why) => {
+            args.run.truth_csv = None;
+            Ok(Some(format!("no truth: {why}")))
+        }
+    }
+}
+
+fn solve_table(argv: &[String], truth_optional: bool) -> anyhow::Result<(Table, String)> {
+    let mut args: SolveArgs = pipeline::argv::parse("solve", argv)?;
     let started = std::time::Instant::now();
+    let no_truth = if truth_optional {
+        truth_of_job(&mut args)?
+    } else {
+        None
+    };
     let mut table = Table::default();
-    let solution = solve_rows(&args, &mut |row| table.push(&row))?;
+    let mut solution = solve_rows(&args, &mut |row| table.push(&row))?;
+    if let Some(note) = no_truth {
+        solution.outcome.notes.insert(0, note);
+    }
     if solution.outcome.compact.is_empty() {
         let with_truth = solution.outcome.meta.truth_ecef_m.is_some();
         table = Table::with_names(OutputRow::columns(with_truth));

@@ -148,3 +148,26 @@ def test_the_summary_row_is_the_cli_batch_summary_row(data, cli, tmp_path):
     assert row.pop("seconds")
     assert row == expected
     assert row["h_rms_m"] not in ("", "n/a")
+
+
+KMS = "rinex/KMS300DNK_R_20221591000_01H_30S_MO.crx"
+KMS_NAV = "rinex/KMS300DNK_R_20221591000_01H_MN.rnx.gz"
+
+
+def test_truth_optional_takes_a_station_day_without_truth_as_a_batch_job(data, cli, tmp_path):
+    obs, nav, truth = data / KMS, data / KMS_NAV, data / TRUTH
+    expected = cli.error("solve", "--obs", obs, "--nav", nav, "--truth-csv", truth)
+    with pytest.raises(pvt_engine.PvtError) as raised:
+        pvt_engine.solve(obs, nav, truth_csv=truth)
+    assert str(raised.value) == expected
+    cli.run("solve", "--obs", obs, "--nav", nav, "--truth-csv", truth,
+            "--out-dir", tmp_path / "out")
+    with open(tmp_path / "out" / "summary.csv", newline="") as f:
+        (row,) = list(csv.DictReader(f))
+    frame, summary = pvt_engine.solve(obs, nav, truth_csv=truth, truth_optional=True)
+    assert summary["notes"][0] == 'no truth: no row for marker "KMS3" on 2022-06-08'
+    assert summary["accuracy"] is None and "err_e_m" not in frame.columns
+    ours = summary["row"]
+    ours.pop("output"), ours.pop("seconds"), row.pop("output")
+    assert ours == row
+    assert "no truth" in row["notes"]

@@ -90,6 +90,8 @@ def _paths(value: Union[PathLike, Sequence[PathLike]]) -> list:
 def solve(
     obs: Union[PathLike, Sequence[PathLike]],
     nav: Union[PathLike, Sequence[PathLike]],
+    *,
+    truth_optional: bool = False,
     **options: Any,
 ) -> tuple[pd.DataFrame, dict]:
     """Positions, DOPs, formal σ and protection levels per epoch of one observation file
@@ -102,12 +104,17 @@ def solve(
     Returns the rows of the CSV as a DataFrame (``time_gpst`` datetime64[ns] on the GPS clock,
     ``week``, ``tow_s``, ``status``, ``x_m``..., the numbers as the CSV writes them) and the
     run's summary as a dict (``epochs``, ``solved``, ``statuses``, ``over_solved``,
-    ``accuracy``, ``skipped``, ``notes``, ``signals``, ``text``: the summary the CLI prints).
+    ``accuracy``, ``skipped``, ``notes``, ``signals``, ``sis``, ``text``: the summary the CLI
+    prints, ``row``: the file's row of ``solve --out-dir``'s summary.csv, cell by cell).
+
+    ``truth_optional=True`` treats ``truth_csv`` as a job of ``solve --out-dir`` does: a
+    station-day without a row is solved without the truth, the note ``no truth: ...`` first in
+    ``notes`` (by default it is refused, as ``pvt-app solve`` refuses it).
 
     Raises :class:`PvtError` on a bad option value, file or signal.
     """
     argv = options_argv(obs=_paths(obs), nav=_paths(nav), **options)
-    columns, summary = _native.solve(argv)
+    columns, summary = _native.solve(argv, truth_optional)
     return _frame(columns), json.loads(summary)
 
 

@@ -17,9 +17,10 @@ class PvtError(ValueError):
 # fields; "str": a list of str or None, mask None.
 Column = tuple[str, str, Any, Optional[npt.NDArray[np.bool_]]]
 
-def solve(argv: list[str]) -> tuple[list[Column], str]:
+def solve(argv: list[str], truth_optional: bool = False) -> tuple[list[Column], str]:
     """``pvt-app solve`` over ``argv`` (the CLI's options after ``solve``): the columns of its
-    CSV and the run's summary as JSON text. Raises PvtError."""
+    CSV and the run's summary as JSON text; ``truth_optional``: a --truth-csv without a row for
+    the station-day as a batch job takes it (solved without, noted). Raises PvtError."""
 
 def calibrate(argv: list[str]) -> tuple[str, str]:
     """``pvt-app calibrate`` over ``argv``: the table as the CLI writes it (JSON text) and the
