@@ -6,6 +6,7 @@
 //! numerical crates below it (`pvt`, `smooth`, `stochastic`) do not.
 
 pub mod alarms;
+pub mod argv;
 pub mod batch;
 pub mod calibrate;
 pub mod compare;
@@ -17,6 +18,7 @@ pub mod monitor;
 pub mod output;
 pub mod pos;
 pub mod propagate;
+pub mod residual_rows;
 pub mod rows;
 pub mod rtcm_input;
 pub mod run;
