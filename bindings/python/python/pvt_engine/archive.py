@@ -1,0 +1,492 @@
+"""Archives of station-days on a Dask cluster.
+
+``solve(paths, nav=..., out=...)`` runs :func:`pvt_engine.solve` once per observation file
+(one station-day), each as one Dask task, and writes
+
+- ``out/<name>.parquet``: that file's epochs, the columns of ``pvt-app solve``'s CSV
+  (``<name>`` is the CLI's output stem: the file name without ``.gz``/``.crx``/``.rnx``);
+- ``out/summary.csv``: the CLI's ``summary.csv`` (same columns, same cells; ``output`` names the
+  Parquet file);
+- ``out/summary.parquet``: the same rows typed (numbers as numbers, ``n/a`` as null) plus
+  ``path`` (the observation file), ``nav`` (the navigation files it was given, ``;``-separated),
+  ``seconds`` (wall time of the task) and ``submissions`` (1, or more after a
+  ``client.restart()``);
+
+and returns the summary as a pandas DataFrame. A file that cannot be solved (damaged, no
+navigation file for its day...) is a row with ``result == "failed"`` and its ``error``; the run
+goes on. Every output is written under a temporary name and renamed when complete, so a task
+retried after its worker died cannot leave half a file.
+
+Navigation files are matched to each observation file's day(s): the day of its first epoch
+(header ``TIME OF FIRST OBS``, else its first epoch line) to the day of ``TIME OF LAST OBS``
+(the first day when the header does not say). A navigation file is taken when the period its
+name tells overlaps those days: RINEX 3/4 long names ``SSSSMRCCC_S_YYYYDDDHHMM_PPU_..._MN.rnx``
+(start and period ``PPU``, e.g. ``01D``, ``01H``), RINEX 2 names ``ssssDDDf.YYn`` (``f`` ``0``:
+the day, ``a``-``x``: one hour; any RINEX 2 navigation letter). A navigation file whose name
+tells no day (a merged multi-day file, ``brdm.nav``...) is given to every station-day: the
+engine merges all the files it is given and takes at each epoch the ephemeris valid then.
+
+Cluster: ``client=None`` starts a ``LocalCluster`` (``n_workers`` processes, one thread each)
+and closes it at the end; a ``distributed.Client`` connected to any scheduler
+(``Client("tcp://scheduler:8786")``) runs the same code on its workers. Then the workers open the
+observation and navigation files and write ``out``, so those paths must be the same on every
+machine (a shared file system); the client lists folders and globs, reads nothing else, and
+writes the two summary files, so it must see ``out`` too. Every worker needs ``pvt_engine``
+installed. The tasks carry only paths and options.
+
+Failures: an error of the engine (a bad file) is a row at once, it would fail again. An error
+writing the outputs (``OSError``: a full or flaky disk) escapes the task, and Dask runs it again
+up to ``retries`` times. A worker that dies during a task (killed, out of memory) makes the
+scheduler run the task on another worker (up to its ``distributed.scheduler.allowed-failures``,
+3 by default); tasks cancelled by ``client.restart()`` are submitted again (up to ``retries``
+times). What still fails after that is a row too.
+"""
+
+from __future__ import annotations
+
+import bz2
+import datetime as _dt
+import glob as _glob
+import gzip
+import io
+import os
+import re
+import time
+import uuid
+import zipfile
+from pathlib import Path
+from typing import Iterable
+
+import pandas as pd
+
+__all__ = ["solve", "find_observation_files", "find_navigation_files", "observation_days",
+           "navigation_period", "match_navigation", "SUMMARY_COLUMNS"]
+
+#: The columns of ``summary.csv``, in the CLI's order (``pipeline::solve::SUMMARY_COLUMNS``
+#: less ``seconds``, which the CLI writes to ``timings.csv``; a test checks them against the
+#: CLI's file).
+SUMMARY_COLUMNS = [
+    "input", "station", "day", "epochs", "solved", "solved_pct", "sats_mean", "sats_by_system",
+    "h_rms_m", "v_rms_m", "h95_m", "v95_m", "misleading_h", "misleading_v", "hpl_mean_m",
+    "hpl_max_m", "vpl_mean_m", "vpl_max_m", "exclusions", "skipped_records", "output",
+    "result", "error", "notes",
+]
+#: Decimals of the CLI's summary cells (``batch::cell`` in ``pipeline::solve::summary_table``).
+_DECIMALS = {
+    "solved_pct": 1, "sats_mean": 1, "h_rms_m": 3, "v_rms_m": 3, "h95_m": 3, "v95_m": 3,
+    "hpl_mean_m": 2, "hpl_max_m": 2, "vpl_mean_m": 2, "vpl_max_m": 2,
+}
+_INTEGERS = ("epochs", "solved", "misleading_h", "misleading_v", "exclusions", "skipped_records")
+#: Statistics over the epochs: ``n/a`` in the CLI's CSV when they have nothing to be computed
+#: from (no solved epoch, no truth).
+_STATISTICS = SUMMARY_COLUMNS[SUMMARY_COLUMNS.index("sats_mean"):SUMMARY_COLUMNS.index("exclusions") + 1]
+_NOT_AVAILABLE = "n/a"
+_SUMMARY_STEM = "summary"
+# Inputs named like the batch's own files get this suffix, as in the CLI (pipeline::batch).
+_RESERVED = ("summary", "timings", "batch_summary.svg")
+_RESERVED_SUFFIX = "_input"
+_DAY = _dt.timedelta(days=1)
+
+
+# ---------------------------------------------------------------------------------------------
+# Reading just enough of a file: its kind, its first and last epochs.
+
+def _open_text(path: str | os.PathLike) -> io.TextIOBase | None:
+    """The decompressed text of ``path`` (gzip, bzip2, zip or plain, by content), ``None`` for a
+    compression Python cannot read (Unix compress ``.Z``)."""
+    raw = open(path, "rb")
+    magic = raw.read(4)
+    raw.seek(0)
+    if magic[:2] == b"\x1f\x8b":
+        stream = gzip.GzipFile(fileobj=raw)
+    elif magic[:3] == b"BZh":
+        stream = bz2.BZ2File(raw)
+    elif magic == b"PK\x03\x04":
+        z = zipfile.ZipFile(raw)
+        names = [n for n in z.namelist() if not n.endswith("/")]
+        if not names:
+            raw.close()
+            return None
+        stream = z.open(names[0])
+    elif magic[:2] == b"\x1f\x9d":
+        raw.close()
+        return None
+    else:
+        stream = raw
+    return io.TextIOWrapper(stream, encoding="latin-1", newline=None)
+
+
+_LONG_NAME = re.compile(
+    r"^(?P<site>[A-Z0-9]{9})_(?P<src>[A-Z])_(?P<y>\d{4})(?P<doy>\d{3})(?P<h>\d{2})(?P<m>\d{2})_"
+    r"(?P<n>\d{2})(?P<u>[MHDYU])_(?:\d{2}[A-Z]_)?(?P<type>[A-Z]{2})\.(?:rnx|crx)",
+    re.IGNORECASE)
+_SHORT_NAME = re.compile(
+    r"^(?P<site>[A-Za-z0-9]{4})(?P<doy>\d{3})(?P<f>[0a-xA-X])\.(?P<yy>\d{2})(?P<t>[a-zA-Z])(?:\.|$)")
+_NAV_LETTERS = set("nglphqfbNGLPHQFB")
+_OBS_LETTERS = set("odOD")
+
+
+def _kind_from_name(name: str) -> str | None:
+    m = _LONG_NAME.match(name)
+    if m:
+        t = m["type"].upper()
+        return "observation" if t.endswith("O") else "navigation" if t.endswith("N") else None
+    m = _SHORT_NAME.match(name)
+    if m:
+        t = m["t"]
+        return "observation" if t in _OBS_LETTERS else "navigation" if t in _NAV_LETTERS else None
+    return None
+
+
+def _kind(path: Path) -> str | None:
+    """``observation``/``navigation`` from the first line, as the CLI sniffs a folder
+    (``pipeline::run::files``); by name when the content cannot be read here."""
+    try:
+        text = _open_text(path)
+    except OSError:
+        return None
+    if text is None:
+        return _kind_from_name(path.name)
+    try:
+        with text:
+            line = text.readline(200)
+    except (OSError, EOFError, zipfile.BadZipFile, ValueError):
+        return None
+    label = line[60:].rstrip()
+    if label.startswith("CRINEX VERS"):
+        return "observation"
+    if not label.startswith("RINEX VERSION / TYPE") or len(line) <= 20:
+        return None
+    return {"O": "observation", "N": "navigation", "G": "navigation", "H": "navigation",
+            "L": "navigation"}.get(line[20])
+
+
+def _expand(paths, kind: str) -> list[Path]:
+    """Files, folders (their files of ``kind``) and globs, as the CLI's ``--obs``/``--nav``:
+    a named file is kept as it is (a bad one is its row's error)."""
+    if isinstance(paths, (str, os.PathLike)):
+        paths = [paths]
+    out: list[Path] = []
+    for p in paths:
+        p = Path(p)
+        text = str(p)
+        if p.is_dir():
+            found = sorted(f for f in p.iterdir() if f.is_file() and _kind(f) == kind)
+            if not found:
+                raise ValueError(f"{p}: no {kind} file in the directory")
+            out.extend(found)
+        elif not p.exists() and any(c in text for c in "*?["):
+            found = sorted(Path(f) for f in _glob.glob(text)
+                           if Path(f).is_file() and _kind(Path(f)) == kind)
+            if not found:
+                raise ValueError(f"{text}: no {kind} file matches")
+            out.extend(found)
+        else:
+            out.append(p)
+    return out
+
+
+def find_observation_files(paths) -> list[Path]:
+    """The observation files of ``paths`` (files, folders, globs), sorted per folder/glob."""
+    return _expand(paths, "observation")
+
+
+def find_navigation_files(paths) -> list[Path]:
+    """The navigation files of ``paths`` (files, folders, globs), sorted per folder/glob."""
+    return _expand(paths, "navigation")
+
+
+def _epoch(fields: list[str]) -> _dt.datetime:
+    y, mo, d, h, mi = (int(float(f)) for f in fields[:5])
+    if y < 100:  # RINEX 2 epoch lines: two-digit years (80-99: 1900s)
+        y += 1900 if y >= 80 else 2000
+    s = float(fields[5])
+    return _dt.datetime(y, mo, d, h, mi) + _dt.timedelta(seconds=s)
+
+
+def observation_days(path) -> tuple[_dt.date, _dt.date]:
+    """First and last day of an observation file: header ``TIME OF FIRST OBS`` (else the first
+    epoch line) and ``TIME OF LAST OBS`` (else the first day). Raises ``ValueError`` naming the
+    file when neither tells."""
+    path = Path(path)
+    text = _open_text(path)
+    if text is None:
+        m = _LONG_NAME.match(path.name) or _SHORT_NAME.match(path.name)
+        if not m:
+            raise ValueError(f"{path}: compressed in a way Python cannot read (Unix compress) "
+                             "and its name tells no day")
+        day = _name_period(path.name)[0].date()
+        return day, day
+    first = last = None
+    with text:
+        for line in text:
+            label = line[60:].strip()
+            if label == "TIME OF FIRST OBS":
+                first = _epoch(line[:43].split())
+            elif label == "TIME OF LAST OBS":
+                last = _epoch(line[:43].split())
+            elif label == "END OF HEADER":
+                break
+        else:
+            raise ValueError(f"{path}: no END OF HEADER")
+        if first is None:
+            for line in text:
+                s = line.rstrip("\n")
+                if not s.strip():
+                    continue
+                # RINEX 3/4 and CRINEX 3: "> 2024 01 01 ..."; RINEX 2: " 21  1  1 ...";
+                # CRINEX 1: "&21  1  1 ...".
+                fields = s.lstrip(">& ").split()
+                try:
+                    first = _epoch(fields)
+                except (ValueError, IndexError):
+                    raise ValueError(f"{path}: no TIME OF FIRST OBS in the header and the first "
+                                     f"epoch line is unreadable: {s[:40]!r}") from None
+                break
+    if first is None:
+        raise ValueError(f"{path}: no TIME OF FIRST OBS in the header and no epoch")
+    last_day = last.date() if last is not None and last >= first else first.date()
+    return first.date(), last_day
+
+
+def _name_period(name: str) -> tuple[_dt.datetime, _dt.datetime] | None:
+    """[start, end) that a RINEX 3/4 long name or a RINEX 2 name tells, ``None`` otherwise."""
+    m = _LONG_NAME.match(name)
+    if m:
+        start = (_dt.datetime(int(m["y"]), 1, 1) + _dt.timedelta(days=int(m["doy"]) - 1,
+                                                                 hours=int(m["h"]), minutes=int(m["m"])))
+        n, u = int(m["n"]), m["u"].upper()
+        span = {"M": _dt.timedelta(minutes=n), "H": _dt.timedelta(hours=n),
+                "D": _dt.timedelta(days=n), "Y": _dt.timedelta(days=365 * n)}.get(u, _DAY)
+        return start, start + max(span, _dt.timedelta(minutes=1))
+    m = _SHORT_NAME.match(name)
+    if m:
+        yy = int(m["yy"])
+        y = yy + (1900 if yy >= 80 else 2000)
+        day = _dt.datetime(y, 1, 1) + _dt.timedelta(days=int(m["doy"]) - 1)
+        f = m["f"].lower()
+        if f == "0":
+            return day, day + _DAY
+        start = day + _dt.timedelta(hours=ord(f) - ord("a"))
+        return start, start + _dt.timedelta(hours=1)
+    return None
+
+
+def navigation_period(path) -> tuple[_dt.datetime, _dt.datetime] | None:
+    """[start, end) of a navigation file from its name (see the module's doc), ``None`` when
+    the name tells no day."""
+    return _name_period(Path(path).name)
+
+
+def match_navigation(index, first_day: _dt.date, last_day: _dt.date) -> list[str]:
+    """The navigation files of ``index`` (``(path, period or None)`` pairs) for the days
+    ``first_day`` to ``last_day``: those whose period overlaps them, and those of no day."""
+    lo = _dt.datetime.combine(first_day, _dt.time())
+    hi = _dt.datetime.combine(last_day, _dt.time()) + _DAY
+    return [p for p, period in index if period is None or (period[0] < hi and period[1] > lo)]
+
+
+# ---------------------------------------------------------------------------------------------
+# One task: one station-day.
+
+def output_stem(path) -> str:
+    """The CLI's output stem (``pipeline::batch::output_stem``): the file name without
+    ``.gz``/``.Z`` and ``.crx``/``.rnx``."""
+    name = Path(path).name or "input"
+    for suffix in (".gz", ".Z", ".crx", ".rnx", ".CRX", ".RNX"):
+        if name.endswith(suffix) and len(name) > len(suffix):
+            name = name[: -len(suffix)]
+    if name.lower() in _RESERVED:
+        name += _RESERVED_SUFFIX
+    return name
+
+
+def _write_atomically(dest: Path, write, tag: str) -> None:
+    """``write(tmp)`` then rename ``tmp`` to ``dest``; the temporary file is removed when
+    ``write`` fails. ``tag`` (the run's id) names the temporary file so that one left by a
+    killed worker can be found."""
+    tmp = dest.with_name(f".{dest.name}.{tag}.{uuid.uuid4().hex[:8]}.tmp")
+    try:
+        write(tmp)
+        os.replace(tmp, dest)
+    except BaseException:
+        try:
+            tmp.unlink()
+        except OSError:
+            pass
+        raise
+
+
+def _failed_row(name: str, path: str, error: str) -> dict:
+    return {"input": name, "station": name[:4].upper(), "result": "failed", "error": error,
+            "path": path}
+
+
+def _solve_one(path: str, name: str, nav_index, out: str, options: dict, tag: str) -> dict:
+    """Solves one observation file and writes its Parquet file; returns its summary row."""
+    import pvt_engine  # on the worker
+
+    t0 = time.perf_counter()
+    try:
+        first, last = observation_days(path)
+        navs = match_navigation(nav_index, first, last)
+        if not navs:
+            days = first.strftime("%Y-%j") + ("" if last == first else " to " + last.strftime("%Y-%j"))
+            raise LookupError(f"{path}: no navigation file for {days} among the "
+                              f"{len(nav_index)} given")
+        df, summary = pvt_engine.solve(path, navs, **options)
+    except OSError as e:  # the file system: may pass on another try
+        if not os.path.exists(path):
+            return {**_failed_row(name, path, f"{path}: {e.strerror or e}"),
+                    "seconds": time.perf_counter() - t0}
+        raise
+    except Exception as e:  # the engine's verdict on this file: a row
+        return {**_failed_row(name, path, str(e)), "seconds": time.perf_counter() - t0}
+    dest = Path(out) / f"{name}.parquet"
+    _write_atomically(dest, lambda tmp: df.to_parquet(tmp, index=False), tag)
+    row = {k: summary.get(k) for k in SUMMARY_COLUMNS
+           if k not in ("input", "output", "result", "error")}
+    row.update(input=name, output=dest.name, result="ok", error="", path=path,
+               nav=";".join(str(n) for n in navs), seconds=time.perf_counter() - t0)
+    return row
+
+
+# ---------------------------------------------------------------------------------------------
+# The summary.
+
+def _cell(column: str, value, ok: bool) -> str:
+    """One cell of ``summary.csv`` as the CLI writes it."""
+    if value is None or (isinstance(value, float) and not value == value):
+        return _NOT_AVAILABLE if ok and column in _STATISTICS else ""
+    if column in _DECIMALS:
+        return f"{float(value):.{_DECIMALS[column]}f}"
+    if column in _INTEGERS:
+        return str(int(value))
+    return str(value)
+
+
+def _csv_text(rows: list[dict]) -> str:
+    def quote(c: str) -> str:
+        if any(ch in c for ch in ',"\n'):
+            return '"' + c.replace('"', '""').replace("\n", " ") + '"'
+        return c
+
+    lines = [",".join(SUMMARY_COLUMNS)]
+    for r in rows:
+        ok = r.get("result") == "ok"
+        lines.append(",".join(quote(_cell(c, r.get(c), ok)) for c in SUMMARY_COLUMNS))
+    return "\n".join(lines) + "\n"
+
+
+def _frame(rows: list[dict]) -> pd.DataFrame:
+    columns = SUMMARY_COLUMNS + ["path", "nav", "seconds", "submissions"]
+    df = pd.DataFrame([{c: r.get(c) for c in columns} for r in rows], columns=columns)
+    for c in _INTEGERS:
+        df[c] = pd.to_numeric(df[c], errors="coerce").astype("Int64")
+    for c in list(_DECIMALS) + ["seconds"]:
+        df[c] = pd.to_numeric(df[c], errors="coerce").astype("float64")
+    df["submissions"] = df["submissions"].astype("int64")
+    for c in ("input", "station", "day", "sats_by_system", "output", "result", "error", "notes",
+              "path", "nav"):
+        df[c] = [("" if v is None or v != v else str(v)) for v in df[c]]
+    return df
+
+
+# ---------------------------------------------------------------------------------------------
+
+def solve(paths, nav, *, out, client=None, n_workers: int | None = None, retries: int = 2,
+          **options) -> pd.DataFrame:
+    """Solves every observation file of ``paths`` (files, folders, globs) on a Dask cluster,
+    one task per file, with the navigation files of ``nav`` (files, folders, globs) matched to
+    each file's day(s); writes ``out/<name>.parquet`` per file and ``out/summary.parquet`` and
+    ``out/summary.csv``; returns the summary (one row per file, in the order of ``paths``).
+
+    ``client``: a ``distributed.Client`` (any cluster); ``None`` starts a ``LocalCluster`` of
+    ``n_workers`` processes (default: one per core) with one thread each, closed at the end.
+    ``retries``: runs again of a task whose outputs could not be written, and resubmissions of
+    tasks cancelled by ``client.restart()``. ``options``: the keyword options of
+    :func:`pvt_engine.solve` (the CLI's ``solve`` options), the same for every file.
+
+    Raises ``ValueError`` when ``paths`` or ``nav`` name nothing, or two inputs would write the
+    same output; every other failure is a row of the summary.
+    """
+    from distributed import Client, LocalCluster, as_completed
+
+    files = find_observation_files(paths)
+    navs = find_navigation_files(nav)
+    if not files:
+        raise ValueError("paths: no observation file")
+    if not navs:
+        raise ValueError("nav: no navigation file")
+    names = [output_stem(f) for f in files]
+    seen: dict[str, Path] = {}
+    for f, n in zip(files, names):
+        if n.lower() in seen:
+            raise ValueError(f"{seen[n.lower()]} and {f} would both write {n}.*: "
+                             "give them to separate runs")
+        seen[n.lower()] = f
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"out {out}: not a directory")
+    out.mkdir(parents=True, exist_ok=True)
+    protected = {os.path.realpath(p) for p in [*files, *navs]}
+    for n in [f"{n}.parquet" for n in names] + ["summary.csv", "summary.parquet"]:
+        if os.path.realpath(out / n) in protected:
+            raise ValueError(f"{out / n} is an input: choose another out")
+
+    index = [(str(p), navigation_period(p)) for p in navs]
+    tag = uuid.uuid4().hex[:12]
+    own = client is None
+    cluster = None
+    if own:
+        cluster = LocalCluster(n_workers=n_workers or os.cpu_count() or 1, threads_per_worker=1,
+                               processes=True, dashboard_address=None)
+        client = Client(cluster)
+    try:
+        # The navigation index goes to every worker once (scattered again when a restart
+        # has dropped it).
+        nav_data: list = []
+        rows: dict[int, dict] = {}
+        submissions = {i: 1 for i in range(len(files))}
+
+        def submit(i: int):
+            if not nav_data or nav_data[0].status != "finished":
+                nav_data[:] = client.scatter([index], broadcast=True)
+            # pure=False: a resubmission is a new task, not the cancelled one's key.
+            return client.submit(_solve_one, str(files[i]), names[i], nav_data[0], str(out),
+                                 options, tag, retries=retries, pure=False)
+
+        futures = {submit(i): i for i in range(len(files))}
+        pending = as_completed(list(futures))
+        for f in pending:
+            i = futures.pop(f)
+            if f.status == "finished":
+                rows[i] = {**f.result(), "submissions": submissions[i]}
+            elif f.status == "cancelled" and submissions[i] <= retries:
+                submissions[i] += 1
+                g = submit(i)
+                futures[g] = i
+                pending.add(g)
+            else:
+                try:
+                    e = f.exception()
+                    error = f"{type(e).__name__}: {e}"
+                except Exception as ee:  # cancelled
+                    error = f"{type(ee).__name__}: {ee or 'the task was cancelled'}"
+                rows[i] = {**_failed_row(names[i], str(files[i]), error),
+                           "submissions": submissions[i]}
+    finally:
+        if own:
+            client.close()
+            cluster.close()
+        for left in out.glob(f".*.{tag}.*.tmp"):  # of tasks whose worker was killed
+            try:
+                left.unlink()
+            except OSError:
+                pass
+    ordered = [rows[i] for i in range(len(files))]
+    summary = _frame(ordered)
+    _write_atomically(out / "summary.parquet", lambda t: summary.to_parquet(t, index=False), tag)
+    _write_atomically(out / "summary.csv",
+                      lambda t: t.write_text(_csv_text(ordered), encoding="utf-8"), tag)
+    return summary
