@@ -210,6 +210,32 @@ def test_a_worker_killed_during_the_run_still_gives_the_complete_result(client, 
         [f"{n}.parquet" for n in s["input"]] + ["summary.csv", "summary.parquet"])
 
 
+def test_a_client_restart_during_the_run_still_gives_the_complete_result(client, cli_all,
+                                                                         tmp_path):
+    # Six station-days (the NIST day under six names), two workers: a restart after the first
+    # output cancels the tasks still running or waiting.
+    obs = tmp_path / "obs"
+    obs.mkdir()
+    nist = RINEX / "NIST00USA_R_20230010000_01D_30S_MO.crx.gz"
+    for k in range(6):
+        (obs / f"NIS{k}00USA_R_20230010000_01D_30S_MO.crx.gz").symlink_to(nist)
+    out = tmp_path / "out"
+    done: dict = {}
+    run = threading.Thread(target=lambda: done.setdefault(
+        "s", archive.solve(obs, nav=RINEX, out=out, client=client)))
+    run.start()
+    while run.is_alive() and not list(out.glob("*.parquet")):
+        threading.Event().wait(0.02)
+    client.restart()
+    run.join(timeout=300)
+    s = done["s"]
+    assert (s["submissions"] > 1).any(), "the restart came after the run"
+    assert (s["result"] == "ok").all(), s[["input", "error"]]
+    for name in s["input"]:
+        assert_same_as_csv(out / f"{name}.parquet", cli_all / "NIST00USA_R_20230010000_01D_30S_MO.csv")
+    assert len(list(out.iterdir())) == 6 + 2
+
+
 def test_an_interrupted_write_leaves_no_file(tmp_path):
     dest = tmp_path / "x.parquet"
 

@@ -9,8 +9,8 @@
   Parquet file);
 - ``out/summary.parquet``: the same rows typed (numbers as numbers, ``n/a`` as null) plus
   ``path`` (the observation file), ``nav`` (the navigation files it was given, ``;``-separated),
-  ``seconds`` (wall time of the task) and ``submissions`` (1, or more after a
-  ``client.restart()``);
+  ``seconds`` (wall time of the task) and ``submissions`` (tasks submitted for the file: 0
+  when it failed before any, more than 1 after a ``client.restart()``);
 
 and returns the summary as a pandas DataFrame. A file that cannot be solved (damaged, no
 navigation file for its day...) is a row with ``result == "failed"`` and its ``error``; the run
@@ -28,13 +28,16 @@ engine merges all the files it is given and takes at each epoch the ephemeris va
 
 Cluster: ``client=None`` starts a ``LocalCluster`` (``n_workers`` processes, one thread each)
 and closes it at the end; a ``distributed.Client`` connected to any scheduler
-(``Client("tcp://scheduler:8786")``) runs the same code on its workers. Then the workers open the
-observation and navigation files and write ``out``, so those paths must be the same on every
-machine (a shared file system); the client lists folders and globs, reads nothing else, and
-writes the two summary files, so it must see ``out`` too. Every worker needs ``pvt_engine``
-installed. The tasks carry only paths and options.
+(``Client("tcp://scheduler:8786")``) runs the same code on its workers. The client lists the
+folders and globs, reads the header of each observation file (its days, to match the
+navigation files) and writes the two summary files; the workers open the observation and
+navigation files and write ``out``. So those paths must be the same on the client and on every
+worker (a shared file system), and every worker needs ``pvt_engine`` installed. The tasks carry
+only paths and options.
 
-Failures: an error of the engine (a bad file) is a row at once, it would fail again. An error
+Failures: an observation file whose header cannot be read, or with no navigation file for its
+day, is a row without a task. An error of the engine (a bad file) is a row at once, it would
+fail again. An error
 writing the outputs (``OSError``: a full or flaky disk) escapes the task, and Dask runs it again
 up to ``retries`` times. A worker that dies during a task (killed, out of memory) makes the
 scheduler run the task on another worker (up to its ``distributed.scheduler.allowed-failures``,
@@ -322,32 +325,36 @@ def _failed_row(name: str, path: str, error: str) -> dict:
             "path": path}
 
 
-def _solve_one(path: str, name: str, nav_index, out: str, options: dict, tag: str) -> dict:
-    """Solves one observation file and writes its Parquet file; returns its summary row."""
+def _plan(path: Path, index) -> tuple[list[str], str]:
+    """The navigation files for the day(s) of ``path`` and ``""``, or ``[]`` and the error."""
+    try:
+        first, last = observation_days(path)
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
+        return [], (str(e) if str(path) in str(e) else f"{path}: {e}")
+    navs = match_navigation(index, first, last)
+    if not navs:
+        days = first.strftime("%Y-%j") + ("" if last == first else " to " + last.strftime("%Y-%j"))
+        return [], f"{path}: no navigation file for {days} among the {len(index)} given"
+    return navs, ""
+
+
+def _solve_one(path: str, name: str, navs: list[str], out: str, options: dict, tag: str) -> dict:
+    """Solves one observation file and writes its Parquet file; returns its summary row. An
+    error of the engine is the row's error; one writing the output is raised (Dask retries)."""
     import pvt_engine  # on the worker
 
     t0 = time.perf_counter()
     try:
-        first, last = observation_days(path)
-        navs = match_navigation(nav_index, first, last)
-        if not navs:
-            days = first.strftime("%Y-%j") + ("" if last == first else " to " + last.strftime("%Y-%j"))
-            raise LookupError(f"{path}: no navigation file for {days} among the "
-                              f"{len(nav_index)} given")
         df, summary = pvt_engine.solve(path, navs, **options)
-    except OSError as e:  # the file system: may pass on another try
-        if not os.path.exists(path):
-            return {**_failed_row(name, path, f"{path}: {e.strerror or e}"),
-                    "seconds": time.perf_counter() - t0}
-        raise
-    except Exception as e:  # the engine's verdict on this file: a row
-        return {**_failed_row(name, path, str(e)), "seconds": time.perf_counter() - t0}
+    except Exception as e:  # the engine's verdict on this file: it would fail again
+        return {**_failed_row(name, path, str(e)), "nav": ";".join(navs),
+                "seconds": time.perf_counter() - t0}
     dest = Path(out) / f"{name}.parquet"
     _write_atomically(dest, lambda tmp: df.to_parquet(tmp, index=False), tag)
     row = {k: summary.get(k) for k in SUMMARY_COLUMNS
            if k not in ("input", "output", "result", "error")}
     row.update(input=name, output=dest.name, result="ok", error="", path=path,
-               nav=";".join(str(n) for n in navs), seconds=time.perf_counter() - t0)
+               nav=";".join(navs), seconds=time.perf_counter() - t0)
     return row
 
 
@@ -435,6 +442,7 @@ def solve(paths, nav, *, out, client=None, n_workers: int | None = None, retries
             raise ValueError(f"{out / n} is an input: choose another out")
 
     index = [(str(p), navigation_period(p)) for p in navs]
+    plans = [_plan(f, index) for f in files]
     tag = uuid.uuid4().hex[:12]
     own = client is None
     cluster = None
@@ -443,20 +451,18 @@ def solve(paths, nav, *, out, client=None, n_workers: int | None = None, retries
                                processes=True, dashboard_address=None)
         client = Client(cluster)
     try:
-        # The navigation index goes to every worker once (scattered again when a restart
-        # has dropped it).
-        nav_data: list = []
         rows: dict[int, dict] = {}
         submissions = {i: 1 for i in range(len(files))}
 
         def submit(i: int):
-            if not nav_data or nav_data[0].status != "finished":
-                nav_data[:] = client.scatter([index], broadcast=True)
             # pure=False: a resubmission is a new task, not the cancelled one's key.
-            return client.submit(_solve_one, str(files[i]), names[i], nav_data[0], str(out),
+            return client.submit(_solve_one, str(files[i]), names[i], plans[i][0], str(out),
                                  options, tag, retries=retries, pure=False)
 
-        futures = {submit(i): i for i in range(len(files))}
+        for i, (_, error) in enumerate(plans):
+            if error:
+                rows[i] = {**_failed_row(names[i], str(files[i]), error), "submissions": 0}
+        futures = {submit(i): i for i in range(len(files)) if i not in rows}
         pending = as_completed(list(futures))
         for f in pending:
             i = futures.pop(f)
