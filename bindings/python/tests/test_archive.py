@@ -40,7 +40,8 @@ def read_csv_text(path: Path) -> pd.DataFrame:
 
 def as_cell(value, like: str) -> str:
     """``value`` (from Parquet) written as the CLI wrote ``like``: same decimals."""
-    if value is None or (isinstance(value, float) and value != value) or value is pd.NaT:
+    if value is None or value is pd.NA or value is pd.NaT or (
+            isinstance(value, float) and value != value):
         return ""
     if isinstance(value, pd.Timestamp):
         return value.strftime("%Y-%m-%dT%H:%M:%S.%f")[:-3]
@@ -130,8 +131,9 @@ def test_every_file_of_the_folder_equals_the_cli(client, cli_all, tmp_path):
             assert as_cell(None if pd.isna(g) else (float(g) if "." in w else int(g)), w) == w, c
     assert (pd.read_parquet(out / "summary.parquet")["input"] == s["input"]).all()
 
-    # Notes and errors name the navigation files a run was given: the same as a CLI run given
-    # exactly the matched ones (one CLI batch per navigation set).
+    # Notes and errors depend on the navigation files a run was given: the same as a CLI batch
+    # given exactly the matched ones (one per navigation set), where a batch names them "the N
+    # navigation file(s)" and the engine, as a single CLI run, names them (", "-separated).
     failed = s[s["nav"] == ""]
     assert (failed["result"] == "failed").all()
     for e in failed["error"]:
@@ -140,9 +142,11 @@ def test_every_file_of_the_folder_equals_the_cli(client, cli_all, tmp_path):
         d = tmp_path / f"cli-{len(list(tmp_path.iterdir()))}"
         cli("solve", "--obs", *group["path"], "--nav", *nav.split(";"), "--out-dir", d)
         ref = read_csv_text(d / "summary.csv").set_index("input")
+        navs = nav.split(";")
+        as_batch = lambda text: text.replace(", ".join(navs), f"the {len(navs)} navigation file(s)")
         for _, row in group.iterrows():
-            assert row["notes"] == ref.loc[row["input"], "notes"], row["input"]
-            assert row["error"] == ref.loc[row["input"], "error"], row["input"]
+            assert as_batch(row["notes"]) == ref.loc[row["input"], "notes"], row["input"]
+            assert as_batch(row["error"]) == ref.loc[row["input"], "error"], row["input"]
             assert row["result"] == ref.loc[row["input"], "result"]
 
 

@@ -207,49 +207,57 @@ def _epoch(fields: list[str]) -> _dt.datetime:
     return _dt.datetime(y, mo, d, h, mi) + _dt.timedelta(seconds=s)
 
 
-def observation_days(path) -> tuple[_dt.date, _dt.date]:
-    """First and last day of an observation file: header ``TIME OF FIRST OBS`` (else the first
-    epoch line) and ``TIME OF LAST OBS`` (else the first day). Raises ``ValueError`` naming the
-    file when neither tells."""
-    path = Path(path)
+def _header(path: Path) -> dict:
+    """``first``/``last`` (datetimes or None), ``first_in_header`` and ``marker`` of an
+    observation file's header; the first epoch line when the header has no TIME OF FIRST OBS."""
     text = _open_text(path)
     if text is None:
         m = _LONG_NAME.match(path.name) or _SHORT_NAME.match(path.name)
         if not m:
             raise ValueError(f"{path}: compressed in a way Python cannot read (Unix compress) "
                              "and its name tells no day")
-        day = _name_period(path.name)[0].date()
-        return day, day
-    first = last = None
+        return {"first": _name_period(path.name)[0], "last": None, "first_in_header": False,
+                "marker": ""}
+    h = {"first": None, "last": None, "first_in_header": False, "marker": ""}
     with text:
         for line in text:
             label = line[60:].strip()
             if label == "TIME OF FIRST OBS":
-                first = _epoch(line[:43].split())
+                h["first"] = _epoch(line[:43].split())
+                h["first_in_header"] = True
             elif label == "TIME OF LAST OBS":
-                last = _epoch(line[:43].split())
+                h["last"] = _epoch(line[:43].split())
+            elif label == "MARKER NAME":
+                h["marker"] = line[:60].strip()
             elif label == "END OF HEADER":
                 break
         else:
             raise ValueError(f"{path}: no END OF HEADER")
-        if first is None:
+        if h["first"] is None:
             for line in text:
                 s = line.rstrip("\n")
                 if not s.strip():
                     continue
                 # RINEX 3/4 and CRINEX 3: "> 2024 01 01 ..."; RINEX 2: " 21  1  1 ...";
                 # CRINEX 1: "&21  1  1 ...".
-                fields = s.lstrip(">& ").split()
                 try:
-                    first = _epoch(fields)
+                    h["first"] = _epoch(s.lstrip(">& ").split())
                 except (ValueError, IndexError):
                     raise ValueError(f"{path}: no TIME OF FIRST OBS in the header and the first "
                                      f"epoch line is unreadable: {s[:40]!r}") from None
                 break
-    if first is None:
+    if h["first"] is None:
         raise ValueError(f"{path}: no TIME OF FIRST OBS in the header and no epoch")
-    last_day = last.date() if last is not None and last >= first else first.date()
-    return first.date(), last_day
+    return h
+
+
+def observation_days(path) -> tuple[_dt.date, _dt.date]:
+    """First and last day of an observation file: header ``TIME OF FIRST OBS`` (else the first
+    epoch line) and ``TIME OF LAST OBS`` (else the first day). Raises ``ValueError`` naming the
+    file when neither tells."""
+    h = _header(Path(path))
+    first, last = h["first"], h["last"]
+    return first.date(), (last.date() if last is not None and last >= first else first.date())
 
 
 def _name_period(name: str) -> tuple[_dt.datetime, _dt.datetime] | None:
@@ -321,24 +329,63 @@ def _write_atomically(dest: Path, write, tag: str) -> None:
 
 
 def _failed_row(name: str, path: str, error: str) -> dict:
+    """A failed file's row; the station from its name, as in the CLI's summary."""
     return {"input": name, "station": name[:4].upper(), "result": "failed", "error": error,
             "path": path}
 
 
-def _plan(path: Path, index) -> tuple[list[str], str]:
-    """The navigation files for the day(s) of ``path`` and ``""``, or ``[]`` and the error."""
+def _plan(path: Path, index) -> tuple[list[str], dict, str]:
+    """The navigation files for the day(s) of ``path``, the summary cells its header tells
+    (``station``, ``day``) and ``""``; or ``[]``, ``{}`` and the error."""
     try:
-        first, last = observation_days(path)
+        h = _header(path)
     except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
-        return [], (str(e) if str(path) in str(e) else f"{path}: {e}")
+        return [], {}, (str(e) if str(path) in str(e) else f"{path}: {e}")
+    first = h["first"].date()
+    last = h["last"].date() if h["last"] is not None and h["last"] >= h["first"] else first
+    # As the CLI's summary: the marker (else the name's first 4 characters), the day of the
+    # header's TIME OF FIRST OBS (IGS YYYY-DDD).
+    cells = {"station": (h["marker"] or output_stem(path)[:4]).upper(),
+             "day": h["first"].strftime("%Y-%j") if h["first_in_header"] else ""}
     navs = match_navigation(index, first, last)
     if not navs:
         days = first.strftime("%Y-%j") + ("" if last == first else " to " + last.strftime("%Y-%j"))
-        return [], f"{path}: no navigation file for {days} among the {len(index)} given"
-    return navs, ""
+        return [], cells, f"{path}: no navigation file for {days} among the {len(index)} given"
+    return navs, cells, ""
 
 
-def _solve_one(path: str, name: str, navs: list[str], out: str, options: dict, tag: str) -> dict:
+_LETTERS = {"Gps": "G", "Glonass": "R", "Galileo": "E", "BeiDou": "C", "Qzss": "J",
+            "Navic": "I", "Sbas": "S"}
+
+
+def _row_of(summary: dict) -> dict:
+    """The summary cells of one run from :func:`pvt_engine.solve`'s summary dict (numbers at
+    full precision; formatted as the CLI's ``summary.csv`` by :func:`_cell`)."""
+    if isinstance(summary.get("row"), dict):  # the CLI's own cells, when the engine gives them
+        return {k: v for k, v in summary["row"].items() if k in SUMMARY_COLUMNS}
+    epochs, solved = summary.get("epochs"), summary.get("solved")
+    over = summary.get("over_solved") or {}
+    acc = summary.get("accuracy") or {}
+    by_system = over.get("used_by_system") or []
+    row = {
+        "epochs": epochs, "solved": solved,
+        "solved_pct": None if epochs is None else 100.0 * (solved or 0) / max(epochs, 1),
+        "sats_mean": over.get("sats_mean"),
+        "sats_by_system": "; ".join(f"{_LETTERS.get(sys, sys)} {n:.1f}" for sys, n in by_system)
+        or None,
+        "exclusions": over.get("exclusions"),
+        "skipped_records": summary.get("skipped"),
+        "notes": "; ".join(summary.get("notes") or []),
+    }
+    for k in ("hpl_mean_m", "hpl_max_m", "vpl_mean_m", "vpl_max_m"):
+        row[k] = over.get(k)
+    for k in ("h_rms_m", "v_rms_m", "h95_m", "v95_m", "misleading_h", "misleading_v"):
+        row[k] = acc.get(k)
+    return row
+
+
+def _solve_one(path: str, name: str, navs: list[str], cells: dict, out: str, options: dict,
+               tag: str) -> dict:
     """Solves one observation file and writes its Parquet file; returns its summary row. An
     error of the engine is the row's error; one writing the output is raised (Dask retries)."""
     import pvt_engine  # on the worker
@@ -351,8 +398,7 @@ def _solve_one(path: str, name: str, navs: list[str], out: str, options: dict, t
                 "seconds": time.perf_counter() - t0}
     dest = Path(out) / f"{name}.parquet"
     _write_atomically(dest, lambda tmp: df.to_parquet(tmp, index=False), tag)
-    row = {k: summary.get(k) for k in SUMMARY_COLUMNS
-           if k not in ("input", "output", "result", "error")}
+    row = {**cells, **_row_of(summary)}
     row.update(input=name, output=dest.name, result="ok", error="", path=path,
                nav=";".join(navs), seconds=time.perf_counter() - t0)
     return row
@@ -418,6 +464,7 @@ def solve(paths, nav, *, out, client=None, n_workers: int | None = None, retries
     same output; every other failure is a row of the summary.
     """
     from distributed import Client, LocalCluster, as_completed
+    from concurrent.futures import CancelledError  # the base of FutureCancelledError
 
     files = find_observation_files(paths)
     navs = find_navigation_files(nav)
@@ -456,29 +503,29 @@ def solve(paths, nav, *, out, client=None, n_workers: int | None = None, retries
 
         def submit(i: int):
             # pure=False: a resubmission is a new task, not the cancelled one's key.
-            return client.submit(_solve_one, str(files[i]), names[i], plans[i][0], str(out),
-                                 options, tag, retries=retries, pure=False)
+            return client.submit(_solve_one, str(files[i]), names[i], plans[i][0], plans[i][1],
+                                 str(out), options, tag, retries=retries, pure=False)
 
-        for i, (_, error) in enumerate(plans):
+        for i, (_, cells, error) in enumerate(plans):
             if error:
                 rows[i] = {**_failed_row(names[i], str(files[i]), error), "submissions": 0}
         futures = {submit(i): i for i in range(len(files)) if i not in rows}
         pending = as_completed(list(futures))
         for f in pending:
             i = futures.pop(f)
-            if f.status == "finished":
+            try:
                 rows[i] = {**f.result(), "submissions": submissions[i]}
-            elif f.status == "cancelled" and submissions[i] <= retries:
+                continue
+            except CancelledError as e:  # client.restart(), even between done and result()
+                cancelled, error = True, f"the task was cancelled {submissions[i]} times ({e})"
+            except Exception as e:  # retries exhausted, a worker died too often (KilledWorker)
+                cancelled, error = False, f"{type(e).__name__}: {e}"
+            if cancelled and submissions[i] <= retries:
                 submissions[i] += 1
                 g = submit(i)
                 futures[g] = i
                 pending.add(g)
             else:
-                try:
-                    e = f.exception()
-                    error = f"{type(e).__name__}: {e}"
-                except Exception as ee:  # cancelled
-                    error = f"{type(ee).__name__}: {ee or 'the task was cancelled'}"
                 rows[i] = {**_failed_row(names[i], str(files[i]), error),
                            "submissions": submissions[i]}
     finally:
