@@ -73,11 +73,22 @@ def client():
             yield c
 
 
+TRUTH = DATA / "truth" / "station_coordinates_at_obs_epoch.csv"
+
+
 @pytest.fixture(scope="module")
 def cli_all(tmp_path_factory) -> Path:
     """`pvt-app solve --obs rinex --nav rinex --out-dir D`: the acceptance's reference."""
     d = tmp_path_factory.mktemp("cli-all")
     cli("solve", "--obs", RINEX, "--nav", RINEX, "--out-dir", d)
+    return d
+
+
+@pytest.fixture(scope="module")
+def cli_truth(tmp_path_factory) -> Path:
+    """The same with `--truth-csv` (accuracy columns; station-days without truth noted)."""
+    d = tmp_path_factory.mktemp("cli-truth")
+    cli("solve", "--obs", RINEX, "--nav", RINEX, "--out-dir", d, "--truth-csv", TRUTH)
     return d
 
 
@@ -95,10 +106,13 @@ EXPECTED_NAV = {
 }
 
 
-def test_every_file_of_the_folder_equals_the_cli(client, cli_all, tmp_path):
+@pytest.mark.parametrize("truth", [False, True], ids=["no-truth", "truth-csv"])
+def test_every_file_of_the_folder_equals_the_cli(client, cli_all, cli_truth, truth, tmp_path):
     out = tmp_path / "archive"
-    s = archive.solve(RINEX, nav=RINEX, out=out, client=client)
-    want = read_csv_text(cli_all / "summary.csv")
+    options = {"truth_csv": str(TRUTH)} if truth else {}
+    ref_dir = cli_truth if truth else cli_all
+    s = archive.solve(RINEX, nav=RINEX, out=out, client=client, **options)
+    want = read_csv_text(ref_dir / "summary.csv")
     # One row per observation file, in the CLI's order, with the CLI's columns.
     assert s["input"].tolist() == want["input"].tolist()
     assert set(s["input"]) == set(EXPECTED_NAV)
@@ -114,7 +128,7 @@ def test_every_file_of_the_folder_equals_the_cli(client, cli_all, tmp_path):
     cells = 0
     for name, result, output in zip(want["input"], want["result"], want["output"]):
         if result == "ok":
-            cells += assert_same_as_csv(out / f"{name}.parquet", cli_all / output)
+            cells += assert_same_as_csv(out / f"{name}.parquet", ref_dir / output)
         else:
             assert not (out / f"{name}.parquet").exists()
     assert cells > 100_000
@@ -126,9 +140,10 @@ def test_every_file_of_the_folder_equals_the_cli(client, cli_all, tmp_path):
         assert got[c].tolist() == want[c].tolist(), c
     assert [Path(o).stem for o in got["output"]] == [Path(o).stem for o in want["output"]]
     # The typed summary holds the same numbers.
-    for c in ("epochs", "solved", "hpl_mean_m", "vpl_max_m"):
+    for c in ("epochs", "solved", "hpl_mean_m", "vpl_max_m", "h95_m", "misleading_v"):
         for g, w in zip(s[c].tolist(), want[c].tolist()):
-            assert as_cell(None if pd.isna(g) else (float(g) if "." in w else int(g)), w) == w, c
+            typed = None if pd.isna(g) else (float(g) if "." in w else int(g))
+            assert as_cell(typed, w) == ("" if w == "n/a" else w), c
     assert (pd.read_parquet(out / "summary.parquet")["input"] == s["input"]).all()
 
     # Notes and errors depend on the navigation files a run was given: the same as a CLI batch
@@ -140,7 +155,8 @@ def test_every_file_of_the_folder_equals_the_cli(client, cli_all, tmp_path):
         assert "no navigation file for 2024-190" in e
     for nav, group in s[s["nav"] != ""].groupby("nav"):
         d = tmp_path / f"cli-{len(list(tmp_path.iterdir()))}"
-        cli("solve", "--obs", *group["path"], "--nav", *nav.split(";"), "--out-dir", d)
+        cli("solve", "--obs", *group["path"], "--nav", *nav.split(";"), "--out-dir", d,
+            *(["--truth-csv", TRUTH] if truth else []))
         ref = read_csv_text(d / "summary.csv").set_index("input")
         navs = nav.split(";")
         as_batch = lambda text: text.replace(", ".join(navs), f"the {len(navs)} navigation file(s)")
