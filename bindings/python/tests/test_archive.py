@@ -192,8 +192,8 @@ def test_a_damaged_file_is_a_failed_row_with_the_clis_error(client, tmp_path):
 
 
 class KillOnce(distributed.WorkerPlugin):
-    """Kills its worker's process 0.2 s into the first task any worker starts (a marker file
-    makes it once per run)."""
+    """Kills its worker's process (exit without cleanup) as the first task any worker runs
+    starts executing, so that task is lost with it (a marker file makes it once per run)."""
 
     def __init__(self, marker: str):
         self.marker = marker
@@ -205,7 +205,7 @@ class KillOnce(distributed.WorkerPlugin):
             os.close(os.open(self.marker, os.O_CREAT | os.O_EXCL | os.O_WRONLY))
         except FileExistsError:
             return
-        threading.Timer(0.2, os._exit, (1,)).start()
+        os._exit(1)
 
 
 def test_a_worker_killed_during_the_run_still_gives_the_complete_result(client, cli_all,
