@@ -1,15 +1,14 @@
 """pvt_engine.archive against the CLI (`pvt-app solve --out-dir`) on the shared data.
 
-Needs PVT_DATA_DIR (default ../shared/data from the project root) and the release CLI
-(PVT_APP, default target/release/pvt-app): each claim is checked against an independent run of
-the CLI on the same files, never against figures recorded from our own output.
+Needs the shared data and the release CLI (conftest.py: PVT_DATA_DIR, PVT_APP): each claim is
+checked against an independent run of the CLI on the same files, never against figures
+recorded from our own output.
 """
 
 from __future__ import annotations
 
 import os
 import shutil
-import subprocess
 import threading
 from pathlib import Path
 
@@ -19,19 +18,26 @@ import pytest
 distributed = pytest.importorskip("distributed", reason="pip install pvt_engine[archive]")
 from pvt_engine import archive  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[3]
-DATA = Path(os.environ.get("PVT_DATA_DIR", ROOT.parent / "shared" / "data")).resolve()
-RINEX = DATA / "rinex"
-APP = Path(os.environ.get("PVT_APP", ROOT / "target" / "release" / "pvt-app"))
+@pytest.fixture(scope="session")
+def rinex(data) -> Path:
+    return data.resolve() / "rinex"
 
 
-def cli(*args: str | os.PathLike) -> subprocess.CompletedProcess:
-    if not APP.is_file():
-        pytest.fail(f"the CLI to compare with is missing: {APP} (build it, or set PVT_APP)")
-    p = subprocess.run([str(APP), *map(str, args)], capture_output=True, text=True)
-    # 0: all solved, 2: a batch with failed jobs (their errors in summary.csv).
-    assert p.returncode in (0, 2), p.stderr
-    return p
+@pytest.fixture(scope="session")
+def truth_csv(data) -> Path:
+    return data.resolve() / "truth" / "station_coordinates_at_obs_epoch.csv"
+
+
+@pytest.fixture(scope="session")
+def batch(cli):
+    """Runs a CLI batch: exit 0, or 2 when some jobs failed (their errors in summary.csv)."""
+
+    def run(*args):
+        p = cli.run(*args, check=False)
+        assert p.returncode in (0, 2), p.stderr
+        return p
+
+    return run
 
 
 def read_csv_text(path: Path) -> pd.DataFrame:
@@ -73,22 +79,19 @@ def client():
             yield c
 
 
-TRUTH = DATA / "truth" / "station_coordinates_at_obs_epoch.csv"
-
-
 @pytest.fixture(scope="module")
-def cli_all(tmp_path_factory) -> Path:
+def cli_all(tmp_path_factory, batch, rinex) -> Path:
     """`pvt-app solve --obs rinex --nav rinex --out-dir D`: the acceptance's reference."""
     d = tmp_path_factory.mktemp("cli-all")
-    cli("solve", "--obs", RINEX, "--nav", RINEX, "--out-dir", d)
+    batch("solve", "--obs", rinex, "--nav", rinex, "--out-dir", d)
     return d
 
 
 @pytest.fixture(scope="module")
-def cli_truth(tmp_path_factory) -> Path:
+def cli_truth(tmp_path_factory, batch, rinex, truth_csv) -> Path:
     """The same with `--truth-csv` (accuracy columns; station-days without truth noted)."""
     d = tmp_path_factory.mktemp("cli-truth")
-    cli("solve", "--obs", RINEX, "--nav", RINEX, "--out-dir", d, "--truth-csv", TRUTH)
+    batch("solve", "--obs", rinex, "--nav", rinex, "--out-dir", d, "--truth-csv", truth_csv)
     return d
 
 
@@ -107,11 +110,12 @@ EXPECTED_NAV = {
 
 
 @pytest.mark.parametrize("truth", [False, True], ids=["no-truth", "truth-csv"])
-def test_every_file_of_the_folder_equals_the_cli(client, cli_all, cli_truth, truth, tmp_path):
+def test_every_file_of_the_folder_equals_the_cli(client, cli_all, cli_truth, truth, tmp_path,
+                                                 batch, rinex, truth_csv):
     out = tmp_path / "archive"
-    options = {"truth_csv": str(TRUTH)} if truth else {}
+    options = {"truth_csv": str(truth_csv)} if truth else {}
     ref_dir = cli_truth if truth else cli_all
-    s = archive.solve(RINEX, nav=RINEX, out=out, client=client, **options)
+    s = archive.solve(rinex, nav=rinex, out=out, client=client, **options)
     want = read_csv_text(ref_dir / "summary.csv")
     # One row per observation file, in the CLI's order, with the CLI's columns.
     assert s["input"].tolist() == want["input"].tolist()
@@ -155,8 +159,8 @@ def test_every_file_of_the_folder_equals_the_cli(client, cli_all, cli_truth, tru
         assert "no navigation file for 2024-190" in e
     for nav, group in s[s["nav"] != ""].groupby("nav"):
         d = tmp_path / f"cli-{len(list(tmp_path.iterdir()))}"
-        cli("solve", "--obs", *group["path"], "--nav", *nav.split(";"), "--out-dir", d,
-            *(["--truth-csv", TRUTH] if truth else []))
+        batch("solve", "--obs", *group["path"], "--nav", *nav.split(";"), "--out-dir", d,
+            *(["--truth-csv", truth_csv] if truth else []))
         ref = read_csv_text(d / "summary.csv").set_index("input")
         navs = nav.split(";")
         as_batch = lambda text: text.replace(", ".join(navs), f"the {len(navs)} navigation file(s)")
@@ -173,19 +177,19 @@ def cut_line(src: Path, dest: Path, label: str) -> None:
     dest.write_text("".join(lines[:i] + lines[i + 1:]), encoding="latin-1")
 
 
-def test_a_damaged_file_is_a_failed_row_with_the_clis_error(client, tmp_path):
+def test_a_damaged_file_is_a_failed_row_with_the_clis_error(client, tmp_path, batch, rinex):
     obs = tmp_path / "obs"
     obs.mkdir()
-    shutil.copy(RINEX / "tlse001b.23o", obs / "tlse001b.23o")
-    cut_line(RINEX / "tlse001b.23o", obs / "tlsx001b.23o", "# / TYPES OF OBSERV")
-    nav = RINEX / "BRDC00IGS_R_20230010000_01D_MN.rnx.gz"
+    shutil.copy(rinex / "tlse001b.23o", obs / "tlse001b.23o")
+    cut_line(rinex / "tlse001b.23o", obs / "tlsx001b.23o", "# / TYPES OF OBSERV")
+    nav = rinex / "BRDC00IGS_R_20230010000_01D_MN.rnx.gz"
     s = archive.solve(obs, nav=nav, out=tmp_path / "out", client=client).set_index("input")
     assert s.loc["tlse001b.23o", "result"] == "ok"
     assert s.loc["tlsx001b.23o", "result"] == "failed"
     assert s.loc["tlsx001b.23o", "error"]
     assert not (tmp_path / "out" / "tlsx001b.23o.parquet").exists()
     ref_dir = tmp_path / "cli"
-    cli("solve", "--obs", obs, "--nav", nav, "--out-dir", ref_dir)
+    batch("solve", "--obs", obs, "--nav", nav, "--out-dir", ref_dir)
     ref = read_csv_text(ref_dir / "summary.csv").set_index("input")
     assert ref.loc["tlsx001b.23o", "result"] == "failed"
     assert s.loc["tlsx001b.23o", "error"] == ref.loc["tlsx001b.23o", "error"]
@@ -209,14 +213,14 @@ class KillOnce(distributed.WorkerPlugin):
 
 
 def test_a_worker_killed_during_the_run_still_gives_the_complete_result(client, cli_all,
-                                                                        tmp_path):
+                                                                        tmp_path, rinex):
     marker = tmp_path / "killed"
     before = set(client.run(os.getpid).values())
     client.register_plugin(KillOnce(str(marker)), name="kill-once")
     try:
-        files = [RINEX / "NIST00USA_R_20230010000_01D_30S_MO.crx.gz",
-                 RINEX / "07590920.05o", RINEX / "tlse001b.23o"]
-        s = archive.solve(files, nav=RINEX, out=tmp_path / "out", client=client)
+        files = [rinex / "NIST00USA_R_20230010000_01D_30S_MO.crx.gz",
+                 rinex / "07590920.05o", rinex / "tlse001b.23o"]
+        s = archive.solve(files, nav=rinex, out=tmp_path / "out", client=client)
     finally:
         client.unregister_worker_plugin("kill-once")
     client.wait_for_workers(2, timeout=60)
@@ -231,18 +235,18 @@ def test_a_worker_killed_during_the_run_still_gives_the_complete_result(client, 
 
 
 def test_a_client_restart_during_the_run_still_gives_the_complete_result(client, cli_all,
-                                                                         tmp_path):
+                                                                         tmp_path, rinex):
     # Six station-days (the NIST day under six names), two workers: a restart after the first
     # output cancels the tasks still running or waiting.
     obs = tmp_path / "obs"
     obs.mkdir()
-    nist = RINEX / "NIST00USA_R_20230010000_01D_30S_MO.crx.gz"
+    nist = rinex / "NIST00USA_R_20230010000_01D_30S_MO.crx.gz"
     for k in range(6):
         (obs / f"NIS{k}00USA_R_20230010000_01D_30S_MO.crx.gz").symlink_to(nist)
     out = tmp_path / "out"
     done: dict = {}
     run = threading.Thread(target=lambda: done.setdefault(
-        "s", archive.solve(obs, nav=RINEX, out=out, client=client)))
+        "s", archive.solve(obs, nav=rinex, out=out, client=client)))
     run.start()
     while run.is_alive() and not list(out.glob("*.parquet")):
         threading.Event().wait(0.02)
@@ -273,7 +277,7 @@ def test_an_interrupted_write_leaves_no_file(tmp_path):
     assert dest.read_bytes() == b"old"
 
 
-def test_navigation_names_and_observation_days(tmp_path):
+def test_navigation_names_and_observation_days(tmp_path, rinex):
     import datetime as dt
 
     d = dt.datetime
@@ -284,12 +288,12 @@ def test_navigation_names_and_observation_days(tmp_path):
     assert archive.navigation_period("brdc3050.12n") == (d(2012, 10, 31), d(2012, 11, 1))
     assert archive.navigation_period("abcd001b.99g") == (d(1999, 1, 1, 1), d(1999, 1, 1, 2))
     assert archive.navigation_period("merged.nav") is None
-    # Header TIME OF FIRST OBS (CRINEX 3 + gzip, RINEX 2), and the first epoch line when the
+    # Header TIME OF FIRST OBS (Crinex 3 + gzip, rinex 2), and the first epoch line when the
     # header has none.
-    assert archive.observation_days(RINEX / "TLSE00FRA_R_20241900000_15M_01S_MO.crx.gz") == (
+    assert archive.observation_days(rinex / "TLSE00FRA_R_20241900000_15M_01S_MO.crx.gz") == (
         dt.date(2024, 7, 8), dt.date(2024, 7, 8))
-    assert archive.observation_days(RINEX / "zimm0010.21o")[0] == dt.date(2021, 1, 1)
-    cut_line(RINEX / "07590920.05o", tmp_path / "x.05o", "TIME OF FIRST OBS")
+    assert archive.observation_days(rinex / "zimm0010.21o")[0] == dt.date(2021, 1, 1)
+    cut_line(rinex / "07590920.05o", tmp_path / "x.05o", "TIME OF FIRST OBS")
     assert archive.observation_days(tmp_path / "x.05o") == (dt.date(2005, 4, 2), dt.date(2005, 4, 2))
     index = [("a", (d(2024, 1, 1), d(2024, 1, 2))), ("b", (d(2024, 1, 2), d(2024, 1, 3))),
              ("c", None)]
