@@ -5,7 +5,9 @@
 The 16 station-days are the two full days of the shared data (NIST 2023-001, multi-GNSS, and
 ZIMM 2021-001, GPS; 2880 epochs at 30 s each), 8 times each under distinct names (symbolic
 links in a temporary folder). Each LocalCluster is started before the clock starts (its
-start-up is printed apart); the best of `--repeat` runs of `archive.solve` is kept. The same
+start-up is printed apart); the best of `--repeat` runs of `archive.solve` is kept, with the
+CPU time the workers used in it (user + system, all their threads) and the load average of the
+machine, which on a shared machine tells how many of its cores the run could have had. The same
 batch through the CLI (`pvt-app solve --out-dir --jobs 1/2`, PVT_APP) is printed for reference.
 """
 
@@ -29,6 +31,11 @@ DAYS = [("NIST00USA_R_20230010000_01D_30S_MO.crx.gz", "NIS{k}00USA_R_20230010000
         ("zimm0010.21o", "zim{k}0010.21o")]
 
 
+def worker_cpu_s(client) -> float:
+    """User + system CPU seconds of all the worker processes so far."""
+    return sum(sum(t[:2]) for t in client.run(lambda: tuple(os.times())).values())
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--days", type=int, default=16)
@@ -44,20 +51,25 @@ def main():
     best = {}
     for workers in (1, 2):
         t0 = time.perf_counter()
-        with LocalCluster(n_workers=workers, threads_per_worker=1, dashboard_address=None) as cluster, \
+        with LocalCluster(n_workers=workers, threads_per_worker=1, dashboard_address=":0") as cluster, \
                 Client(cluster) as client:
             start = time.perf_counter() - t0
-            times = []
+            times, cpus = [], []
             for r in range(args.repeat):
                 out = tmp / f"out-{workers}-{r}"
+                cpu0 = worker_cpu_s(client)
                 t = time.perf_counter()
                 s = archive.solve(obs, nav=nav, out=out, client=client)
                 times.append(time.perf_counter() - t)
+                cpus.append(worker_cpu_s(client) - cpu0)
                 assert (s["result"] == "ok").all(), s[s["result"] != "ok"][["input", "error"]]
                 assert len(s) == args.days
-        best[workers] = min(times)
+        k = min(range(len(times)), key=times.__getitem__)
+        best[workers] = times[k]
         print(f"{workers} worker(s): cluster start {start:.2f} s; archive.solve of {args.days} "
-              f"station-days {', '.join(f'{t:.2f}' for t in times)} s (best {best[workers]:.2f} s)")
+              f"station-days {', '.join(f'{t:.2f}' for t in times)} s (best {times[k]:.2f} s, "
+              f"workers' CPU {cpus[k]:.2f} s = {cpus[k] / times[k]:.2f} cores); "
+              f"load average {os.getloadavg()[0]:.1f}")
     print(f"ratio 1 worker / 2 workers: {best[1] / best[2]:.2f}")
     if APP.is_file():
         for jobs in (1, 2):

@@ -74,7 +74,7 @@ def assert_same_as_csv(parquet: Path, csv: Path) -> int:
 @pytest.fixture(scope="module")
 def client():
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=None) as cluster:
+                                  dashboard_address=":0") as cluster:
         with distributed.Client(cluster) as c:
             yield c
 
@@ -258,6 +258,12 @@ def test_a_client_restart_during_the_run_still_gives_the_complete_result(client,
     for name in s["input"]:
         assert_same_as_csv(out / f"{name}.parquet", cli_all / "NIST00USA_R_20230010000_01D_30S_MO.csv")
     assert len(list(out.iterdir())) == 6 + 2
+
+
+def test_without_a_client_a_local_cluster_runs_the_files(cli_all, tmp_path, rinex):
+    s = archive.solve([rinex / "tlse001b.23o"], nav=rinex, out=tmp_path / "out", n_workers=1)
+    assert s["result"].tolist() == ["ok"]
+    assert_same_as_csv(tmp_path / "out" / "tlse001b.23o.parquet", cli_all / "tlse001b.23o.csv")
 
 
 def test_an_interrupted_write_leaves_no_file(tmp_path):

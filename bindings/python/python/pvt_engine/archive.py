@@ -524,7 +524,7 @@ def solve(paths, nav, *, out, client=None, n_workers: int | None = None, retries
     cluster = None
     if own:
         cluster = LocalCluster(n_workers=n_workers or os.cpu_count() or 1, threads_per_worker=1,
-                               processes=True, dashboard_address=None)
+                               processes=True, dashboard_address=":0")
         client = Client(cluster)
     try:
         rows: dict[int, dict] = {}
