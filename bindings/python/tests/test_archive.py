@@ -16,6 +16,7 @@ import pandas as pd
 import pytest
 
 distributed = pytest.importorskip("distributed", reason="pip install pvt_engine[archive]")
+import pvt_engine  # noqa: E402
 from pvt_engine import archive  # noqa: E402
 
 @pytest.fixture(scope="session")
@@ -264,6 +265,14 @@ def test_without_a_client_a_local_cluster_runs_the_files(cli_all, tmp_path, rine
     s = archive.solve([rinex / "tlse001b.23o"], nav=rinex, out=tmp_path / "out", n_workers=1)
     assert s["result"].tolist() == ["ok"]
     assert_same_as_csv(tmp_path / "out" / "tlse001b.23o.parquet", cli_all / "tlse001b.23o.csv")
+
+
+def test_a_bad_option_is_refused_before_any_task_with_the_clis_line(cli, tmp_path, rinex):
+    with pytest.raises(pvt_engine.PvtError) as e:
+        archive.solve(rinex, nav=rinex, out=tmp_path / "out", smoothing_s="abc")
+    assert str(e.value) == cli.error("solve", "--obs", rinex / "tlse001b.23o", "--nav", rinex,
+                                     "--smoothing-s", "abc")
+    assert not (tmp_path / "out").exists()
 
 
 def test_an_interrupted_write_leaves_no_file(tmp_path):

@@ -474,6 +474,23 @@ def _frame(rows: list[dict]) -> pd.DataFrame:
     return df
 
 
+def _check_options(options: dict) -> None:
+    """Raises the engine's ``PvtError`` (the CLI's line) for an option it refuses, before any
+    task: the engine parses the options before it opens a file, so a run on files that do not
+    exist fails on them only when the options are good."""
+    import tempfile
+
+    import pvt_engine
+
+    with tempfile.TemporaryDirectory(prefix="pvt-archive-") as d:
+        probe = os.path.join(d, "none")
+        try:
+            pvt_engine.solve(probe + ".rnx", probe + ".nav", **options)
+        except pvt_engine.PvtError as e:
+            if probe not in str(e):
+                raise
+
+
 # ---------------------------------------------------------------------------------------------
 
 def solve(paths, nav, *, out, client=None, n_workers: int | None = None, retries: int = 2,
@@ -489,11 +506,15 @@ def solve(paths, nav, *, out, client=None, n_workers: int | None = None, retries
     tasks cancelled by ``client.restart()``. ``options``: the keyword options of
     :func:`pvt_engine.solve` (the CLI's ``solve`` options), the same for every file.
 
-    Raises ``ValueError`` when ``paths`` or ``nav`` name nothing, or two inputs would write the
-    same output; every other failure is a row of the summary.
+    Raises ``ValueError`` when ``paths`` or ``nav`` name nothing, two inputs would write the
+    same output, or the engine refuses an option (``pvt_engine.PvtError``, the CLI's line);
+    every other failure is a row of the summary.
     """
-    from distributed import Client, LocalCluster, as_completed
     from concurrent.futures import CancelledError  # the base of FutureCancelledError
+
+    from distributed import Client, LocalCluster, as_completed
+
+    _check_options(options)
 
     files = find_observation_files(paths)
     navs = find_navigation_files(nav)
