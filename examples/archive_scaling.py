@@ -27,7 +27,8 @@ ROOT = Path(__file__).resolve().parents[1]
 DATA = Path(os.environ.get("PVT_DATA_DIR", ROOT.parent / "shared" / "data"))
 RINEX = DATA / "rinex"
 APP = Path(os.environ.get("PVT_APP", ROOT / "target" / "release" / "pvt-app"))
-DAYS = [("NIST00USA_R_20230010000_01D_30S_MO.crx.gz", "NIS{k}00USA_R_20230010000_01D_30S_MO.crx.gz"),
+DAYS = [("NIST00USA_R_20230010000_01D_30S_MO.crx.gz",
+         "NIS{k}00USA_R_20230010000_01D_30S_MO.crx.gz"),
         ("zimm0010.21o", "zim{k}0010.21o")]
 
 
@@ -51,8 +52,8 @@ def main():
     best = {}
     for workers in (1, 2):
         t0 = time.perf_counter()
-        with LocalCluster(n_workers=workers, threads_per_worker=1, dashboard_address=":0") as cluster, \
-                Client(cluster) as client:
+        with LocalCluster(n_workers=workers, threads_per_worker=1,
+                          dashboard_address=":0") as cluster, Client(cluster) as client:
             start = time.perf_counter() - t0
             times, cpus = [], []
             for r in range(args.repeat):
@@ -82,7 +83,8 @@ def main():
                                check=True, capture_output=True)
                 ts.append(time.perf_counter() - t)
             best[f"cli{jobs}"] = min(ts)
-            print(f"CLI --jobs {jobs}: {', '.join(f'{t:.2f}' for t in ts)} s (best {min(ts):.2f} s)")
+            runs = ", ".join(f"{t:.2f}" for t in ts)
+            print(f"CLI --jobs {jobs}: {runs} s (best {min(ts):.2f} s)")
         print(f"CLI ratio --jobs 1 / --jobs 2: {best['cli1'] / best['cli2']:.2f}")
     shutil.rmtree(tmp)
 

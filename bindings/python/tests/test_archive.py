@@ -257,7 +257,8 @@ def test_a_client_restart_during_the_run_still_gives_the_complete_result(client,
     assert (s["submissions"] > 1).any(), "the restart came after the run"
     assert (s["result"] == "ok").all(), s[["input", "error"]]
     for name in s["input"]:
-        assert_same_as_csv(out / f"{name}.parquet", cli_all / "NIST00USA_R_20230010000_01D_30S_MO.csv")
+        assert_same_as_csv(out / f"{name}.parquet",
+                           cli_all / "NIST00USA_R_20230010000_01D_30S_MO.csv")
     assert len(list(out.iterdir())) == 6 + 2
 
 
@@ -309,7 +310,8 @@ def test_navigation_names_and_observation_days(tmp_path, rinex):
         dt.date(2024, 7, 8), dt.date(2024, 7, 8))
     assert archive.observation_days(rinex / "zimm0010.21o")[0] == dt.date(2021, 1, 1)
     cut_line(rinex / "07590920.05o", tmp_path / "x.05o", "TIME OF FIRST OBS")
-    assert archive.observation_days(tmp_path / "x.05o") == (dt.date(2005, 4, 2), dt.date(2005, 4, 2))
+    assert archive.observation_days(tmp_path / "x.05o") == (dt.date(2005, 4, 2),
+                                                             dt.date(2005, 4, 2))
     index = [("a", (d(2024, 1, 1), d(2024, 1, 2))), ("b", (d(2024, 1, 2), d(2024, 1, 3))),
              ("c", None)]
     assert archive.match_navigation(index, dt.date(2024, 1, 1), dt.date(2024, 1, 1)) == ["a", "c"]

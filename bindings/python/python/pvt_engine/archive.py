@@ -58,7 +58,6 @@ import time
 import uuid
 import zipfile
 from pathlib import Path
-from typing import Iterable
 
 import pandas as pd
 
@@ -82,9 +81,9 @@ _DECIMALS = {
 _INTEGERS = ("epochs", "solved", "misleading_h", "misleading_v", "exclusions", "skipped_records")
 #: Statistics over the epochs: ``n/a`` in the CLI's CSV when they have nothing to be computed
 #: from (no solved epoch, no truth).
-_STATISTICS = SUMMARY_COLUMNS[SUMMARY_COLUMNS.index("sats_mean"):SUMMARY_COLUMNS.index("exclusions") + 1]
+_STATISTICS = SUMMARY_COLUMNS[SUMMARY_COLUMNS.index("sats_mean"):
+                              SUMMARY_COLUMNS.index("exclusions") + 1]
 _NOT_AVAILABLE = "n/a"
-_SUMMARY_STEM = "summary"
 # Inputs named like the batch's own files get this suffix, as in the CLI (pipeline::batch).
 _RESERVED = ("summary", "timings", "batch_summary.svg")
 _RESERVED_SUFFIX = "_input"
@@ -124,7 +123,8 @@ _LONG_NAME = re.compile(
     r"(?P<n>\d{2})(?P<u>[MHDYU])_(?:\d{2}[A-Z]_)?(?P<type>[A-Z]{2})\.(?:rnx|crx)",
     re.IGNORECASE)
 _SHORT_NAME = re.compile(
-    r"^(?P<site>[A-Za-z0-9]{4})(?P<doy>\d{3})(?P<f>[0a-xA-X])\.(?P<yy>\d{2})(?P<t>[a-zA-Z])(?:\.|$)")
+    r"^(?P<site>[A-Za-z0-9]{4})(?P<doy>\d{3})(?P<f>[0a-xA-X])\.(?P<yy>\d{2})(?P<t>[a-zA-Z])"
+    r"(?:\.|$)")
 _NAV_LETTERS = set("nglphqfbNGLPHQFB")
 _OBS_LETTERS = set("odOD")
 
@@ -264,8 +264,8 @@ def _name_period(name: str) -> tuple[_dt.datetime, _dt.datetime] | None:
     """[start, end) that a RINEX 3/4 long name or a RINEX 2 name tells, ``None`` otherwise."""
     m = _LONG_NAME.match(name)
     if m:
-        start = (_dt.datetime(int(m["y"]), 1, 1) + _dt.timedelta(days=int(m["doy"]) - 1,
-                                                                 hours=int(m["h"]), minutes=int(m["m"])))
+        start = _dt.datetime(int(m["y"]), 1, 1) + _dt.timedelta(
+            days=int(m["doy"]) - 1, hours=int(m["h"]), minutes=int(m["m"]))
         n, u = int(m["n"]), m["u"].upper()
         span = {"M": _dt.timedelta(minutes=n), "H": _dt.timedelta(hours=n),
                 "D": _dt.timedelta(days=n), "Y": _dt.timedelta(days=365 * n)}.get(u, _DAY)
