@@ -511,6 +511,7 @@ def solve(paths, nav, *, out, client=None, n_workers: int | None = None, retries
     every other failure is a row of the summary.
     """
     from concurrent.futures import CancelledError  # the base of FutureCancelledError
+    from concurrent.futures import ThreadPoolExecutor
 
     from distributed import Client, LocalCluster, as_completed
 
@@ -539,7 +540,9 @@ def solve(paths, nav, *, out, client=None, n_workers: int | None = None, retries
             raise ValueError(f"{out / n} is an input: choose another out")
 
     index = [(str(p), navigation_period(p)) for p in navs]
-    plans = [_plan(f, index) for f in files]
+    # The headers, read a few at a time (on a network file system each is a round trip).
+    with ThreadPoolExecutor(max_workers=8) as pool:
+        plans = list(pool.map(lambda f: _plan(f, index), files))
     tag = uuid.uuid4().hex[:12]
     own = client is None
     cluster = None
