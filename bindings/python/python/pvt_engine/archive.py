@@ -1,48 +1,18 @@
-"""Archives of station-days on a Dask cluster.
+"""Archives of station-days on a Dask cluster (docs/python.md, "An archive").
 
 ``solve(paths, nav=..., out=...)`` runs :func:`pvt_engine.solve` once per observation file
-(one station-day), each as one Dask task, and writes
+(one station-day) as one Dask task, with the navigation files matched to that file's days by
+their names, and writes ``out/<name>.parquet`` (the CLI's CSV columns), ``out/summary.csv``
+(the cells of ``pvt-app solve --out-dir``'s ``summary.csv``) and ``out/summary.parquet`` (the
+same rows typed, plus ``path``, ``nav``, ``seconds``, ``submissions``); it returns the summary
+as a DataFrame. A file that cannot be solved is a row with ``result == "failed"`` and its
+``error``. Outputs are written under a temporary name and renamed when complete; tasks lost
+with a worker are run again by the scheduler, tasks cancelled by ``client.restart()`` are
+submitted again, and a task whose outputs could not be written is retried (``retries``).
 
-- ``out/<name>.parquet``: that file's epochs, the columns of ``pvt-app solve``'s CSV
-  (``<name>`` is the CLI's output stem: the file name without ``.gz``/``.crx``/``.rnx``);
-- ``out/summary.csv``: the CLI's ``summary.csv`` (same columns, same cells; ``output`` names the
-  Parquet file);
-- ``out/summary.parquet``: the same rows typed (numbers as numbers, ``n/a`` as null) plus
-  ``path`` (the observation file), ``nav`` (the navigation files it was given, ``;``-separated),
-  ``seconds`` (wall time of the task) and ``submissions`` (tasks submitted for the file: 0
-  when it failed before any, more than 1 after a ``client.restart()``);
-
-and returns the summary as a pandas DataFrame. A file that cannot be solved (damaged, no
-navigation file for its day...) is a row with ``result == "failed"`` and its ``error``; the run
-goes on. Every output is written under a temporary name and renamed when complete, so a task
-retried after its worker died cannot leave half a file.
-
-Navigation files are matched to each observation file's day(s): the day of its first epoch
-(header ``TIME OF FIRST OBS``, else its first epoch line) to the day of ``TIME OF LAST OBS``
-(the first day when the header does not say). A navigation file is taken when the period its
-name tells overlaps those days: RINEX 3/4 long names ``SSSSMRCCC_S_YYYYDDDHHMM_PPU_..._MN.rnx``
-(start and period ``PPU``, e.g. ``01D``, ``01H``), RINEX 2 names ``ssssDDDf.YYn`` (``f`` ``0``:
-the day, ``a``-``x``: one hour; any RINEX 2 navigation letter). A navigation file whose name
-tells no day (a merged multi-day file, ``brdm.nav``...) is given to every station-day: the
-engine merges all the files it is given and takes at each epoch the ephemeris valid then.
-
-Cluster: ``client=None`` starts a ``LocalCluster`` (``n_workers`` processes, one thread each)
-and closes it at the end; a ``distributed.Client`` connected to any scheduler
-(``Client("tcp://scheduler:8786")``) runs the same code on its workers. The client lists the
-folders and globs, reads the header of each observation file (its days, to match the
-navigation files) and writes the two summary files; the workers open the observation and
-navigation files and write ``out``. So those paths must be the same on the client and on every
-worker (a shared file system), and every worker needs ``pvt_engine`` installed. The tasks carry
-only paths and options.
-
-Failures: an observation file whose header cannot be read, or with no navigation file for its
-day, is a row without a task. An error of the engine (a bad file) is a row at once, it would
-fail again. An error
-writing the outputs (``OSError``: a full or flaky disk) escapes the task, and Dask runs it again
-up to ``retries`` times. A worker that dies during a task (killed, out of memory) makes the
-scheduler run the task on another worker (up to its ``distributed.scheduler.allowed-failures``,
-3 by default); tasks cancelled by ``client.restart()`` are submitted again (up to ``retries``
-times). What still fails after that is a row too.
+``client=None`` starts a ``LocalCluster``; a ``distributed.Client`` of any cluster runs the same
+code, given that the paths are the same on the client and every worker (the client lists the
+folders and reads the observation headers, the workers read the files and write ``out``).
 """
 
 from __future__ import annotations
