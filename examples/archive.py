@@ -3,7 +3,7 @@
 #
 # Run it as a script (`python examples/archive.py`, from the project root) or cell by cell
 # (`# %%` cells: VS Code, Spyder, `jupytext --to notebook`). It needs
-# `pip install './bindings/python[archive]'` and the shared data (`PVT_DATA_DIR`, default
+# `pip install ./bindings/python 'dask[distributed]' pyarrow` and the shared data (`PVT_DATA_DIR`, default
 # `../shared/data`); outputs go to a temporary folder (or `ARCHIVE_OUT`).
 #
 # Each cell that starts work is under `if __name__ == "__main__":`: Dask starts its worker
