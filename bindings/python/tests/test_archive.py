@@ -235,6 +235,30 @@ def test_a_worker_killed_during_the_run_still_gives_the_complete_result(client, 
         [f"{n}.parquet" for n in s["input"]] + ["summary.csv", "summary.parquet"])
 
 
+class KillAlways(distributed.WorkerPlugin):
+    """Kills its worker's process as any task starts (a file that crashes the engine)."""
+
+    def transition(self, key, start, finish, **kwargs):
+        if finish == "executing":
+            os._exit(1)
+
+
+def test_a_task_that_kills_its_worker_each_time_is_a_failed_row(tmp_path, rinex):
+    import dask
+
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+        with distributed.LocalCluster(n_workers=1, threads_per_worker=1,
+                                      dashboard_address=":0") as cluster:
+            with distributed.Client(cluster) as c:
+                c.register_plugin(KillAlways(), name="kill-always")
+                s = archive.solve([rinex / "tlse001b.23o"], nav=rinex, out=tmp_path / "out",
+                                  client=c)
+    assert s["result"].tolist() == ["failed"]
+    assert s["error"][0].startswith("KilledWorker: "), s["error"][0]
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["summary.csv",
+                                                                    "summary.parquet"]
+
+
 def test_a_client_restart_during_the_run_still_gives_the_complete_result(client, cli_all,
                                                                          tmp_path, rinex):
     # Six station-days (the NIST day under six names), two workers: a restart after the first
