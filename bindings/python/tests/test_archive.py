@@ -259,10 +259,10 @@ def test_a_task_that_kills_its_worker_each_time_is_a_failed_row(tmp_path, rinex)
                                                                     "summary.parquet"]
 
 
-def test_a_client_restart_during_the_run_still_gives_the_complete_result(client, cli_all,
-                                                                         tmp_path, rinex):
-    # Six station-days (the NIST day under six names), two workers: a restart after the first
-    # output cancels the tasks still running or waiting.
+def test_a_client_restart_during_the_run_still_gives_the_complete_result(cli_all, tmp_path,
+                                                                         rinex):
+    # Six station-days (the NIST day under six names) on a cluster of their own, two workers:
+    # a restart after the first output cancels the tasks still running or waiting.
     obs = tmp_path / "obs"
     obs.mkdir()
     nist = rinex / "NIST00USA_R_20230010000_01D_30S_MO.crx.gz"
@@ -270,13 +270,16 @@ def test_a_client_restart_during_the_run_still_gives_the_complete_result(client,
         (obs / f"NIS{k}00USA_R_20230010000_01D_30S_MO.crx.gz").symlink_to(nist)
     out = tmp_path / "out"
     done: dict = {}
-    run = threading.Thread(target=lambda: done.setdefault(
-        "s", archive.solve(obs, nav=rinex, out=out, client=client)))
-    run.start()
-    while run.is_alive() and not list(out.glob("*.parquet")):
-        threading.Event().wait(0.02)
-    client.restart()
-    run.join(timeout=300)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=":0") as cluster:
+        with distributed.Client(cluster) as client:
+            run = threading.Thread(target=lambda: done.setdefault(
+                "s", archive.solve(obs, nav=rinex, out=out, client=client)))
+            run.start()
+            while run.is_alive() and not list(out.glob("*.parquet")):
+                threading.Event().wait(0.02)
+            client.restart()
+            run.join(timeout=300)
     s = done["s"]
     assert (s["submissions"] > 1).any(), "the restart came after the run"
     assert (s["result"] == "ok").all(), s[["input", "error"]]

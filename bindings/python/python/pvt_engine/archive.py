@@ -43,17 +43,10 @@ SUMMARY_COLUMNS = [
     "hpl_max_m", "vpl_mean_m", "vpl_max_m", "exclusions", "skipped_records", "output",
     "result", "error", "notes",
 ]
-#: Decimals of the CLI's summary cells (``batch::cell`` in ``pipeline::solve::summary_table``).
-_DECIMALS = {
-    "solved_pct": 1, "sats_mean": 1, "h_rms_m": 3, "v_rms_m": 3, "h95_m": 3, "v95_m": 3,
-    "hpl_mean_m": 2, "hpl_max_m": 2, "vpl_mean_m": 2, "vpl_max_m": 2,
-}
+#: Numeric columns of the summary (typed in summary.parquet; ``n/a`` and empty cells as null).
 _INTEGERS = ("epochs", "solved", "misleading_h", "misleading_v", "exclusions", "skipped_records")
-#: Statistics over the epochs: ``n/a`` in the CLI's CSV when they have nothing to be computed
-#: from (no solved epoch, no truth).
-_STATISTICS = SUMMARY_COLUMNS[SUMMARY_COLUMNS.index("sats_mean"):
-                              SUMMARY_COLUMNS.index("exclusions") + 1]
-_NOT_AVAILABLE = "n/a"
+_FLOATS = ("solved_pct", "sats_mean", "h_rms_m", "v_rms_m", "h95_m", "v95_m", "hpl_mean_m",
+           "hpl_max_m", "vpl_mean_m", "vpl_max_m")
 # Inputs named like the batch's own files get this suffix, as in the CLI (pipeline::batch).
 _RESERVED = ("summary", "timings", "batch_summary.svg")
 _RESERVED_SUFFIX = "_input"
@@ -178,27 +171,23 @@ def _epoch(fields: list[str]) -> _dt.datetime:
 
 
 def _header(path: Path) -> dict:
-    """``first``/``last`` (datetimes or None), ``first_in_header`` and ``marker`` of an
-    observation file's header; the first epoch line when the header has no TIME OF FIRST OBS."""
+    """``first``/``last`` (datetimes or None) of an observation file's header; the first epoch
+    line when the header has no TIME OF FIRST OBS."""
     text = _open_text(path)
     if text is None:
         m = _LONG_NAME.match(path.name) or _SHORT_NAME.match(path.name)
         if not m:
             raise ValueError(f"{path}: compressed in a way Python cannot read (Unix compress) "
                              "and its name tells no day")
-        return {"first": _name_period(path.name)[0], "last": None, "first_in_header": False,
-                "marker": ""}
-    h = {"first": None, "last": None, "first_in_header": False, "marker": ""}
+        return {"first": _name_period(path.name)[0], "last": None}
+    h = {"first": None, "last": None}
     with text:
         for line in text:
             label = line[60:].strip()
             if label == "TIME OF FIRST OBS":
                 h["first"] = _epoch(line[:43].split())
-                h["first_in_header"] = True
             elif label == "TIME OF LAST OBS":
                 h["last"] = _epoch(line[:43].split())
-            elif label == "MARKER NAME":
-                h["marker"] = line[:60].strip()
             elif label == "END OF HEADER":
                 break
         else:
@@ -304,54 +293,19 @@ def _failed_row(name: str, path: str, error: str) -> dict:
             "path": path}
 
 
-def _plan(path: Path, index) -> tuple[list[str], dict, str]:
-    """The navigation files for the day(s) of ``path``, the summary cells its header tells
-    (``station``, ``day``) and ``""``; or ``[]``, ``{}`` and the error."""
+def _plan(path: Path, index) -> tuple[list[str], str]:
+    """The navigation files for the day(s) of ``path`` and ``""``; or ``[]`` and the error."""
     try:
         h = _header(path)
     except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
-        return [], {}, (str(e) if str(path) in str(e) else f"{path}: {e}")
+        return [], (str(e) if str(path) in str(e) else f"{path}: {e}")
     first = h["first"].date()
     last = h["last"].date() if h["last"] is not None and h["last"] >= h["first"] else first
-    # As the CLI's summary: the marker (else the name's first 4 characters), the day of the
-    # header's TIME OF FIRST OBS (IGS YYYY-DDD).
-    cells = {"station": (h["marker"] or output_stem(path)[:4]).upper(),
-             "day": h["first"].strftime("%Y-%j") if h["first_in_header"] else ""}
     navs = match_navigation(index, first, last)
     if not navs:
         days = first.strftime("%Y-%j") + ("" if last == first else " to " + last.strftime("%Y-%j"))
-        return [], cells, f"{path}: no navigation file for {days} among the {len(index)} given"
-    return navs, cells, ""
-
-
-_LETTERS = {"Gps": "G", "Glonass": "R", "Galileo": "E", "BeiDou": "C", "Qzss": "J",
-            "Navic": "I", "Sbas": "S"}
-
-
-def _row_of(summary: dict) -> dict:
-    """The summary cells of one run from :func:`pvt_engine.solve`'s summary dict (numbers at
-    full precision; formatted as the CLI's ``summary.csv`` by :func:`_cell`)."""
-    if isinstance(summary.get("row"), dict):  # the CLI's own cells, when the engine gives them
-        return {k: v for k, v in summary["row"].items() if k in SUMMARY_COLUMNS}
-    epochs, solved = summary.get("epochs"), summary.get("solved")
-    over = summary.get("over_solved") or {}
-    acc = summary.get("accuracy") or {}
-    by_system = over.get("used_by_system") or []
-    row = {
-        "epochs": epochs, "solved": solved,
-        "solved_pct": None if epochs is None else 100.0 * (solved or 0) / max(epochs, 1),
-        "sats_mean": over.get("sats_mean"),
-        "sats_by_system": "; ".join(f"{_LETTERS.get(sys, sys)} {n:.1f}" for sys, n in by_system)
-        or None,
-        "exclusions": over.get("exclusions"),
-        "skipped_records": summary.get("skipped"),
-        "notes": "; ".join(summary.get("notes") or []),
-    }
-    for k in ("hpl_mean_m", "hpl_max_m", "vpl_mean_m", "vpl_max_m"):
-        row[k] = over.get(k)
-    for k in ("h_rms_m", "v_rms_m", "h95_m", "v95_m", "misleading_h", "misleading_v"):
-        row[k] = acc.get(k)
-    return row
+        return [], f"{path}: no navigation file for {days} among the {len(index)} given"
+    return navs, ""
 
 
 _NO_TRUTH = ("no row for marker ", "the header has no TIME OF FIRST OBS to match the truth date")
@@ -371,8 +325,7 @@ def _no_truth(error: str, path: str, options: dict) -> str | None:
     return None
 
 
-def _solve_one(path: str, name: str, navs: list[str], cells: dict, out: str, options: dict,
-               tag: str) -> dict:
+def _solve_one(path: str, name: str, navs: list[str], out: str, options: dict, tag: str) -> dict:
     """Solves one observation file and writes its Parquet file; returns its summary row. An
     error of the engine is the row's error; one writing the output is raised (Dask retries)."""
     import pvt_engine  # on the worker
@@ -393,11 +346,12 @@ def _solve_one(path: str, name: str, navs: list[str], cells: dict, out: str, opt
     except Exception as e:  # the engine's verdict on this file: it would fail again
         return {**_failed_row(name, path, str(e)), "nav": ";".join(navs),
                 "seconds": time.perf_counter() - t0}
+    # The file's summary.csv cells as the CLI writes them (pipeline::solve::summary_table).
+    row = {k: summary["row"].get(k, "") for k in SUMMARY_COLUMNS}
     if no_truth is not None:
-        summary = {**summary, "notes": [f"no truth: {no_truth}", *(summary.get("notes") or [])]}
+        row["notes"] = "; ".join(n for n in (f"no truth: {no_truth}", row["notes"]) if n)
     dest = Path(out) / f"{name}.parquet"
     _write_atomically(dest, lambda tmp: df.to_parquet(tmp, index=False), tag)
-    row = {**cells, **_row_of(summary)}
     row.update(input=name, output=dest.name, result="ok", error="", path=path,
                nav=";".join(navs), seconds=time.perf_counter() - t0)
     return row
@@ -405,17 +359,6 @@ def _solve_one(path: str, name: str, navs: list[str], cells: dict, out: str, opt
 
 # ---------------------------------------------------------------------------------------------
 # The summary.
-
-def _cell(column: str, value, ok: bool) -> str:
-    """One cell of ``summary.csv`` as the CLI writes it."""
-    if value is None or (isinstance(value, float) and not value == value):
-        return _NOT_AVAILABLE if ok and column in _STATISTICS else ""
-    if column in _DECIMALS:
-        return f"{float(value):.{_DECIMALS[column]}f}"
-    if column in _INTEGERS:
-        return str(int(value))
-    return str(value)
-
 
 def _csv_text(rows: list[dict]) -> str:
     def quote(c: str) -> str:
@@ -425,8 +368,7 @@ def _csv_text(rows: list[dict]) -> str:
 
     lines = [",".join(SUMMARY_COLUMNS)]
     for r in rows:
-        ok = r.get("result") == "ok"
-        lines.append(",".join(quote(_cell(c, r.get(c), ok)) for c in SUMMARY_COLUMNS))
+        lines.append(",".join(quote(str(r.get(c) or "")) for c in SUMMARY_COLUMNS))
     return "\n".join(lines) + "\n"
 
 
@@ -435,7 +377,7 @@ def _frame(rows: list[dict]) -> pd.DataFrame:
     df = pd.DataFrame([{c: r.get(c) for c in columns} for r in rows], columns=columns)
     for c in _INTEGERS:
         df[c] = pd.to_numeric(df[c], errors="coerce").astype("Int64")
-    for c in list(_DECIMALS) + ["seconds"]:
+    for c in _FLOATS + ("seconds",):
         df[c] = pd.to_numeric(df[c], errors="coerce").astype("float64")
     df["submissions"] = df["submissions"].astype("int64")
     for c in ("input", "station", "day", "sats_by_system", "output", "result", "error", "notes",
@@ -526,10 +468,10 @@ def solve(paths, nav, *, out, client=None, n_workers: int | None = None, retries
 
         def submit(i: int):
             # pure=False: a resubmission is a new task, not the cancelled one's key.
-            return client.submit(_solve_one, str(files[i]), names[i], plans[i][0], plans[i][1],
-                                 str(out), options, tag, retries=retries, pure=False)
+            return client.submit(_solve_one, str(files[i]), names[i], plans[i][0], str(out),
+                                 options, tag, retries=retries, pure=False)
 
-        for i, (_, cells, error) in enumerate(plans):
+        for i, (_, error) in enumerate(plans):
             if error:
                 rows[i] = {**_failed_row(names[i], str(files[i]), error), "submissions": 0}
         futures = {submit(i): i for i in range(len(files)) if i not in rows}
