@@ -39,7 +39,8 @@ if __name__ == "__main__":
         truth_csv=str(TRUTH),
     )
     print(epochs[["time_gpst", "status", "hpl_m", "vpl_m"]].describe(include="all"))
-    print({k: summary[k] for k in ("epochs", "h95_m", "v95_m", "hpl_mean_m") if k in summary})
+    print(summary["text"])  # the summary as the CLI prints it
+    print(summary["accuracy"])  # against the truth: h_rms_m, h95_m, misleading_h...
 
 # %% [markdown]
 # ## Every observation file of a folder, one Dask task each
