@@ -308,48 +308,23 @@ def _plan(path: Path, index) -> tuple[list[str], str]:
     return navs, ""
 
 
-_NO_TRUTH = ("no row for marker ", "the header has no TIME OF FIRST OBS to match the truth date")
-
-
-def _no_truth(error: str, path: str, options: dict) -> str | None:
-    """Why the truth CSV has no row for this station-day, when ``error`` (of
-    :func:`pvt_engine.solve` with ``truth_csv``) says only that; else ``None``. The engine
-    prefixes the reason with the CSV's path (a missing row) or the observation file's (no
-    first epoch in its header), as ``pipeline::run::config`` does."""
-    csv = options.get("truth_csv")
-    if csv is None:
-        return None
-    for prefix in (f"{os.fspath(csv)}: ", f"{path}: "):
-        if error.startswith(prefix) and error[len(prefix):].startswith(_NO_TRUTH):
-            return error[len(prefix):]
-    return None
-
-
 def _solve_one(path: str, name: str, navs: list[str], out: str, options: dict, tag: str) -> dict:
     """Solves one observation file and writes its Parquet file; returns its summary row. An
     error of the engine is the row's error; one writing the output is raised (Dask retries)."""
     import pvt_engine  # on the worker
 
     t0 = time.perf_counter()
-    no_truth = None
+    if options.get("truth_csv") is not None:
+        # As a job of the CLI's batch: a station-day the truth CSV has no row for is solved
+        # all the same, its accuracy n/a, with the note "no truth: ...".
+        options = {"truth_optional": True, **options}
     try:
-        try:
-            df, summary = pvt_engine.solve(path, navs, **options)
-        except Exception as e:
-            no_truth = _no_truth(str(e), path, options)
-            if no_truth is None:
-                raise
-            # As the CLI's batch: a station-day the truth CSV has no row for is solved all the
-            # same, its accuracy left blank, with a note.
-            rest = {k: v for k, v in options.items() if k != "truth_csv"}
-            df, summary = pvt_engine.solve(path, navs, **rest)
+        df, summary = pvt_engine.solve(path, navs, **options)
     except Exception as e:  # the engine's verdict on this file: it would fail again
         return {**_failed_row(name, path, str(e)), "nav": ";".join(navs),
                 "seconds": time.perf_counter() - t0}
     # The file's summary.csv cells as the CLI writes them (pipeline::solve::summary_table).
     row = {k: summary["row"].get(k, "") for k in SUMMARY_COLUMNS}
-    if no_truth is not None:
-        row["notes"] = "; ".join(n for n in (f"no truth: {no_truth}", row["notes"]) if n)
     dest = Path(out) / f"{name}.parquet"
     _write_atomically(dest, lambda tmp: df.to_parquet(tmp, index=False), tag)
     row.update(input=name, output=dest.name, result="ok", error="", path=path,
