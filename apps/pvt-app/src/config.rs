@@ -31,7 +31,7 @@ pub fn run(a: Args, command: clap::Command) -> anyhow::Result<()> {
     let matches = command
         .clone()
         .try_get_matches_from(argv)
-        .map_err(|e| anyhow::anyhow!("{}", crate::usage_error_line(&e.to_string())))?;
+        .map_err(|e| anyhow::anyhow!("{}", pipeline::argv::usage_error_line(&e.to_string())))?;
     let Some((name, sub)) = matches.subcommand() else {
         anyhow::bail!("config --print: name a command");
     };

@@ -8,6 +8,7 @@
 use std::process::ExitCode;
 
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
+use pipeline::argv::usage_error_line;
 use pipeline::{batch, output, run, spill, stats, truth};
 // `::report`: the crate, not the module `report` this line names.
 use ::report::{export, figures, html as report, plot};
@@ -102,24 +103,6 @@ fn main() -> ExitCode {
             // Also a batch that ran to its end with failed jobs (listed in its summary).
             ExitCode::from(2)
         }
-    }
-}
-
-/// A clap usage error on one line: what is wrong and clap's details (the missing argument, the
-/// valid values, a tip), without "error: ", the usage block and the pointer to --help.
-fn usage_error_line(text: &str) -> String {
-    let kept: Vec<&str> = text
-        .lines()
-        .take_while(|l| !l.starts_with("Usage:") && !l.starts_with("For more information"))
-        .map(str::trim)
-        .filter(|l| !l.is_empty())
-        .collect();
-    let line = kept.join(" ");
-    let line = line.trim_start_matches("error: ");
-    if line.is_empty() {
-        "invalid usage (see --help)".into()
-    } else {
-        format!("{line} (see --help)")
     }
 }
 

@@ -6,13 +6,15 @@ use anyhow::anyhow;
 
 /// Parses `argv` (options only, no program or command name) into the options `T` of the
 /// command `name`; a usage error is one line, as the CLI shows it ([`usage_error_line`]).
-pub fn parse<T: clap::Args + clap::FromArgMatches>(
+pub fn parse<T: clap::Args + clap::FromArgMatches, S: AsRef<str>>(
     name: &'static str,
-    argv: &[String],
+    argv: &[S],
 ) -> anyhow::Result<T> {
     let command = T::augment_args(clap::Command::new(name).no_binary_name(true));
     let line = |e: clap::Error| anyhow!(usage_error_line(&e.to_string()));
-    let matches = command.try_get_matches_from(argv).map_err(line)?;
+    let matches = command
+        .try_get_matches_from(argv.iter().map(|a| a.as_ref()))
+        .map_err(line)?;
     T::from_arg_matches(&matches).map_err(line)
 }
 
@@ -67,7 +69,7 @@ mod tests {
 
     /// The message of a refused command line.
     fn refusal(items: &[&str]) -> String {
-        parse::<RunArgs>("solve", &argv(items))
+        parse::<RunArgs, _>("solve", &argv(items))
             .unwrap_err()
             .to_string()
     }

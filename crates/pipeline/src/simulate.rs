@@ -307,7 +307,7 @@ mod tests {
     use super::*;
 
     fn parse<T: clap::Args>(argv: &[&str]) -> T {
-        crate::run::parse_options(argv).expect("parsed")
+        crate::argv::parse("simulate", argv).expect("parsed")
     }
 
     #[test]

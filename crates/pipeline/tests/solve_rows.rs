@@ -4,8 +4,8 @@
 
 use std::path::PathBuf;
 
+use pipeline::argv::parse;
 use pipeline::rows::csv_line;
-use pipeline::run::parse_options;
 use pipeline::solve::{solve_file, solve_to_vec, RowLayout, SolveArgs};
 
 fn data() -> PathBuf {
@@ -26,7 +26,7 @@ fn args(extra: &[&str]) -> SolveArgs {
     argv.push("--truth-csv".into());
     argv.push(truth.display().to_string());
     argv.extend(extra.iter().map(|s| s.to_string()));
-    parse_options(&argv).expect("the options parse")
+    parse("solve", &argv).expect("the options parse")
 }
 
 #[test]

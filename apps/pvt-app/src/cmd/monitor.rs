@@ -20,9 +20,7 @@ use stochastic::ModelParams;
 use crate::output::{write_atomically, AtomicFile};
 use crate::plot::{Axis, Chart, Frame, Series, SkyPlot, Stanford};
 
-pub use pipeline::monitor::{
-    monitor_run, MonitorArgs, MonitorRun, Monitored, Spilled, Summary,
-};
+pub use pipeline::monitor::{monitor_run, MonitorArgs, MonitorRun, Monitored, Spilled, Summary};
 
 /// Options of `monitor`.
 #[derive(clap::Args, Debug)]

@@ -120,7 +120,7 @@ mod tests {
     fn refused(argv: &[&str]) -> String {
         let mut all = vec!["in.rtcm3", "--out", "/nonexistent/d"];
         all.extend_from_slice(argv);
-        let args: ConvertArgs = crate::run::parse_options(&all).expect("parsed");
+        let args: ConvertArgs = crate::argv::parse("convert", &all).expect("parsed");
         convert(&args).expect_err("refused").to_string()
     }
 

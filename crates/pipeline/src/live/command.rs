@@ -325,7 +325,7 @@ mod tests {
     }
 
     fn parse(argv: &[&str]) -> LiveArgs {
-        crate::run::parse_options(argv).expect("parsed")
+        crate::argv::parse("live", argv).expect("parsed")
     }
 
     #[test]

@@ -186,15 +186,6 @@ run_options! {
     }
 }
 
-/// Parses `argv` (options only, no program or command name) as the options `T` of a command
-/// (`SolveArgs`, `LiveArgs`, ...): the CLI's own names, defaults and checks, for a library
-/// caller that has its options as words (the Python package's keywords).
-pub fn parse_options<T: clap::Args, S: AsRef<str>>(argv: &[S]) -> Result<T, clap::Error> {
-    let command = T::augment_args(clap::Command::new("options").no_binary_name(true));
-    let matches = command.try_get_matches_from(argv.iter().map(|a| a.as_ref()))?;
-    T::from_arg_matches(&matches)
-}
-
 /// One epoch of output.
 #[derive(Debug, Clone)]
 pub struct Row {

@@ -218,8 +218,8 @@ mod tests {
 
     use super::*;
 
-    fn parse(argv: &[&str]) -> Result<SolveArgs, clap::Error> {
-        crate::run::parse_options(argv)
+    fn parse(argv: &[&str]) -> anyhow::Result<SolveArgs> {
+        crate::argv::parse("solve", argv)
     }
 
     #[test]
