@@ -9,6 +9,7 @@
 //! (`pipeline::output::write_atomically`), never over an input, and prints nothing but the path
 //! of a written report ([`figures::finish`], on stderr).
 
+pub mod compare;
 pub mod export;
 pub mod figures;
 pub mod html;

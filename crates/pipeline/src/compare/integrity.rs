@@ -153,6 +153,8 @@ pub struct ModeRun {
     pub interval_s: Option<f64>,
     /// The signals per constellation.
     pub signals: Vec<(obs::Constellation, String)>,
+    /// What the run said (one line each, for the caller to print).
+    pub notes: Vec<String>,
 }
 
 /// Share of all epochs of `out` with HPL < `hal` and VPL < `val` (unsolved epochs count as
@@ -318,6 +320,7 @@ mod tests {
             truth: true,
             interval_s: Some(1.0),
             signals: Vec::new(),
+            notes: Vec::new(),
         }
     }
 
