@@ -165,6 +165,63 @@ pub fn accuracy(errors_enu_m: &[[f64; 3]], pls_m: &[(f64, f64)]) -> Option<Accur
     })
 }
 
+/// The density of the unit normal N(0, 1) at `x`.
+pub fn unit_normal_pdf(x: f64) -> f64 {
+    (-0.5 * x * x).exp() / (2.0 * std::f64::consts::PI).sqrt()
+}
+
+/// A histogram of values in bins of width `bin` over [-half_range, half_range), as a density:
+/// every value met counts in the total, those outside the range in no bin.
+#[derive(Debug, Clone)]
+pub struct DensityHistogram {
+    half_range: f64,
+    bin: f64,
+    counts: Vec<usize>,
+    total: usize,
+}
+
+impl DensityHistogram {
+    /// No value yet, bins of width `bin` over [-half_range, half_range).
+    pub fn new(half_range: f64, bin: f64) -> DensityHistogram {
+        let bins = (2.0 * half_range / bin).round() as usize;
+        DensityHistogram {
+            half_range,
+            bin,
+            counts: vec![0; bins],
+            total: 0,
+        }
+    }
+
+    /// Counts value `x`.
+    pub fn add(&mut self, x: f64) {
+        self.total += 1;
+        let i = ((x + self.half_range) / self.bin).floor();
+        if i >= 0.0 && (i as usize) < self.counts.len() {
+            self.counts[i as usize] += 1;
+        }
+    }
+
+    /// Values met (in range or not).
+    pub fn total(&self) -> usize {
+        self.total
+    }
+
+    /// (bin centre, count / (total · bin)) of the bins with a value: a density whose integral
+    /// over the range is the share of the values inside it.
+    pub fn density(&self) -> Vec<(f64, f64)> {
+        let total = self.total as f64 * self.bin;
+        self.counts
+            .iter()
+            .enumerate()
+            .filter(|(_, c)| **c > 0)
+            .map(|(i, c)| {
+                let centre = -self.half_range + (i as f64 + 0.5) * self.bin;
+                (centre, *c as f64 / total)
+            })
+            .collect()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -219,5 +276,44 @@ mod tests {
         assert_eq!(accuracy(&[], &[]), None);
         assert_eq!((a.misleading_h, a.misleading_v), (1, 1));
         assert!((a.h_rms_m - (12.5f64).sqrt()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn unit_normal_pdf_is_the_gaussian() {
+        // 1/√(2π) at 0, e^(-1/2)/√(2π) at ±1, integral 1 (trapezium over ±10).
+        assert!((unit_normal_pdf(0.0) - 0.398_942_280_401_432_7).abs() < 1e-15);
+        assert!((unit_normal_pdf(1.0) - 0.241_970_724_519_143_37).abs() < 1e-15);
+        assert_eq!(unit_normal_pdf(-1.3), unit_normal_pdf(1.3));
+        let h = 1e-3;
+        let area: f64 = (-10_000..10_000)
+            .map(|i| {
+                0.5 * h * (unit_normal_pdf(i as f64 * h) + unit_normal_pdf((i + 1) as f64 * h))
+            })
+            .sum();
+        assert!((area - 1.0).abs() < 1e-9, "{area}");
+    }
+
+    #[test]
+    fn density_histogram_counts_bins_and_normalises_by_every_value() {
+        let mut h = DensityHistogram::new(1.0, 0.5);
+        // Bins [-1, -0.5), [-0.5, 0), [0, 0.5), [0.5, 1); 1.0 and -1.2 fall outside.
+        for x in [-0.75, -0.1, -0.2, 0.0, 0.49, 0.5, 1.0, -1.2] {
+            h.add(x);
+        }
+        assert_eq!(h.total(), 8);
+        let d = h.density();
+        let expect = [(-0.75, 1.0), (-0.25, 2.0), (0.25, 2.0), (0.75, 1.0)];
+        assert_eq!(d.len(), 4);
+        for ((c, v), (ec, en)) in d.iter().zip(expect) {
+            assert!((c - ec).abs() < 1e-12, "{c}");
+            assert!((v - en / (8.0 * 0.5)).abs() < 1e-12, "{v}");
+        }
+        // The integral over the range is the share inside it: 6 of 8.
+        let area: f64 = d.iter().map(|p| p.1 * 0.5).sum();
+        assert!((area - 0.75).abs() < 1e-12, "{area}");
+        // An empty bin is not drawn.
+        let mut h = DensityHistogram::new(1.0, 0.5);
+        h.add(0.1);
+        assert_eq!(h.density(), vec![(0.25, 2.0)]);
     }
 }

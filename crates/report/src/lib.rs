@@ -14,4 +14,5 @@ pub mod export;
 pub mod figures;
 pub mod html;
 mod markup;
+pub mod monitor;
 pub mod plot;

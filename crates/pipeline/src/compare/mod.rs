@@ -171,6 +171,10 @@ pub struct TrackStat {
     pub last_el_rad: f64,
 }
 
+/// Per satellite, its track points: (time since the first epoch (s), σ propagated (m), σ
+/// direct (m) when the line has one).
+pub type TrackPoints = BTreeMap<Sat, Vec<(f64, f64, Option<f64>)>>;
+
 /// Every line of sight of the propagated run as (time since the first epoch, elevation, σ
 /// propagated, σ direct), kept on disk; per satellite only its length and end elevations in
 /// memory.
@@ -262,12 +266,8 @@ impl Tracks {
 
     /// The points of satellites `sats` from the spill: (time since the first epoch (s), σ
     /// propagated (m), σ direct (m) when the line has one), in time order.
-    pub fn points(
-        &mut self,
-        sats: &[Sat],
-    ) -> anyhow::Result<BTreeMap<Sat, Vec<(f64, f64, Option<f64>)>>> {
-        let mut points: BTreeMap<Sat, Vec<(f64, f64, Option<f64>)>> =
-            sats.iter().map(|s| (*s, Vec::new())).collect();
+    pub fn points(&mut self, sats: &[Sat]) -> anyhow::Result<TrackPoints> {
+        let mut points: TrackPoints = sats.iter().map(|s| (*s, Vec::new())).collect();
         for rec in self.spill.read()? {
             let rec = rec?;
             let mut u = Unpacker::new(&rec);
