@@ -8,7 +8,7 @@
 use std::process::ExitCode;
 
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
-use pipeline::{batch, output, rtcm_input, run, sis_report, source, stats, truth};
+use pipeline::{batch, output, rtcm_input, run, sis_report, source, truth};
 // `::report`: the crate, not the module `report` this line names.
 use ::report::{export, figures, html as report, plot};
 

@@ -16,3 +16,4 @@ pub mod html;
 mod markup;
 pub mod monitor;
 pub mod plot;
+pub mod solve;

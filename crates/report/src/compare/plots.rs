@@ -5,7 +5,7 @@ use std::path::Path;
 
 use pipeline::compare::{Comparison, EpochPoint, Fix, ModeRun, Tracks};
 
-use crate::plot::{Axis, Chart, Frame, Series, Stanford};
+use crate::plot::{write_position_stanford, Axis, Chart, Frame, Series, Stanford};
 
 /// The plots of comparison `c` into `dir` (call it when some mode solved an epoch,
 /// [`Comparison::solved_any`]: else no chart has a point).
@@ -27,21 +27,14 @@ pub fn plots(dir: &Path, c: &mut Comparison, frame: &Frame) -> anyhow::Result<()
                 }
             }
             if h.regions().total() > 0 {
-                h.write(
-                    &dir.join(format!("stanford_h_{name}.svg")),
-                    &format!("Stanford-ESA diagram, horizontal, {name} weighting"),
+                write_position_stanford(
+                    (&h, &v),
+                    [
+                        &dir.join(format!("stanford_h_{name}.svg")),
+                        &dir.join(format!("stanford_v_{name}.svg")),
+                    ],
+                    &format!(", {name} weighting"),
                     frame,
-                    "HPL (m)",
-                    "horizontal position error (m)",
-                    "HAL",
-                )?;
-                v.write(
-                    &dir.join(format!("stanford_v_{name}.svg")),
-                    &format!("Stanford-ESA diagram, vertical, {name} weighting"),
-                    frame,
-                    "VPL (m)",
-                    "|vertical position error| (m)",
-                    "VAL",
                 )?;
             }
         }

@@ -12,6 +12,8 @@
 //! The root element carries `data-*` attributes with what the chart shows (kind, axis labels,
 //! legend entries, region counts), for the tests and for a reader of the SVG text.
 
+use std::path::Path;
+
 use obs::{Epoch, TimeSystem};
 
 mod area;
@@ -26,6 +28,33 @@ pub use axis::Axis;
 pub use chart::Chart;
 pub use sky::SkyPlot;
 pub use stanford::Stanford;
+
+/// Writes the horizontal and vertical Stanford-ESA diagrams of a position solution, `h` and
+/// `v`, to `paths` (horizontal, vertical), titled "Stanford-ESA diagram, horizontal{what}" and
+/// "..., vertical{what}".
+pub fn write_position_stanford(
+    (h, v): (&Stanford, &Stanford),
+    paths: [&Path; 2],
+    what: &str,
+    frame: &Frame,
+) -> anyhow::Result<()> {
+    h.write(
+        paths[0],
+        &format!("Stanford-ESA diagram, horizontal{what}"),
+        frame,
+        "HPL (m)",
+        "horizontal position error (m)",
+        "HAL",
+    )?;
+    v.write(
+        paths[1],
+        &format!("Stanford-ESA diagram, vertical{what}"),
+        frame,
+        "VPL (m)",
+        "|vertical position error| (m)",
+        "VAL",
+    )
+}
 
 /// How a series is drawn.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
