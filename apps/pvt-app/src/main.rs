@@ -9,7 +9,7 @@ use std::process::ExitCode;
 
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use pipeline::argv::usage_error_line;
-use pipeline::{batch, output, run, spill, stats, truth};
+use pipeline::{batch, output, run, truth};
 // `::report`: the crate, not the module `report` this line names.
 use ::report::{export, figures, html as report, plot};
 

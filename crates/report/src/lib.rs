@@ -9,8 +9,11 @@
 //! (`pipeline::output::write_atomically`), never over an input, and prints nothing but the path
 //! of a written report ([`figures::finish`], on stderr).
 
+pub mod compare;
 pub mod export;
 pub mod figures;
 pub mod html;
 mod markup;
+pub mod monitor;
 pub mod plot;
+pub mod solve;
