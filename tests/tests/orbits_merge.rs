@@ -13,14 +13,7 @@ use e2e::data_dir;
 const BRDC_2023: &str = "rinex/BRDC00IGS_R_20230010000_01D_MN.rnx.gz";
 
 fn new_year(year: i32) -> Epoch {
-    let cal = Calendar {
-        year,
-        month: 1,
-        day: 1,
-        hour: 0,
-        minute: 0,
-        nanos_of_minute: 0,
-    };
+    let cal = Calendar::midnight(year, 1, 1);
     Epoch::from_calendar(cal, TimeSystem::Gpst).expect("valid date")
 }
 

@@ -369,18 +369,7 @@ mod tests {
     }
 
     fn t(y: i32, m: u32, d: u32) -> Epoch {
-        Epoch::from_calendar(
-            Calendar {
-                year: y,
-                month: m,
-                day: d,
-                hour: 0,
-                minute: 0,
-                nanos_of_minute: 0,
-            },
-            TimeSystem::Gpst,
-        )
-        .expect("test value")
+        Epoch::from_calendar(Calendar::midnight(y, m, d), TimeSystem::Gpst).expect("test value")
     }
 
     #[test]

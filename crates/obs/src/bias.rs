@@ -237,18 +237,7 @@ fn time_tag(text: &str, system: TimeSystem) -> Result<Option<Epoch>, String> {
     if !(1..=days).contains(&doy) || !(0..=86_400).contains(&sod) {
         return Err(bad());
     }
-    let jan1 = Epoch::from_calendar(
-        Calendar {
-            year,
-            month: 1,
-            day: 1,
-            hour: 0,
-            minute: 0,
-            nanos_of_minute: 0,
-        },
-        system,
-    )
-    .map_err(|_| bad())?;
+    let jan1 = Epoch::from_calendar(Calendar::midnight(year, 1, 1), system).map_err(|_| bad())?;
     Ok(Some(jan1.add_ns(
         (i64::from(doy) - 1) * 86_400_000_000_000 + sod * 1_000_000_000,
     )))

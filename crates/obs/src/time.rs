@@ -214,6 +214,20 @@ pub struct Calendar {
     pub nanos_of_minute: i64,
 }
 
+impl Calendar {
+    /// 00:00:00 of a day.
+    pub fn midnight(year: i32, month: u32, day: u32) -> Calendar {
+        Calendar {
+            year,
+            month,
+            day,
+            hour: 0,
+            minute: 0,
+            nanos_of_minute: 0,
+        }
+    }
+}
+
 /// Why a calendar could not become an [`Epoch`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
 #[non_exhaustive]
@@ -604,6 +618,9 @@ mod tests {
     fn gps_epoch_is_zero() {
         let e = Epoch::from_calendar(cal(1980, 1, 6, 0, 0, 0), TimeSystem::Gpst).unwrap();
         assert_eq!(e.ns(), 0);
+        assert_eq!(Calendar::midnight(1980, 1, 6), cal(1980, 1, 6, 0, 0, 0));
+        let day2 = Epoch::from_calendar(Calendar::midnight(1980, 1, 7), TimeSystem::Gpst).unwrap();
+        assert_eq!(day2.ns(), NS_PER_DAY);
     }
 
     #[test]

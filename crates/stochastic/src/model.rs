@@ -70,8 +70,15 @@ impl ModelParams {
         if lag_s == 0.0 {
             self.total_variance_m2()
         } else {
-            self.sigma_gm_m.powi(2) * (-lag_s.abs() / self.tau_s).exp() + self.sigma_nf_m.powi(2)
+            self.correlated_m2(lag_s)
         }
+    }
+
+    /// The time-correlated part of [`ModelParams::autocorrelation_m2`], without the white
+    /// noise: σ_GM² exp(−|lag|/τ) + σ_NF² (m²), its value for every lag ≠ 0 and its limit at
+    /// lag → 0 (the fitted curve of the calibration plots).
+    pub fn correlated_m2(&self, lag_s: f64) -> f64 {
+        self.sigma_gm_m.powi(2) * (-lag_s.abs() / self.tau_s).exp() + self.sigma_nf_m.powi(2)
     }
 
     /// Converged (k → ∞) σ of a Hatch-smoothed range whose raw error follows these constant
@@ -224,6 +231,12 @@ mod tests {
         let m = p(0.3, 0.5, 50.0, 0.02);
         assert!((m.autocorrelation_m2(0.0) - (0.09 + 0.25 + 0.0004)).abs() < 1e-15);
         assert!((m.autocorrelation_m2(50.0) - (0.25 / std::f64::consts::E + 0.0004)).abs() < 1e-15);
+        // Without the white noise: the GM + NF limit at lag 0, symmetric in the lag, and equal
+        // to R elsewhere.
+        assert!((m.correlated_m2(0.0) - (0.25 + 0.0004)).abs() < 1e-15);
+        assert_eq!(m.correlated_m2(-50.0), m.correlated_m2(50.0));
+        assert_eq!(m.correlated_m2(25.0), m.autocorrelation_m2(25.0));
+        assert!((m.correlated_m2(100.0) - (0.25 * (-2f64).exp() + 0.0004)).abs() < 1e-15);
     }
 
     #[test]

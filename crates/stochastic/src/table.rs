@@ -77,6 +77,17 @@ impl ModelKey {
             combination,
         }
     }
+
+    /// The key as a file-name stem, `<system>_<signals with - for +>_<combination>`
+    /// (`G_C1C-C2W_iono-free`: the calibration and validation plots' names).
+    pub fn file_stem(&self) -> String {
+        format!(
+            "{}_{}_{}",
+            self.system,
+            self.signals.replace('+', "-"),
+            self.combination.as_str()
+        )
+    }
 }
 
 impl fmt::Display for ModelKey {
@@ -593,6 +604,20 @@ fn interpolate(points: &[(f64, f64)], x: f64) -> Option<f64> {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn a_key_names_its_files() {
+        let k = ModelKey::new('G', "C1C+C2W", Combination::IonoFree);
+        assert_eq!(
+            k.file_stem(),
+            format!("G_C1C-C2W_{}", Combination::IonoFree.as_str())
+        );
+        let single = ModelKey::new('E', "C1C", Combination::Single);
+        assert_eq!(
+            single.file_stem(),
+            format!("E_C1C_{}", Combination::Single.as_str())
+        );
+    }
+
     use super::*;
 
     fn p(wn: f64, gm: f64, tau: f64, nf: f64) -> ModelParams {

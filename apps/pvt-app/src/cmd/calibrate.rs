@@ -229,12 +229,7 @@ fn plots(dir: &Path, table: &CalibrationTable, frame: &Frame) -> anyhow::Result<
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     for m in table.models() {
         let k = m.key();
-        let stem = format!(
-            "{}_{}_{}",
-            k.system,
-            k.signals.replace('+', "-"),
-            k.combination.as_str()
-        );
+        let stem = k.file_stem();
         let bins = m.bins();
         let table_dt = table.interval_s().unwrap_or(30.0);
         let pick = spread(bins.len(), PLOT_BINS);
@@ -251,11 +246,10 @@ fn plots(dir: &Path, table: &CalibrationTable, frame: &Frame) -> anyhow::Result<
             pts.extend(shown.clone().map(|p| (p.lag_s, p.acf_m2)));
             let max_lag = shown.map(|p| p.lag_s).fold(0.0, f64::max);
             let p = b.params;
-            let (gm2, nf2) = (p.sigma_gm_m().powi(2), p.sigma_nf_m().powi(2));
             let curve = (0..=100)
                 .map(|j| {
                     let lag = max_lag * f64::from(j) / 100.0;
-                    (lag, gm2 * (-lag / p.tau_s()).exp() + nf2)
+                    (lag, p.correlated_m2(lag))
                 })
                 .collect();
             series.push(Series::points("", pts).index(j));

@@ -63,12 +63,7 @@ pub fn plots(dir: &Path, check: &RestartedCheck, frame: &Frame) -> anyhow::Resul
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     for m in check.models() {
         let k = m.key();
-        let stem = format!(
-            "{}_{}_{}",
-            k.system,
-            k.signals.replace('+', "-"),
-            k.combination.as_str()
-        );
+        let stem = k.file_stem();
         let cells = m.cells();
         let centre = |c: &CheckCell| 0.5 * (c.elevation_min_deg + c.elevation_max_deg);
         let (x0, x1) = cells

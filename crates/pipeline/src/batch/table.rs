@@ -225,14 +225,7 @@ mod tests {
     fn days_of_year() {
         let t = |y, m, d| {
             obs::Epoch::from_calendar(
-                obs::time::Calendar {
-                    year: y,
-                    month: m,
-                    day: d,
-                    hour: 0,
-                    minute: 0,
-                    nanos_of_minute: 0,
-                },
+                obs::time::Calendar::midnight(y, m, d),
                 obs::TimeSystem::Gpst,
             )
             .expect("valid")
